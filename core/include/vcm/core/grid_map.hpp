@@ -1,0 +1,78 @@
+// Occupancy grid on a regular lattice, with a Euclidean distance field.
+// Cell (col, row) covers [ox + col*res, ox + (col+1)*res) x [oy + row*res, oy + (row+1)*res) in the
+// map frame, origin (ox, oy) at the lower-left corner of cell (0, 0); row grows with y.
+// (Readers of image formats whose rows grow downwards flip rows at the edge.)
+// Units: metres. Throws std::invalid_argument on a bad size or resolution and std::out_of_range
+// on cell access outside the grid.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vcm/core/types.hpp"
+
+namespace vcm {
+
+class GridMap {
+ public:
+  static constexpr int8_t kFree = 0;
+  static constexpr int8_t kOccupied = 100;
+  static constexpr int8_t kUnknown = -1;
+
+  GridMap() = default;
+  /// width x height cells of `resolution` metres, all `fill`.
+  GridMap(int width, int height, double resolution, Vec2 origin = Vec2::Zero(),
+          int8_t fill = kFree);
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  double resolution() const { return resolution_; }
+  const Vec2& origin() const { return origin_; }
+  bool empty() const { return cells_.empty(); }
+
+  bool in_bounds(int col, int row) const {
+    return col >= 0 && row >= 0 && col < width_ && row < height_;
+  }
+  /// Occupancy value (0 free .. 100 occupied, -1 unknown). Throws std::out_of_range.
+  int8_t at(int col, int row) const;
+  void set(int col, int row, int8_t value);
+  /// Occupied when value >= threshold; unknown counts as occupied when unknown_is_occupied.
+  bool occupied(int col, int row, int8_t threshold = 50, bool unknown_is_occupied = true) const;
+
+  /// Cell containing world point p; false when outside the grid.
+  bool world_to_cell(const Vec2& p, int* col, int* row) const;
+  /// Centre of a cell in world coordinates.
+  Vec2 cell_center(int col, int row) const;
+
+  /// Marks every cell whose centre lies within `radius` of `center` (and the cell containing it).
+  void fill_disk(const Vec2& center, double radius, int8_t value = kOccupied);
+  /// Marks every cell whose centre lies inside the polygon (even-odd rule).
+  void fill_polygon(const std::vector<Vec2>& polygon, int8_t value = kOccupied);
+
+  /// Computes the exact Euclidean distance transform (Felzenszwalb-Huttenlocher) from the
+  /// centres of free cells to the centre of the nearest occupied cell, in metres. Cells outside
+  /// the map count as occupied when `outside_is_occupied`. O(width*height).
+  void compute_distance_field(int8_t threshold = 50, bool unknown_is_occupied = true,
+                              bool outside_is_occupied = false);
+  bool has_distance_field() const { return !distance_.empty(); }
+  /// Distance [m] of a cell centre to the nearest occupied cell centre (0 in an occupied cell;
+  /// +inf with no obstacle). Throws std::logic_error before compute_distance_field().
+  double distance_at(int col, int row) const;
+  /// Bilinear interpolation of the distance field at a world point; 0 outside the grid when
+  /// outside was occupied, else the nearest cell's value.
+  double distance(const Vec2& p) const;
+
+  const std::vector<int8_t>& cells() const { return cells_; }
+
+ private:
+  int index(int col, int row) const;
+  int width_ = 0;
+  int height_ = 0;
+  double resolution_ = 1.0;
+  Vec2 origin_ = Vec2::Zero();
+  bool outside_occupied_ = false;
+  std::vector<int8_t> cells_;
+  std::vector<float> distance_;
+};
+
+}  // namespace vcm

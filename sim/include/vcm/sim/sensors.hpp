@@ -1,0 +1,96 @@
+// Sensor models fed by the plant's truth: sprocket encoders, DGPS, IMU. Each is sampled at its own
+// rate on the simulation clock and queues messages that become available after its latency.
+// Deterministic for a seed. Units SI; frames as in vcm/core/types.hpp.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <vector>
+
+#include "vcm/core/sensor_messages.hpp"
+#include "vcm/sim/plant.hpp"
+#include "vcm/sim/random.hpp"
+
+namespace vcm::sim {
+
+struct EncoderParams {
+  double rate_hz = 50.0;
+  double counts_per_rev = 4096.0;  ///< per sprocket revolution
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+struct GnssParams {
+  double rate_hz = 10.0;
+  double sigma_m = 0.3;          ///< 1-sigma horizontal error per axis for the configured fix
+  FixKind fix = FixKind::kDgps;
+  double latency_s = 0.1;        ///< delivery delay after the time of validity
+  double speed_sigma_mps = 0.05; ///< 1-sigma of the speed and of each velocity component
+  double hdop = 0.9;
+  std::vector<std::pair<double, double>> outages;  ///< [t0, t1) intervals with no messages
+  void validate() const;
+};
+
+struct ImuParams {
+  double rate_hz = 100.0;
+  double gyro_noise_radps = 0.002;     ///< white noise 1-sigma per sample
+  double gyro_bias_radps = 0.003;      ///< 1-sigma of the initial bias
+  double gyro_bias_walk = 1e-5;        ///< bias random walk [rad/s/sqrt(s)]
+  double attitude_noise_rad = 0.003;   ///< roll and pitch white noise 1-sigma
+  void validate() const;
+};
+
+/// Default 1-sigma horizontal error for a fix kind when the scenario gives none [m].
+double default_sigma_for_fix(FixKind kind);
+
+class EncoderModel {
+ public:
+  EncoderModel(const EncoderParams& p, double sprocket_radius_m);
+  /// Called every physics step; samples when a period has elapsed.
+  void update(const PlantState& s);
+  /// Moves the readings available at time t into out (appends).
+  void drain(double t, std::vector<EncoderReading>* out);
+  const EncoderParams& params() const { return p_; }
+
+ private:
+  EncoderParams p_;
+  double radius_;
+  double next_t_ = 0.0;
+  double angle_l_ = 0.0, angle_r_ = 0.0;  ///< integrated sprocket angles [rad]
+  double last_t_ = -1.0;
+  std::deque<EncoderReading> queue_;
+};
+
+class GnssModel {
+ public:
+  GnssModel(const GnssParams& p, Rng rng);
+  void update(const PlantState& s);
+  void drain(double t, std::vector<GnssFix>* out);
+  const GnssParams& params() const { return p_; }
+  bool in_outage(double t) const;
+
+ private:
+  GnssParams p_;
+  Rng rng_;
+  double next_t_ = 0.0;
+  std::deque<GnssFix> queue_;  ///< ordered by delivery time t + latency
+};
+
+class ImuModel {
+ public:
+  ImuModel(const ImuParams& p, Rng rng);
+  void update(const PlantState& s);
+  void drain(double t, std::vector<ImuReading>* out);
+  const ImuParams& params() const { return p_; }
+  double bias() const { return bias_; }
+
+ private:
+  ImuParams p_;
+  Rng rng_;
+  double bias_;
+  double next_t_ = 0.0;
+  double last_t_ = 0.0;
+  std::deque<ImuReading> queue_;
+};
+
+}  // namespace vcm::sim

@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per module folder: test/<module>/*.cpp -> test_<module>.
+function(vcm_test_folder folder)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(test_${folder} ${srcs})
+  target_link_libraries(test_${folder} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(test_${folder} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${folder} PRIVATE
+    VCM_DATA_DIR="${VCM_DATA_DIR}"
+    VCM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    VCM_BINARY="$<TARGET_FILE:vcm>")
+  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+vcm_test_folder(core vcm_core)
+vcm_test_folder(sim vcm_sim)
+vcm_test_folder(drivers vcm_drivers)
+vcm_test_folder(estimation vcm_estimation)
+vcm_test_folder(control vcm_control)
+vcm_test_folder(app vcm_app nlohmann_json::nlohmann_json)

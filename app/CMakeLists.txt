@@ -9,3 +9,11 @@ target_compile_definitions(vcm_app PRIVATE
 add_executable(vcm src/main.cpp)
 target_link_libraries(vcm PRIVATE vcm_app CLI11::CLI11)
 install(TARGETS vcm EXPORT vcmTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The built-in default scenario is config/scenarios/default.yaml, compiled in.
+file(READ ${PROJECT_SOURCE_DIR}/config/scenarios/default.yaml VCM_DEFAULT_SCENARIO_YAML)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/default_scenario_yaml.hpp.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/default_scenario_yaml.hpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             ${PROJECT_SOURCE_DIR}/config/scenarios/default.yaml)
+target_include_directories(vcm_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

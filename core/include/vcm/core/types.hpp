@@ -44,19 +44,19 @@ struct DbwCommand {
 /// Velocities are in the body frame. Slips follow the seed: i = (V - V_ground)/V per track,
 /// i_s = V_y / V_x.
 struct VehicleState {
-  double t = 0.0;        ///< time of validity [s]
-  Pose2 pose;            ///< world pose
-  double vx = 0.0;       ///< body forward speed [m/s]
-  double vy = 0.0;       ///< body lateral speed [m/s]
-  double wz = 0.0;       ///< body yaw rate [rad/s]
-  double roll = 0.0;     ///< [rad], positive left side up
-  double pitch = 0.0;    ///< [rad], positive nose down
-  double v_l = 0.0;      ///< left track (sprocket) speed [m/s]
-  double v_r = 0.0;      ///< right track (sprocket) speed [m/s]
-  double slip_l = 0.0;   ///< left track slip i_L [-]
-  double slip_r = 0.0;   ///< right track slip i_R [-]
-  double slip_s = 0.0;   ///< side slip i_s [-]
-  bool valid = false;    ///< false when the estimate is lost or not initialised
+  double t = 0.0;       ///< time of validity [s]
+  Pose2 pose;           ///< world pose
+  double vx = 0.0;      ///< body forward speed [m/s]
+  double vy = 0.0;      ///< body lateral speed [m/s]
+  double wz = 0.0;      ///< body yaw rate [rad/s]
+  double roll = 0.0;    ///< [rad], positive left side up
+  double pitch = 0.0;   ///< [rad], positive nose down
+  double v_l = 0.0;     ///< left track (sprocket) speed [m/s]
+  double v_r = 0.0;     ///< right track (sprocket) speed [m/s]
+  double slip_l = 0.0;  ///< left track slip i_L [-]
+  double slip_r = 0.0;  ///< right track slip i_R [-]
+  double slip_s = 0.0;  ///< side slip i_s [-]
+  bool valid = false;   ///< false when the estimate is lost or not initialised
 };
 
 /// A polyline path in world coordinates [m].

@@ -8,10 +8,18 @@ namespace vcm {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kGravity = 9.80665;  ///< [m/s^2]
 
-constexpr double deg_to_rad(double deg) { return deg * kPi / 180.0; }
-constexpr double rad_to_deg(double rad) { return rad * 180.0 / kPi; }
-constexpr double kmh_to_mps(double kmh) { return kmh / 3.6; }
-constexpr double mps_to_kmh(double mps) { return mps * 3.6; }
+constexpr double deg_to_rad(double deg) {
+  return deg * kPi / 180.0;
+}
+constexpr double rad_to_deg(double rad) {
+  return rad * 180.0 / kPi;
+}
+constexpr double kmh_to_mps(double kmh) {
+  return kmh / 3.6;
+}
+constexpr double mps_to_kmh(double mps) {
+  return mps * 3.6;
+}
 
 /// Wraps an angle to (-pi, pi].
 inline double wrap_angle(double a) {
@@ -20,6 +28,8 @@ inline double wrap_angle(double a) {
   return a - kPi;
 }
 
-inline double clamp01(double v) { return v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v); }
+inline double clamp01(double v) {
+  return v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v);
+}
 
 }  // namespace vcm

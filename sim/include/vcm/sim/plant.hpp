@@ -35,12 +35,20 @@ struct PlantState {
   double slip_s = 0.0;      ///< seed i_s = vy/vx; 0 if |vx| small
   double thrust_l = 0.0;    ///< soil thrust on the left track [N]
   double thrust_r = 0.0;
-  double drive_torque = 0.0;   ///< total drive torque after the lag [N m], signed by gear
-  double brake_torque_l = 0.0; ///< brake torque capacity, left [N m]
+  double drive_torque = 0.0;    ///< total drive torque after the lag [N m], signed by gear
+  double brake_torque_l = 0.0;  ///< brake torque capacity, left [N m]
   double brake_torque_r = 0.0;
-  double brake_cmd_l = 0.0;    ///< brake command after dead-band and hysteresis [0..1]
+  double brake_cmd_l = 0.0;  ///< brake command after dead-band and hysteresis [0..1]
   double brake_cmd_r = 0.0;
   Gear gear = Gear::kNeutral;
+  // Diagnostics of the last step (forces as applied by the implicit step).
+  double normal_load_l = 0.0;  ///< normal load on the left track [N]
+  double normal_load_r = 0.0;
+  double rolling_l = 0.0;      ///< rolling resistance of the left track, along +x when positive [N]
+  double rolling_r = 0.0;
+  double turn_moment = 0.0;    ///< skid-steer lateral resistance moment M_r (opposes wz) [N m]
+  double lateral_force = 0.0;  ///< lateral sliding force F_lat (body y) [N]
+  double ax = 0.0;             ///< body forward acceleration over the last step [m/s^2]
 };
 
 class TrackedVehiclePlant {
@@ -71,6 +79,12 @@ class TrackedVehiclePlant {
   double throttle_filtered_ = 0.0;
   double brake_hyst_l_ = 0.0;
   double brake_hyst_r_ = 0.0;
+  double brake_lag_l_ = 0.0;  ///< brake command after the lag, left [0..1]
+  double brake_lag_r_ = 0.0;
+  // Filter coefficients 1 - exp(-dt/tau), cached for the last dt.
+  double cached_dt_ = -1.0;
+  double alpha_throttle_ = 1.0;
+  double alpha_brake_ = 1.0;
 };
 
 }  // namespace vcm::sim

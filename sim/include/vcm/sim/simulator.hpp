@@ -11,8 +11,11 @@
 
 namespace vcm::sim {
 
+/// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream).
 struct SimulatorOptions {
-  double physics_dt_s = 0.001;  ///< fixed integration step
+  static constexpr uint64_t kGnssStream = 1;
+  static constexpr uint64_t kImuStream = 2;
+  double physics_dt_s = 0.001;  ///< fixed integration step, in (0, 0.01]
   uint64_t seed = 1;
   EncoderParams encoders;
   GnssParams gnss;
@@ -29,7 +32,14 @@ class Simulator {
 
   /// Advances simulated time by `duration` [s] in physics steps (the last step is shortened
   /// so that time lands exactly on now() + duration).
+  /// The steps lie on the fixed grid t_start + n*physics_dt_s (n an integer, so no drift); a
+  /// target off the grid adds one short step, and a target within 1e-6 physics steps of a grid
+  /// point moves that point onto it. After every step each sensor's update(truth()) is called
+  /// (and once at construction, so the sensors sample at the start time too).
+  /// Throws std::invalid_argument unless duration is finite and >= 0.
   void advance(double duration);
+  /// Number of completed steps on the physics grid since the start.
+  uint64_t physics_steps() const { return steps_; }
   double now() const { return plant_->state().t; }
 
   void command(const DbwCommand& cmd) { plant_->command(cmd); }
@@ -49,6 +59,9 @@ class Simulator {
   EncoderModel encoders_;
   GnssModel gnss_;
   ImuModel imu_;
+  double t_start_ = 0.0;  ///< origin of the physics grid
+  uint64_t steps_ = 0;    ///< grid points reached
+  void update_sensors();
 };
 
 }  // namespace vcm::sim

@@ -30,4 +30,12 @@ std::vector<std::string> soil_names();
 /// F = sign(s) (A c + W tan phi) (1 - K/(|s| L) (1 - exp(-|s| L / K))), continuous at s = 0.
 double track_thrust(const Soil& soil, double s, double w, double a, double l);
 
+/// Saturation thrust A c + W tan(phi) [N] (the value of track_thrust at |s| = 1 is below it by the
+/// factor 1 - K/L (1 - exp(-L/K))). A negative load counts as 0.
+double track_thrust_max(const Soil& soil, double w, double a);
+
+/// track_thrust(s) / s [N], the secant slope of the thrust law: finite and positive at s = 0,
+/// where it tends to (A c + W tan phi) L / (2 K). Used by the plant's implicit integrator.
+double track_thrust_per_slip(const Soil& soil, double s, double w, double a, double l);
+
 }  // namespace vcm::sim

@@ -3,6 +3,7 @@
 // world's extent; metres, seconds.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,11 @@ struct WorldSpec {
   std::vector<MovingObstacle> moving;
 };
 
+/// Pitch (positive nose down) and roll (positive left side up) [rad] of a body with heading `yaw`
+/// resting on a plane of gradient grad = (dz/dx, dz/dy): with s_f, s_l the slopes ahead and to the
+/// left, pitch = -atan(s_f), roll = asin(s_l / sqrt(1 + s_f^2 + s_l^2)) (exact for R = Rz Ry Rx).
+void attitude_from_gradient(const Vec2& grad, double yaw, double* roll, double* pitch);
+
 /// Oriented rectangle footprint of the vehicle, centred on its reference point.
 struct Footprint {
   double length_m = 6.5;
@@ -72,6 +78,9 @@ class World {
   /// Pitch (positive nose down) and roll (positive left side up) [rad] of a vehicle at `pose`
   /// resting on the terrain plane under its reference point.
   void attitude(const Pose2& pose, double* roll, double* pitch) const;
+  /// Elevation under the pose's reference point and attitude() in one pass over the hills;
+  /// returns z [m]. Same values as elevation() and attitude().
+  double surface(const Pose2& pose, double* roll, double* pitch) const;
 
   /// Soil under a point.
   const Soil& soil_at(const Vec2& p) const;
@@ -100,6 +109,7 @@ class World {
   std::vector<const Soil*> region_soils_;
   const Soil* default_soil_;
   std::vector<std::vector<double>> moving_cumlen_;  ///< cumulative lengths of each closed path
+  std::vector<std::array<double, 4>> region_boxes_;  ///< xmin, ymin, xmax, ymax per region
 };
 
 }  // namespace vcm::sim

@@ -1,0 +1,70 @@
+// Scoring of a run against the truth, and the summary.json record (DESIGN.md section 3).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace vcm::app {
+
+/// Root-mean-square accumulator.
+class Rms {
+ public:
+  void add(double v) {
+    sum2_ += v * v;
+    ++n_;
+  }
+  size_t count() const { return n_; }
+  /// Empty when nothing was added.
+  std::optional<double> value() const;
+
+ private:
+  double sum2_ = 0.0;
+  size_t n_ = 0;
+};
+
+/// The p-th percentile (0..100) by linear interpolation between order statistics; empty input
+/// gives an empty result.
+std::optional<double> percentile(std::vector<double> values, double p);
+
+/// The keys of summary.json. std::nullopt is written as null ("does not apply").
+struct Summary {
+  std::string scenario;
+  std::string controller;
+  std::optional<std::string> solver;  ///< only with --controller mpc
+  std::string estimator;
+  uint64_t seed = 0;
+  bool completed = false;
+  std::string reason;
+  double sim_time_s = 0.0;
+  double distance_m = 0.0;
+  int waypoints_reached = 0;
+  int waypoints_total = 0;
+  std::optional<double> cross_track_rms_m;
+  std::optional<double> cross_track_max_m;
+  std::optional<double> heading_rms_deg;
+  std::optional<double> speed_rms_mps;
+  int collisions = 0;
+  std::optional<double> min_clearance_m;
+  std::optional<double> est_position_rms_m;
+  std::optional<double> est_heading_rms_deg;
+  std::optional<double> est_slip_rms;
+  std::optional<double> ctrl_ms_p50;
+  std::optional<double> ctrl_ms_p99;
+  std::optional<double> ctrl_ms_max;
+  int fallbacks = 0;
+  int exceptions = 0;
+  double wall_time_s = 0.0;
+};
+
+/// Keys whose values are timings (they differ between otherwise identical runs).
+const std::vector<std::string>& summary_timing_keys();
+
+/// summary.json text (one object, keys in the contract's order, 2-space indent, newline).
+std::string summary_to_json(const Summary& s);
+
+/// A short human-readable table of the summary, for stdout.
+std::string summary_table(const Summary& s);
+
+}  // namespace vcm::app

@@ -1,0 +1,39 @@
+// The runtime loop: drivers -> estimator -> behaviour/guidance -> controller -> drivers, at the
+// control rate on simulated time, with scoring against the truth and the log/summary outputs.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "vcm/app/metrics.hpp"
+#include "vcm/app/scenario.hpp"
+
+namespace vcm::app {
+
+struct RunOptions {
+  std::string controller = "pid";   ///< pid (rule and mpc: not built yet)
+  std::string solver = "ipopt";     ///< with controller mpc only
+  std::string estimator = "truth";  ///< truth (slip, noslip: not built yet)
+  std::string map = "truth";        ///< truth (perceived: not built yet)
+  std::optional<uint64_t> seed;     ///< overrides the scenario's seed
+  double control_rate_hz = 20.0;
+  double physics_dt_s = 0.001;
+  std::string out_dir;  ///< empty: write no files
+  /// Called about once per simulated second with (sim time, duration).
+  std::function<void(double, double)> progress;
+
+  /// Throws ConfigError naming the option and the valid values; NotBuiltError for a value that
+  /// the interface knows but this build does not have yet.
+  void validate() const;
+};
+
+/// The default controller and estimator of this build (the best that is built).
+RunOptions default_run_options();
+
+/// Runs one mission. Throws ConfigError / NotBuiltError on bad options (before simulating), and
+/// std::runtime_error when the output folder cannot be written.
+Summary run_mission(const Scenario& scenario, const RunOptions& options);
+
+}  // namespace vcm::app

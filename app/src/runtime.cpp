@@ -1,0 +1,358 @@
+#include "vcm/app/runtime.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "vcm/app/log_writer.hpp"
+#include "vcm/control/guidance.hpp"
+#include "vcm/control/pid_controller.hpp"
+#include "vcm/core/error.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/drivers/sim_backend.hpp"
+#include "vcm/estimation/estimator.hpp"
+#include "vcm/sim/simulator.hpp"
+
+namespace vcm::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+VehicleState truth_state(const sim::PlantState& p) {
+  VehicleState s;
+  s.t = p.t;
+  s.pose = p.pose;
+  s.vx = p.vx;
+  s.vy = p.vy;
+  s.wz = p.wz;
+  s.roll = p.roll;
+  s.pitch = p.pitch;
+  s.v_l = p.v_l;
+  s.v_r = p.v_r;
+  s.slip_l = p.slip_l;
+  s.slip_r = p.slip_r;
+  s.slip_s = p.slip_s;
+  s.valid = true;
+  return s;
+}
+
+// `--estimator truth`: an oracle that hands the controllers the plant's true state. It exists to
+// separate control from estimation in trials; it is not an estimator a vehicle could run, and
+// the runtime is the only place that feeds it.
+class TruthOracle final : public estimation::Estimator {
+ public:
+  explicit TruthOracle(const sim::Simulator& sim) : sim_(sim) {}
+  std::string name() const override { return "truth"; }
+  void add(const EncoderReading&) override {}
+  void add(const GnssFix&) override {}
+  void add(const ImuReading&) override {}
+  void update(double) override { state_ = truth_state(sim_.truth()); }
+  VehicleState estimate() const override { return state_; }
+  estimation::EstimatorStatus status() const override {
+    return state_.valid ? estimation::EstimatorStatus::kOk
+                        : estimation::EstimatorStatus::kUninitialised;
+  }
+  void reset() override { state_ = VehicleState{}; }
+
+ private:
+  const sim::Simulator& sim_;
+  VehicleState state_;
+};
+
+std::unique_ptr<control::Controller> make_controller(const RunOptions& o) {
+  if (o.controller == "pid") return std::make_unique<control::PidController>();
+  throw NotBuiltError("--controller " + o.controller + " is not built yet (available: pid)");
+}
+
+void require_one_of(const std::string& flag, const std::string& v,
+                    const std::vector<std::string>& valid, const std::vector<std::string>& built) {
+  auto in = [](const std::string& x, const std::vector<std::string>& set) {
+    for (const auto& s : set) {
+      if (s == x) return true;
+    }
+    return false;
+  };
+  auto join = [](const std::vector<std::string>& set) {
+    std::string out;
+    for (const auto& s : set) out += (out.empty() ? "" : "|") + s;
+    return out;
+  };
+  if (!in(v, valid)) {
+    throw ConfigError(flag + " " + v + ": unknown value (expected " + join(valid) + ")");
+  }
+  if (!in(v, built)) {
+    throw NotBuiltError(flag + " " + v +
+                        " is not built yet (available in this build: " + join(built) + ")");
+  }
+}
+
+}  // namespace
+
+void RunOptions::validate() const {
+  require_one_of("--controller", controller, {"pid", "rule", "mpc"}, {"pid"});
+  require_one_of("--estimator", estimator, {"slip", "noslip", "truth"}, {"truth"});
+  require_one_of("--map", map, {"truth", "perceived"}, {"truth"});
+  require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
+  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
+    throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
+  }
+  if (!(std::isfinite(physics_dt_s) && physics_dt_s > 0.0 && physics_dt_s <= 0.01)) {
+    throw ConfigError("physics_dt_s must be in (0, 0.01] s");
+  }
+  if (physics_dt_s > 1.0 / control_rate_hz) {
+    throw ConfigError("physics_dt_s must not exceed the control period");
+  }
+}
+
+RunOptions default_run_options() {
+  return RunOptions{};
+}
+
+Summary run_mission(const Scenario& sc, const RunOptions& opt) {
+  opt.validate();
+  const auto wall0 = Clock::now();
+  const uint64_t seed = opt.seed.value_or(sc.seed);
+
+  // The mission's reference path: the start, then the waypoints.
+  Path path;
+  path.points.emplace_back(sc.start.x, sc.start.y);
+  for (const Vec2& w : sc.mission.waypoints) path.points.push_back(w);
+  if (sc.mission.behavior == Behavior::kPoint || sc.mission.behavior == Behavior::kTeleguide) {
+    throw NotBuiltError(std::string("mission.behavior ") + to_string(sc.mission.behavior) +
+                        " needs the planner and is not built yet (available: waypoints, path)");
+  }
+  control::GuidanceOptions gopt;
+  gopt.cruise_speed_mps = sc.mission.speed_mps;
+  gopt.goal_tolerance_m = sc.mission.goal_tolerance_m;
+  gopt.visit_vertices = sc.mission.behavior == Behavior::kWaypoints;
+  std::unique_ptr<control::PathGuidance> guidance, scorer;
+  try {
+    guidance = std::make_unique<control::PathGuidance>(path, gopt);
+    scorer = std::make_unique<control::PathGuidance>(path, gopt);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(sc.source + ": mission.waypoints: " + e.what());
+  }
+
+  sim::SimulatorOptions so;
+  so.physics_dt_s = opt.physics_dt_s;
+  so.seed = seed;
+  so.encoders = sc.encoders;
+  so.gnss = sc.gnss;
+  so.imu = sc.imu;
+  sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
+  drivers::SimDevices dev = drivers::make_sim_devices(simulator);
+  TruthOracle estimator(simulator);
+  std::unique_ptr<control::Controller> controller = make_controller(opt);
+
+  GridMap map = simulator.world().static_obstacle_map(0.5);
+  map.compute_distance_field();
+  const sim::Footprint footprint = simulator.plant().footprint();
+
+  std::unique_ptr<LogWriter> log;
+  if (!opt.out_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(opt.out_dir, ec);
+    if (ec) throw std::runtime_error(opt.out_dir + ": cannot create folder: " + ec.message());
+    log = std::make_unique<LogWriter>(opt.out_dir + "/log.csv");
+  }
+
+  Summary sum;
+  sum.scenario = sc.name;
+  sum.controller = opt.controller;
+  if (opt.controller == "mpc") sum.solver = opt.solver;
+  sum.estimator = opt.estimator;
+  sum.seed = seed;
+  sum.waypoints_total = static_cast<int>(sc.mission.waypoints.size());
+
+  const double dt = 1.0 / opt.control_rate_hz;
+  const long steps_max = static_cast<long>(std::ceil(sc.duration_s * opt.control_rate_hz - 1e-9));
+  std::vector<EncoderReading> enc_buf;
+  std::vector<GnssFix> gnss_buf;
+  std::vector<ImuReading> imu_buf;
+  std::vector<double> ctrl_ms;
+  ctrl_ms.reserve(static_cast<size_t>(steps_max) + 1);
+  Rms xt_rms, head_rms, speed_rms, est_pos_rms, est_head_rms, est_slip_rms;
+  double xt_max = 0.0, min_clear = std::numeric_limits<double>::infinity();
+  bool in_contact = false;
+  size_t next_wp = 0;  // truth-scored waypoint progress
+  control::ControlStatus prev_status = control::ControlStatus::kOk;
+  const bool score_estimate = opt.estimator != "truth";
+  double next_progress = 0.0;
+  std::string reason;
+  bool completed = false;
+
+  for (long k = 0;; ++k) {
+    const double t = k * dt;
+    // 1. Sensors -> estimator.
+    enc_buf.clear();
+    gnss_buf.clear();
+    imu_buf.clear();
+    dev.encoders->read(&enc_buf);
+    dev.gnss->read(&gnss_buf);
+    dev.imu->read(&imu_buf);
+    for (const auto& m : enc_buf) estimator.add(m);
+    for (const auto& m : gnss_buf) estimator.add(m);
+    for (const auto& m : imu_buf) estimator.add(m);
+    estimator.update(t);
+    const VehicleState est = estimator.estimate();
+    const sim::PlantState& tr = simulator.truth();
+
+    // 2. Scoring against the truth.
+    const control::GuidanceOutput ref = scorer->update(tr.pose, tr.vx);
+    const double clearance = simulator.world().clearance(tr.pose, footprint, t);
+    if (clearance <= 0.0 && !in_contact) ++sum.collisions;
+    in_contact = clearance <= 0.0;
+    min_clear = std::min(min_clear, clearance);
+    const Vec2 tp(tr.pose.x, tr.pose.y);
+    while (next_wp < sc.mission.waypoints.size()) {
+      const bool near = (tp - sc.mission.waypoints[next_wp]).norm() <= sc.mission.goal_tolerance_m;
+      // Path following may cut an intermediate corner: it counts once the reference passes it.
+      const bool passed = sc.mission.behavior == Behavior::kPath &&
+                          next_wp + 1 < sc.mission.waypoints.size() && ref.segment > next_wp;
+      if (!(near || passed)) break;
+      ++next_wp;
+    }
+    if (next_wp == sc.mission.waypoints.size()) {
+      completed = true;
+      reason = "goal reached";
+    } else if (!simulator.world().contains(tp)) {
+      reason = "left the world";
+    } else if (k >= steps_max) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "timeout after %.1f s, %.1f m from the next waypoint",
+                    sc.duration_s, (tp - sc.mission.waypoints[next_wp]).norm());
+      reason = buf;
+    }
+
+    // 3. Guidance and control on the estimate.
+    control::GuidanceOutput g;
+    control::ControlInput in;
+    in.t = t;
+    in.dt = dt;
+    in.state = est;
+    in.engaged_gear = dev.dbw->feedback().gear;
+    in.path = &guidance->path();
+    in.map = &map;
+    LogRow row;
+    if (est.valid) {
+      g = guidance->update(est.pose, est.vx);
+      in.setpoints = g.setpoints;
+    }
+    const auto c0 = Clock::now();
+    control::ControlOutput out = controller->update(in);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - c0).count();
+    ctrl_ms.push_back(ms);
+    if (estimator.status() == estimation::EstimatorStatus::kLost) {
+      out.command = DbwCommand::safe_stop(in.engaged_gear);
+      out.status = control::ControlStatus::kSafeStop;
+      out.reason = "estimate lost: " + estimator.status_reason();
+    }
+    if (!out.command.valid()) {
+      ++sum.exceptions;
+      out.reason = "controller " + controller->name() + " returned an invalid command";
+      out.command = DbwCommand::safe_stop(in.engaged_gear);
+      out.status = control::ControlStatus::kSafeStop;
+    }
+    if (out.status == control::ControlStatus::kFallback) ++sum.fallbacks;
+    if (out.status == control::ControlStatus::kException) ++sum.exceptions;
+    if (out.status != prev_status || (out.status != control::ControlStatus::kOk &&
+                                      out.status != control::ControlStatus::kStopped)) {
+      row.event = out.reason;
+    }
+    prev_status = out.status;
+    dev.dbw->send(out.command);
+
+    // 4. Metrics and the log row.
+    const bool active = reason.empty() || completed;
+    if (active) {
+      xt_rms.add(ref.cross_track_m);
+      xt_max = std::max(xt_max, std::abs(ref.cross_track_m));
+      head_rms.add(rad_to_deg(ref.heading_error));
+      speed_rms.add(g.setpoints.speed_mps - tr.vx);
+      if (score_estimate && est.valid) {
+        est_pos_rms.add(std::hypot(est.pose.x - tr.pose.x, est.pose.y - tr.pose.y));
+        est_head_rms.add(rad_to_deg(wrap_angle(est.pose.yaw - tr.pose.yaw)));
+        if (std::abs(tr.vx) > 1.0) {
+          est_slip_rms.add(est.slip_l - tr.slip_l);
+          est_slip_rms.add(est.slip_r - tr.slip_r);
+        }
+      }
+    }
+    if (log) {
+      row.t = t;
+      row.x = tr.pose.x;
+      row.y = tr.pose.y;
+      row.yaw = tr.pose.yaw;
+      row.vx = tr.vx;
+      row.wz = tr.wz;
+      row.slip_l = tr.slip_l;
+      row.slip_r = tr.slip_r;
+      row.est_x = est.pose.x;
+      row.est_y = est.pose.y;
+      row.est_yaw = est.pose.yaw;
+      row.est_slip_l = est.slip_l;
+      row.est_slip_r = est.slip_r;
+      row.throttle = out.command.throttle;
+      row.brake_l = out.command.brake_l;
+      row.brake_r = out.command.brake_r;
+      row.gear = static_cast<int>(out.command.gear);
+      row.ref_x = ref.reference.x();
+      row.ref_y = ref.reference.y();
+      row.cross_track = ref.cross_track_m;
+      row.heading_err = ref.heading_error;
+      row.speed_sp = g.setpoints.speed_mps;
+      row.ctrl_ms = ms;
+      row.vy = tr.vy;
+      row.roll = tr.roll;
+      row.pitch = tr.pitch;
+      row.v_l = tr.v_l;
+      row.v_r = tr.v_r;
+      row.clearance = clearance;
+      row.gear_engaged = static_cast<int>(tr.gear);
+      row.ctrl_status = control::to_string(out.status);
+      if (!reason.empty()) row.event += (row.event.empty() ? "" : "; ") + ("end: " + reason);
+      log->write(row);
+    }
+    if (!reason.empty()) break;
+    if (opt.progress && t >= next_progress) {
+      opt.progress(t, sc.duration_s);
+      next_progress += 1.0;
+    }
+
+    // 5. Physics until the next control step.
+    const double x0 = tr.pose.x, y0 = tr.pose.y;
+    simulator.advance(dt);
+    sum.distance_m += std::hypot(simulator.truth().pose.x - x0, simulator.truth().pose.y - y0);
+  }
+
+  if (log) log->close();
+  sum.completed = completed;
+  sum.reason = reason;
+  sum.sim_time_s = simulator.now();
+  sum.waypoints_reached = static_cast<int>(next_wp);
+  sum.cross_track_rms_m = xt_rms.value();
+  if (xt_rms.count() > 0) sum.cross_track_max_m = xt_max;
+  sum.heading_rms_deg = head_rms.value();
+  sum.speed_rms_mps = speed_rms.value();
+  if (std::isfinite(min_clear)) sum.min_clearance_m = min_clear;
+  sum.est_position_rms_m = est_pos_rms.value();
+  sum.est_heading_rms_deg = est_head_rms.value();
+  sum.est_slip_rms = est_slip_rms.value();
+  sum.ctrl_ms_p50 = percentile(ctrl_ms, 50.0);
+  sum.ctrl_ms_p99 = percentile(ctrl_ms, 99.0);
+  sum.ctrl_ms_max = percentile(ctrl_ms, 100.0);
+  sum.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  if (!opt.out_dir.empty()) {
+    const std::string p = opt.out_dir + "/summary.json";
+    std::ofstream f(p, std::ios::binary);
+    f << summary_to_json(sum);
+    if (!f) throw std::runtime_error(p + ": write error");
+  }
+  return sum;
+}
+
+}  // namespace vcm::app

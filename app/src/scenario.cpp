@@ -1,0 +1,349 @@
+#include "vcm/app/scenario.hpp"
+
+#include <cmath>
+#include <iostream>
+#include <stdexcept>
+
+#include "default_scenario_yaml.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/core/yaml_config.hpp"
+
+namespace vcm::app {
+namespace {
+
+FixKind parse_fix(const YAML::Node& n, const std::string& file, const std::string& path) {
+  const std::string s = yaml_string(n, file, path);
+  if (s == "rtk" || s == "rtk_fixed") return FixKind::kRtkFixed;
+  if (s == "rtk_float") return FixKind::kRtkFloat;
+  if (s == "dgps") return FixKind::kDgps;
+  if (s == "gps") return FixKind::kGps;
+  throw ConfigError(yaml_where(n, file, path) + ": unknown fix kind '" + s +
+                    "' (expected rtk, rtk_float, dgps or gps)");
+}
+
+Behavior parse_behavior(const YAML::Node& n, const std::string& file, const std::string& path) {
+  const std::string s = yaml_string(n, file, path);
+  if (s == "waypoints") return Behavior::kWaypoints;
+  if (s == "path") return Behavior::kPath;
+  if (s == "point") return Behavior::kPoint;
+  if (s == "teleguide") return Behavior::kTeleguide;
+  throw ConfigError(yaml_where(n, file, path) + ": unknown behavior '" + s +
+                    "' (expected waypoints, path, point or teleguide)");
+}
+
+void check_soil(const YAML::Node& n, const std::string& file, const std::string& path,
+                const std::string& soil) {
+  try {
+    (void)sim::soil_by_name(soil);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(yaml_where(n, file, path) + ": " + e.what());
+  }
+}
+
+void parse_world(const YAML::Node& node, const std::string& file, sim::WorldSpec* w) {
+  YamlMap m(node, file, "world");
+  if (YAML::Node n = m.take("size_m"); n.IsDefined()) {
+    w->size_m = yaml_vec2(n, file, "world.size_m");
+  }
+  if (YAML::Node tn = m.take("terrain"); tn.IsDefined()) {
+    YamlMap t(tn, file, "world.terrain");
+    if (YAML::Node d = t.take("default"); d.IsDefined()) {
+      w->default_soil = yaml_string(d, file, "world.terrain.default");
+      check_soil(d, file, "world.terrain.default", w->default_soil);
+    }
+    if (YAML::Node rn = t.take("regions"); rn.IsDefined()) {
+      if (!rn.IsSequence()) {
+        throw ConfigError(yaml_where(rn, file, "world.terrain.regions") + ": expected a list");
+      }
+      w->regions.clear();
+      for (size_t i = 0; i < rn.size(); ++i) {
+        const std::string p = "world.terrain.regions[" + std::to_string(i) + "]";
+        YamlMap r(rn[i], file, p);
+        sim::SoilRegion reg;
+        YAML::Node sn = r.take_required("soil");
+        reg.soil = yaml_string(sn, file, p + ".soil");
+        check_soil(sn, file, p + ".soil", reg.soil);
+        YAML::Node pn = r.take_required("polygon");
+        reg.polygon = yaml_points(pn, file, p + ".polygon");
+        if (reg.polygon.size() < 3) {
+          throw ConfigError(yaml_where(pn, file, p + ".polygon") +
+                            ": a polygon needs at least 3 points");
+        }
+        r.finish();
+        w->regions.push_back(std::move(reg));
+      }
+    }
+    t.finish();
+  }
+  if (YAML::Node hn = m.take("hills"); hn.IsDefined()) {
+    if (!hn.IsSequence())
+      throw ConfigError(yaml_where(hn, file, "world.hills") + ": expected a list");
+    w->hills.clear();
+    for (size_t i = 0; i < hn.size(); ++i) {
+      const std::string p = "world.hills[" + std::to_string(i) + "]";
+      YamlMap h(hn[i], file, p);
+      sim::Hill hill;
+      hill.x = yaml_double(h.take_required("x"), file, p + ".x");
+      hill.y = yaml_double(h.take_required("y"), file, p + ".y");
+      hill.height_m = yaml_double(h.take_required("height_m"), file, p + ".height_m");
+      YAML::Node rn = h.take_required("radius_m");
+      hill.radius_m = yaml_double(rn, file, p + ".radius_m");
+      if (hill.radius_m <= 0.0)
+        throw ConfigError(yaml_where(rn, file, p + ".radius_m") + ": must be > 0");
+      h.finish();
+      w->hills.push_back(hill);
+    }
+  }
+  if (YAML::Node on = m.take("obstacles"); on.IsDefined()) {
+    if (!on.IsSequence()) {
+      throw ConfigError(yaml_where(on, file, "world.obstacles") + ": expected a list");
+    }
+    w->circles.clear();
+    w->polygons.clear();
+    w->moving.clear();
+    for (size_t i = 0; i < on.size(); ++i) {
+      const std::string p = "world.obstacles[" + std::to_string(i) + "]";
+      YamlMap o(on[i], file, p);
+      if (o.has("path")) {  // moving
+        sim::MovingObstacle mo;
+        mo.path = yaml_points(o.take("path"), file, p + ".path");
+        if (mo.path.empty())
+          throw ConfigError(yaml_where(on[i], file, p + ".path") + ": empty path");
+        o.get("radius_m", &mo.radius_m);
+        o.get("speed_mps", &mo.speed_mps);
+        o.get("loop", &mo.loop);
+        if (mo.radius_m <= 0.0 || mo.speed_mps < 0.0) {
+          throw ConfigError(yaml_where(on[i], file, p) +
+                            ": radius_m must be > 0 and speed_mps >= 0");
+        }
+        o.finish();
+        w->moving.push_back(std::move(mo));
+      } else if (o.has("polygon")) {
+        sim::PolygonObstacle po;
+        YAML::Node pn = o.take("polygon");
+        po.polygon = yaml_points(pn, file, p + ".polygon");
+        if (po.polygon.size() < 3) {
+          throw ConfigError(yaml_where(pn, file, p + ".polygon") +
+                            ": a polygon needs at least 3 points");
+        }
+        o.finish();
+        w->polygons.push_back(std::move(po));
+      } else {
+        sim::CircleObstacle c;
+        c.center.x() = yaml_double(o.take_required("x"), file, p + ".x");
+        c.center.y() = yaml_double(o.take_required("y"), file, p + ".y");
+        YAML::Node rn = o.take_required("radius_m");
+        c.radius_m = yaml_double(rn, file, p + ".radius_m");
+        if (c.radius_m <= 0.0)
+          throw ConfigError(yaml_where(rn, file, p + ".radius_m") + ": must be > 0");
+        o.finish();
+        w->circles.push_back(c);
+      }
+    }
+  }
+  m.finish();
+}
+
+void parse_mission(const YAML::Node& node, const std::string& file, Mission* mi) {
+  YamlMap m(node, file, "mission");
+  if (YAML::Node n = m.take("behavior"); n.IsDefined()) {
+    mi->behavior = parse_behavior(n, file, "mission.behavior");
+  }
+  if (YAML::Node n = m.take("waypoints"); n.IsDefined()) {
+    mi->waypoints = yaml_points(n, file, "mission.waypoints");
+  }
+  if (YAML::Node n = m.take("speed_mps"); n.IsDefined()) {
+    mi->speed_mps = yaml_double(n, file, "mission.speed_mps");
+    if (mi->speed_mps <= 0.0) {
+      throw ConfigError(yaml_where(n, file, "mission.speed_mps") + ": must be > 0");
+    }
+    if (mi->speed_mps > kSemiAutonomousSpeedLimit + 1e-9) {
+      std::cerr << "vcm: warning: " << yaml_where(n, file, "mission.speed_mps") << ": "
+                << mi->speed_mps << " m/s capped at the semi-autonomous limit of 20 km/h ("
+                << kSemiAutonomousSpeedLimit << " m/s)\n";
+      mi->speed_mps = kSemiAutonomousSpeedLimit;
+    }
+  }
+  if (YAML::Node n = m.take("goal_tolerance_m"); n.IsDefined()) {
+    mi->goal_tolerance_m = yaml_double(n, file, "mission.goal_tolerance_m");
+    if (mi->goal_tolerance_m <= 0.0) {
+      throw ConfigError(yaml_where(n, file, "mission.goal_tolerance_m") + ": must be > 0");
+    }
+  }
+  if (YAML::Node hn = m.take("hints"); hn.IsDefined()) {
+    if (!hn.IsSequence())
+      throw ConfigError(yaml_where(hn, file, "mission.hints") + ": expected a list");
+    mi->hints.clear();
+    for (size_t i = 0; i < hn.size(); ++i) {
+      const std::string p = "mission.hints[" + std::to_string(i) + "]";
+      const std::vector<double> v = yaml_doubles(hn[i], file, p, 3);
+      mi->hints.push_back({v[0], deg_to_rad(v[1]), v[2]});
+    }
+  }
+  m.finish();
+}
+
+void parse_sensors(const YAML::Node& node, const std::string& file, Scenario* s) {
+  YamlMap m(node, file, "sensors");
+  if (YAML::Node gn = m.take("gnss"); gn.IsDefined()) {
+    YamlMap g(gn, file, "sensors.gnss");
+    g.get("rate_hz", &s->gnss.rate_hz);
+    bool sigma_given = g.has("sigma_m");
+    g.get("sigma_m", &s->gnss.sigma_m);
+    if (YAML::Node f = g.take("fix"); f.IsDefined()) {
+      s->gnss.fix = parse_fix(f, file, "sensors.gnss.fix");
+      if (!sigma_given) s->gnss.sigma_m = sim::default_sigma_for_fix(s->gnss.fix);
+    }
+    g.get("latency_s", &s->gnss.latency_s);
+    if (YAML::Node on = g.take("outages"); on.IsDefined()) {
+      if (!on.IsSequence()) {
+        throw ConfigError(yaml_where(on, file, "sensors.gnss.outages") + ": expected a list");
+      }
+      s->gnss.outages.clear();
+      for (size_t i = 0; i < on.size(); ++i) {
+        const std::string p = "sensors.gnss.outages[" + std::to_string(i) + "]";
+        const std::vector<double> v = yaml_doubles(on[i], file, p, 2);
+        if (!(v[0] < v[1]))
+          throw ConfigError(yaml_where(on[i], file, p) + ": expected [t0, t1] with t0 < t1");
+        s->gnss.outages.emplace_back(v[0], v[1]);
+      }
+    }
+    g.finish();
+  }
+  if (YAML::Node in = m.take("imu"); in.IsDefined()) {
+    YamlMap i(in, file, "sensors.imu");
+    i.get("rate_hz", &s->imu.rate_hz);
+    i.finish();
+  }
+  if (YAML::Node en = m.take("encoders"); en.IsDefined()) {
+    YamlMap e(en, file, "sensors.encoders");
+    e.get("rate_hz", &s->encoders.rate_hz);
+    e.get("counts_per_rev", &s->encoders.counts_per_rev);
+    e.finish();
+  }
+  m.finish();
+  auto check = [&](auto& params, const char* key) {
+    try {
+      params.validate();
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(yaml_where(node, file, std::string("sensors.") + key) + ": " + e.what());
+    }
+  };
+  check(s->gnss, "gnss");
+  check(s->imu, "imu");
+  check(s->encoders, "encoders");
+}
+
+// Applies the YAML document on top of *s.
+void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
+  if (!root.IsDefined() || root.IsNull()) return;
+  YamlMap m(root, file, "");
+  m.get("name", &s->name);
+  if (YAML::Node n = m.take("seed"); n.IsDefined()) {
+    const int seed = yaml_int(n, file, "seed");
+    if (seed < 0) throw ConfigError(yaml_where(n, file, "seed") + ": must be >= 0");
+    s->seed = static_cast<uint64_t>(seed);
+  }
+  if (YAML::Node n = m.take("duration_s"); n.IsDefined()) {
+    s->duration_s = yaml_double(n, file, "duration_s");
+    if (s->duration_s <= 0.0)
+      throw ConfigError(yaml_where(n, file, "duration_s") + ": must be > 0");
+  }
+  if (YAML::Node vn = m.take("vehicle"); vn.IsDefined()) {
+    if (vn.IsScalar()) {
+      try {
+        s->vehicle = sim::vehicle_preset(vn.Scalar());
+      } catch (const std::invalid_argument& e) {
+        throw ConfigError(yaml_where(vn, file, "vehicle") + ": " + e.what());
+      }
+    } else {
+      s->vehicle = sim::vehicle_from_yaml(vn, file, "vehicle", sim::vehicle_preset("tracked_15t"));
+    }
+  }
+  if (YAML::Node wn = m.take("world"); wn.IsDefined()) parse_world(wn, file, &s->world);
+  if (YAML::Node sn = m.take("start"); sn.IsDefined()) {
+    YamlMap st(sn, file, "start");
+    st.get("x", &s->start.x);
+    st.get("y", &s->start.y);
+    if (YAML::Node y = st.take("yaw_deg"); y.IsDefined()) {
+      s->start.yaw = wrap_angle(deg_to_rad(yaml_double(y, file, "start.yaw_deg")));
+    }
+    st.finish();
+  }
+  if (YAML::Node mn = m.take("mission"); mn.IsDefined()) parse_mission(mn, file, &s->mission);
+  if (YAML::Node sn = m.take("sensors"); sn.IsDefined()) parse_sensors(sn, file, s);
+  m.finish();
+}
+
+Scenario from_text(const std::string& text, const std::string& name, bool on_default) {
+  Scenario s;
+  if (on_default) s = default_scenario();
+  apply(load_yaml_string(text, name), name, &s);
+  s.source = name;
+  s.validate();
+  return s;
+}
+
+}  // namespace
+
+const char* to_string(Behavior b) {
+  switch (b) {
+    case Behavior::kWaypoints:
+      return "waypoints";
+    case Behavior::kPath:
+      return "path";
+    case Behavior::kPoint:
+      return "point";
+    case Behavior::kTeleguide:
+      return "teleguide";
+  }
+  return "?";
+}
+
+void Scenario::validate() const {
+  const std::string where = source.empty() ? std::string("scenario") : source;
+  auto fail = [&](const std::string& what) { throw ConfigError(where + ": " + what); };
+  if (!(world.size_m.x() > 0.0 && world.size_m.y() > 0.0)) fail("world.size_m must be > 0");
+  auto inside = [&](const Vec2& p) {
+    return p.x() >= 0.0 && p.y() >= 0.0 && p.x() <= world.size_m.x() && p.y() <= world.size_m.y();
+  };
+  if (!inside(Vec2(start.x, start.y))) fail("start lies outside the world (world.size_m)");
+  const bool needs_waypoints = mission.behavior != Behavior::kTeleguide;
+  if (needs_waypoints && mission.waypoints.empty()) {
+    fail(std::string("mission.waypoints: behavior ") + to_string(mission.behavior) +
+         " needs at least one waypoint");
+  }
+  for (size_t i = 0; i < mission.waypoints.size(); ++i) {
+    if (!inside(mission.waypoints[i])) {
+      fail("mission.waypoints[" + std::to_string(i) + "] lies outside the world (world.size_m)");
+    }
+  }
+  if (mission.behavior == Behavior::kTeleguide && mission.hints.empty()) {
+    fail("mission.hints: behavior teleguide needs at least one hint");
+  }
+  try {
+    vehicle.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(std::string("vehicle: ") + e.what());
+  }
+}
+
+Scenario default_scenario() {
+  static const Scenario s = from_text(kDefaultScenarioYaml, "config/scenarios/default.yaml", false);
+  return s;
+}
+
+Scenario load_scenario(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  Scenario s = default_scenario();
+  apply(root, path, &s);
+  s.source = path;
+  s.validate();
+  return s;
+}
+
+Scenario load_scenario_string(const std::string& text, const std::string& name) {
+  return from_text(text, name, true);
+}
+
+}  // namespace vcm::app

@@ -1,0 +1,42 @@
+// The conventional baseline, `--controller pid`: PID from speed error to throttle with a
+// proportional over-speed brake, PID from heading error to differential brake. No gain
+// scheduling, no rule switching: the reference the rule-based and MPC controllers are compared to.
+#pragma once
+
+#include "vcm/control/controller.hpp"
+
+namespace vcm::control {
+
+struct PidGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;
+};
+
+struct PidControllerOptions {
+  PidGains speed{0.25, 0.05, 0.0};     ///< [1/(m/s)] to throttle fraction
+  double throttle_integral_max = 0.6;  ///< anti-windup clamp of the integral contribution
+  double overspeed_band_mps = 0.5;     ///< brake only beyond this over-speed
+  double overspeed_brake_gain = 0.3;   ///< brake fraction per m/s beyond the band
+  PidGains heading{1.6, 0.05, 0.4};    ///< [1/rad] to differential brake fraction
+  double heading_integral_max = 0.2;
+  double stop_speed_mps = 0.05;  ///< setpoints below this: full brake
+  double max_speed_mps = 5.556;  ///< semi-autonomous limit, 20 km/h
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+class PidController final : public Controller {
+ public:
+  explicit PidController(const PidControllerOptions& options = {});
+  std::string name() const override { return "pid"; }
+  ControlOutput update(const ControlInput& in) override;
+  void reset() override;
+
+ private:
+  PidControllerOptions opt_;
+  double speed_int_ = 0.0;
+  double heading_int_ = 0.0;
+  double prev_speed_err_ = 0.0;
+  bool have_prev_ = false;
+};
+
+}  // namespace vcm::control

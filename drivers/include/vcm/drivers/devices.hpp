@@ -1,0 +1,52 @@
+// Device interfaces: what the runtime, estimators and controllers see of the vehicle. Backends:
+// `sim` (in-process simulator, vcm/drivers/sim_backend.hpp); later gpsd, a UDP drive-by-wire
+// protocol and log replay. read() calls append the messages that arrived since the previous call
+// (caller-owned vectors, so the control loop does not allocate), in arrival order.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "vcm/core/sensor_messages.hpp"
+#include "vcm/core/types.hpp"
+
+namespace vcm::drivers {
+
+/// What the drive-by-wire unit reports back.
+struct DbwFeedback {
+  double t = 0.0;
+  Gear gear = Gear::kNeutral;  ///< engaged gear (may lag the command)
+  bool ok = true;
+  std::string fault;  ///< reason when !ok
+};
+
+class DriveByWire {
+ public:
+  virtual ~DriveByWire() = default;
+  /// Sends one command. Throws std::invalid_argument on a command that is not valid().
+  virtual void send(const DbwCommand& cmd) = 0;
+  virtual DbwFeedback feedback() const = 0;
+};
+
+class Encoders {
+ public:
+  virtual ~Encoders() = default;
+  virtual void read(std::vector<EncoderReading>* out) = 0;
+  /// Counts per sprocket revolution and sprocket radius [m], to turn counts into track travel.
+  virtual double counts_per_rev() const = 0;
+  virtual double sprocket_radius_m() const = 0;
+};
+
+class Gnss {
+ public:
+  virtual ~Gnss() = default;
+  virtual void read(std::vector<GnssFix>* out) = 0;
+};
+
+class Imu {
+ public:
+  virtual ~Imu() = default;
+  virtual void read(std::vector<ImuReading>* out) = 0;
+};
+
+}  // namespace vcm::drivers

@@ -1,0 +1,22 @@
+// The `sim` backend: devices backed by an in-process vcm::sim::Simulator. This and sim/ are the
+// only code that reads the plant.
+#pragma once
+
+#include <memory>
+
+#include "vcm/drivers/devices.hpp"
+#include "vcm/sim/simulator.hpp"
+
+namespace vcm::drivers {
+
+struct SimDevices {
+  std::unique_ptr<DriveByWire> dbw;
+  std::unique_ptr<Encoders> encoders;
+  std::unique_ptr<Gnss> gnss;
+  std::unique_ptr<Imu> imu;
+};
+
+/// Devices reading `sim` at its current time. The simulator must outlive them.
+SimDevices make_sim_devices(sim::Simulator& sim);
+
+}  // namespace vcm::drivers

@@ -1,0 +1,232 @@
+#include "vcm/sim/sensors.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include "vcm/core/units.hpp"
+
+namespace vcm::sim {
+namespace {
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void require_positive(const char* field, double v) {
+  if (!std::isfinite(v) || v <= 0.0) {
+    throw std::invalid_argument(std::string(field) + " must be finite and > 0, got " + num(v));
+  }
+}
+
+void require_non_negative(const char* field, double v) {
+  if (!std::isfinite(v) || v < 0.0) {
+    throw std::invalid_argument(std::string(field) + " must be finite and >= 0, got " + num(v));
+  }
+}
+
+void check_monotone(const char* who, double t, double last_t) {
+  if (std::isnan(t) || t < last_t) {
+    throw std::invalid_argument(std::string(who) + "::update: state time " + num(t) +
+                                " is before the previous state's " + num(last_t));
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Parameters
+
+void EncoderParams::validate() const {
+  require_positive("EncoderParams.rate_hz", rate_hz);
+  require_positive("EncoderParams.counts_per_rev", counts_per_rev);
+}
+
+void GnssParams::validate() const {
+  require_positive("GnssParams.rate_hz", rate_hz);
+  require_non_negative("GnssParams.sigma_m", sigma_m);
+  if (fix != FixKind::kGps && fix != FixKind::kDgps && fix != FixKind::kRtkFloat &&
+      fix != FixKind::kRtkFixed) {
+    throw std::invalid_argument(
+        std::string("GnssParams.fix must be gps, dgps, rtk_float or rtk_fixed, got ") +
+        to_string(fix) + " (model a loss of fix with outages)");
+  }
+  require_non_negative("GnssParams.latency_s", latency_s);
+  require_non_negative("GnssParams.speed_sigma_mps", speed_sigma_mps);
+  require_positive("GnssParams.hdop", hdop);
+  for (size_t i = 0; i < outages.size(); ++i) {
+    const auto& [t0, t1] = outages[i];
+    if (!std::isfinite(t0) || !std::isfinite(t1) || !(t0 < t1)) {
+      throw std::invalid_argument("GnssParams.outages[" + std::to_string(i) +
+                                  "] must be [t0, t1) with finite t0 < t1, got [" + num(t0) + ", " +
+                                  num(t1) + "]");
+    }
+  }
+}
+
+void ImuParams::validate() const {
+  require_positive("ImuParams.rate_hz", rate_hz);
+  require_non_negative("ImuParams.gyro_noise_radps", gyro_noise_radps);
+  require_non_negative("ImuParams.gyro_bias_radps", gyro_bias_radps);
+  require_non_negative("ImuParams.gyro_bias_walk", gyro_bias_walk);
+  require_non_negative("ImuParams.attitude_noise_rad", attitude_noise_rad);
+}
+
+double default_sigma_for_fix(FixKind kind) {
+  switch (kind) {
+    case FixKind::kRtkFixed:
+      return 0.02;
+    case FixKind::kRtkFloat:
+      return 0.2;
+    case FixKind::kDgps:
+      return 0.5;
+    case FixKind::kGps:
+      return 2.5;
+    case FixKind::kNone:
+      break;
+  }
+  throw std::invalid_argument(std::string("default_sigma_for_fix: no sigma for fix kind ") +
+                              to_string(kind) + "; valid: gps, dgps, rtk_float, rtk_fixed");
+}
+
+// ---------------------------------------------------------------------------------------------
+// SampleClock
+
+bool SampleClock::due(double t) {
+  if (!started_) {
+    if (!std::isfinite(t)) throw std::invalid_argument("sensor update: state time is " + num(t));
+    started_ = true;
+    t0_ = t;
+    last_t_ = t;
+    k_ = 0;
+  }
+  check_monotone("sensor", t, last_t_);
+  last_t_ = t;
+  if (t + kTolerance < next_time()) return false;
+  // Index of the instant at (or just before) t, plus one: the first instant after t.
+  const double idx = std::floor((t - t0_ + kTolerance) * rate_hz_);
+  const uint64_t next = static_cast<uint64_t>(idx) + 1;
+  k_ = next > k_ ? next : k_ + 1;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Encoders
+
+EncoderModel::EncoderModel(const EncoderParams& p, double sprocket_radius_m)
+    : p_(p), radius_(sprocket_radius_m), clock_(p.rate_hz) {
+  p_.validate();
+  require_positive("EncoderModel: sprocket_radius_m", sprocket_radius_m);
+}
+
+void EncoderModel::update(const PlantState& s) {
+  if (clock_.started()) {
+    check_monotone("EncoderModel", s.t, last_t_);
+    // Right-endpoint rule, consistent with the plant's semi-implicit Euler: the angle advances
+    // with the sprocket speed at the end of the step.
+    const double dt = s.t - last_t_;
+    angle_l_ += s.omega_l * dt;
+    angle_r_ += s.omega_r * dt;
+  }
+  last_t_ = s.t;
+  if (!clock_.due(s.t)) return;
+  next_t_ = clock_.next_time();
+  const double per_rad = p_.counts_per_rev / (2.0 * kPi);
+  EncoderReading r;
+  r.t = s.t;
+  r.left_counts = static_cast<int64_t>(std::floor(angle_l_ * per_rad));
+  r.right_counts = static_cast<int64_t>(std::floor(angle_r_ * per_rad));
+  queue_.push_back(r);
+}
+
+void EncoderModel::drain(double t, std::vector<EncoderReading>* out) {
+  while (!queue_.empty() && queue_.front().t <= t + SampleClock::kTolerance) {
+    out->push_back(queue_.front());
+    queue_.pop_front();
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// GNSS
+
+GnssModel::GnssModel(const GnssParams& p, Rng rng) : p_(p), rng_(rng), clock_(p.rate_hz) {
+  p_.validate();
+}
+
+bool GnssModel::in_outage(double t) const {
+  for (const auto& [t0, t1] : p_.outages) {
+    if (t >= t0 && t < t1) return true;
+  }
+  return false;
+}
+
+void GnssModel::update(const PlantState& s) {
+  if (!clock_.due(s.t)) return;
+  next_t_ = clock_.next_time();
+  // Always four draws per epoch, in this order.
+  const double ex = rng_.normal(0.0, p_.sigma_m);
+  const double ey = rng_.normal(0.0, p_.sigma_m);
+  const double evx = rng_.normal(0.0, p_.speed_sigma_mps);
+  const double evy = rng_.normal(0.0, p_.speed_sigma_mps);
+  if (p_.fix == FixKind::kNone || in_outage(s.t)) return;
+
+  GnssFix f;
+  f.t = s.t;
+  f.kind = p_.fix;
+  f.x = s.pose.x + ex;
+  f.y = s.pose.y + ey;
+  f.sigma_m = p_.sigma_m;
+  f.hdop = p_.hdop;
+  // Ground velocity in the world frame from the body velocity.
+  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
+  const double ve = s.vx * c - s.vy * sn + evx;
+  const double vn = s.vx * sn + s.vy * c + evy;
+  f.speed_mps = std::hypot(ve, vn);
+  // A receiver's course is meaningless at walking pace and below: report it only above 0.5 m/s.
+  f.has_velocity = f.speed_mps > 0.5;
+  f.course = f.has_velocity ? std::atan2(vn, ve) : 0.0;
+  queue_.push_back(f);
+}
+
+void GnssModel::drain(double t, std::vector<GnssFix>* out) {
+  while (!queue_.empty() && queue_.front().t + p_.latency_s <= t + SampleClock::kTolerance) {
+    out->push_back(queue_.front());
+    queue_.pop_front();
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// IMU
+
+ImuModel::ImuModel(const ImuParams& p, Rng rng) : p_(p), rng_(rng), bias_(0.0), clock_(p.rate_hz) {
+  p_.validate();
+  bias_ = rng_.normal(0.0, p_.gyro_bias_radps);
+}
+
+void ImuModel::update(const PlantState& s) {
+  const bool first = !clock_.started();
+  if (!clock_.due(s.t)) return;
+  next_t_ = clock_.next_time();
+  // Bias random walk over the time since the previous sample (none before the first one).
+  const double dt = first ? 0.0 : s.t - last_t_;
+  last_t_ = s.t;
+  bias_ += p_.gyro_bias_walk * std::sqrt(dt) * rng_.normal();
+  ImuReading r;
+  r.t = s.t;
+  r.yaw_rate = s.wz + bias_ + rng_.normal(0.0, p_.gyro_noise_radps);
+  r.roll = s.roll + rng_.normal(0.0, p_.attitude_noise_rad);
+  r.pitch = s.pitch + rng_.normal(0.0, p_.attitude_noise_rad);
+  queue_.push_back(r);
+}
+
+void ImuModel::drain(double t, std::vector<ImuReading>* out) {
+  while (!queue_.empty() && queue_.front().t <= t + SampleClock::kTolerance) {
+    out->push_back(queue_.front());
+    queue_.pop_front();
+  }
+}
+
+}  // namespace vcm::sim

@@ -1,0 +1,89 @@
+#include "vcm/sim/simulator.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace vcm::sim {
+namespace {
+
+constexpr double kMaxPlantStep = 0.01;  // TrackedVehiclePlant::step accepts dt in (0, 0.01]
+constexpr double kSnap = 1e-6;          // grid snapping tolerance, in physics steps
+
+const SimulatorOptions& validated(const SimulatorOptions& o) {
+  o.validate();
+  return o;
+}
+
+}  // namespace
+
+void SimulatorOptions::validate() const {
+  if (!std::isfinite(physics_dt_s) || physics_dt_s <= 0.0 || physics_dt_s > kMaxPlantStep) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", physics_dt_s);
+    throw std::invalid_argument(
+        std::string("SimulatorOptions.physics_dt_s must be in (0, 0.01], got ") + buf);
+  }
+  encoders.validate();
+  gnss.validate();
+  imu.validate();
+}
+
+Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const SimulatorOptions& options,
+                     const Pose2& start)
+    : options_(validated(options)),
+      world_(std::make_unique<World>(std::move(world))),
+      plant_(std::make_unique<TrackedVehiclePlant>(vehicle, *world_)),
+      encoders_(options_.encoders, vehicle.sprocket_radius_m),
+      gnss_(options_.gnss, Rng(options_.seed).split(SimulatorOptions::kGnssStream)),
+      imu_(options_.imu, Rng(options_.seed).split(SimulatorOptions::kImuStream)) {
+  plant_->reset(start, Gear::kNeutral, 0.0);
+  t_start_ = plant_->state().t;
+  update_sensors();
+}
+
+void Simulator::update_sensors() {
+  const PlantState& s = plant_->state();
+  encoders_.update(s);
+  gnss_.update(s);
+  imu_.update(s);
+}
+
+void Simulator::advance(double duration) {
+  if (!std::isfinite(duration) || duration < 0.0) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", duration);
+    throw std::invalid_argument(
+        std::string("Simulator::advance: duration must be finite and >= 0, got ") + buf);
+  }
+  const double dt = options_.physics_dt_s;
+  const double target = now() + duration;
+  const double snap = kSnap * dt;
+  while (now() < target) {
+    const double grid = t_start_ + static_cast<double>(steps_ + 1) * dt;
+    double to;
+    if (grid <= target + snap) {
+      // The next grid point is reached; land on the target instead when it is (almost) there.
+      to = grid >= target - snap ? target : grid;
+      if (to - now() > kMaxPlantStep) to = grid;  // never exceed the plant's largest step
+      ++steps_;
+    } else {
+      to = target;  // a short step off the grid; the next step returns to it
+    }
+    // The step length is taken as a difference of absolute times so that now() reaches `to`
+    // exactly (t + (to - t) == to when the difference is exact, which holds for nearby values).
+    const double before = now();
+    const double h = to - before;
+    if (h > 0.0) {
+      plant_->step(h);
+      if (!(now() > before)) {
+        throw std::logic_error("Simulator::advance: the plant's time did not advance");
+      }
+      update_sensors();
+    }
+  }
+}
+
+}  // namespace vcm::sim

@@ -1,0 +1,146 @@
+// End-to-end tests through the `vcm` command (DESIGN.md section 3 contracts).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("vcm_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result run(const std::string& args) {
+    const std::string cmd =
+        "cd '" + dir_.string() + "' && '" VCM_BINARY "' " + args + " > stdout.txt 2> stderr.txt";
+    const int st = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    r.out = slurp(dir_ / "stdout.txt");
+    r.err = slurp(dir_ / "stderr.txt");
+    return r;
+  }
+  void write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+  }
+  fs::path dir_;
+};
+
+TEST_F(Cli, SimWithNoArgumentsCompletesTheDefaultMission) {
+  const Result r = run("sim");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("completed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("goal reached"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(slurp(dir_ / "vcm-out" / "summary.json"));
+  EXPECT_TRUE(j["completed"].get<bool>());
+  EXPECT_EQ(j["scenario"], "default");
+  EXPECT_EQ(j["controller"], "pid");
+  EXPECT_EQ(j["waypoints_reached"], j["waypoints_total"]);
+  EXPECT_TRUE(fs::exists(dir_ / "vcm-out" / "log.csv"));
+}
+
+TEST_F(Cli, TwoRunsGiveIdenticalSummariesApartFromTimings) {
+  ASSERT_EQ(run("sim --quiet --out a").code, 0);
+  ASSERT_EQ(run("sim --quiet --out b").code, 0);
+  auto ja = nlohmann::ordered_json::parse(slurp(dir_ / "a" / "summary.json"));
+  auto jb = nlohmann::ordered_json::parse(slurp(dir_ / "b" / "summary.json"));
+  for (const char* k : {"ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max", "wall_time_s"}) {
+    ASSERT_TRUE(ja.contains(k));
+    ja.erase(k);
+    jb.erase(k);
+  }
+  EXPECT_EQ(ja.dump(), jb.dump());
+}
+
+TEST_F(Cli, QuietPrintsNothingAndSeedOverrides) {
+  const Result r = run("sim --quiet --seed 17 --out q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  const auto j = nlohmann::json::parse(slurp(dir_ / "q" / "summary.json"));
+  EXPECT_EQ(j["seed"], 17);
+}
+
+TEST_F(Cli, ScenarioFileIsUsed) {
+  const Result r =
+      run("sim --quiet --scenario '" VCM_SOURCE_DIR "/config/scenarios/mud_loop.yaml' --out m");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(dir_ / "m" / "summary.json"));
+  EXPECT_EQ(j["scenario"], "mud_loop");
+}
+
+TEST_F(Cli, UnknownScenarioKeyExitsTwoWithFileLineAndKey) {
+  write("bad.yaml", "name: bad\nmission:\n  speed_mps: 3\n  sped: 4\n");
+  const Result r = run("sim --scenario bad.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.yaml:4"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("mission.sped"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "vcm-out" / "summary.json"));
+}
+
+TEST_F(Cli, MalformedScenarioExitsTwoWithFileAndLine) {
+  write("broken.yaml", "name: x\nworld: [1, 2\n");
+  const Result r = run("sim --scenario broken.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("broken.yaml:"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, MissingScenarioFileExitsTwo) {
+  const Result r = run("sim --scenario nope.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nope.yaml"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, BadArgumentsExitTwo) {
+  EXPECT_EQ(run("sim --controller lqr").code, 2);
+  EXPECT_EQ(run("sim --no-such-flag").code, 2);
+  EXPECT_EQ(run("sim --seed banana").code, 2);
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("fly").code, 2);
+}
+
+TEST_F(Cli, NotYetBuiltValuesAreRefusedClearly) {
+  for (const char* args : {"sim --controller rule", "sim --controller mpc", "sim --estimator slip",
+                           "sim --map perceived", "trial --out x", "plan --map m.yaml"}) {
+    SCOPED_TRACE(args);
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find("not built yet"), std::string::npos) << r.err;
+  }
+}
+
+TEST_F(Cli, HelpExitsZero) {
+  const Result r = run("sim --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("--scenario"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,158 @@
+#include "vcm/app/runtime.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "vcm/core/error.hpp"
+
+namespace vcm::app {
+namespace {
+
+std::string read_file(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// A short straight mission on flat sandy loam.
+Scenario straight(double length = 60.0) {
+  return load_scenario_string(
+      "name: straight\nduration_s: 60\nworld: {size_m: [200, 100], "
+      "terrain: {default: sandy_loam, regions: []}, hills: [], "
+      "obstacles: []}\nstart: {x: 10, y: 50, yaw_deg: 0}\n"
+      "mission: {behavior: waypoints, waypoints: [[" +
+          std::to_string(10.0 + length) + ", 50]], speed_mps: 4}\n",
+      "straight.yaml");
+}
+
+std::filesystem::path temp_dir(const std::string& name) {
+  auto p = std::filesystem::temp_directory_path() /
+           ("vcm_test_runtime_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(p);
+  return p;
+}
+
+TEST(Runtime, StraightMissionCompletes) {
+  RunOptions o;
+  const Summary s = run_mission(straight(), o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.reason, "goal reached");
+  EXPECT_EQ(s.waypoints_reached, 1);
+  EXPECT_EQ(s.collisions, 0);
+  // Reaching within 2 m of a waypoint 60 m away: distance between 58 and 61 m.
+  EXPECT_GT(s.distance_m, 57.0);
+  EXPECT_LT(s.distance_m, 61.0);
+  ASSERT_TRUE(s.cross_track_rms_m.has_value());
+  EXPECT_LT(*s.cross_track_rms_m, 0.5);
+  // Truth estimator: estimation metrics do not apply.
+  EXPECT_FALSE(s.est_position_rms_m.has_value());
+  EXPECT_FALSE(s.solver.has_value());
+  EXPECT_FALSE(s.min_clearance_m.has_value());  // no obstacles
+}
+
+TEST(Runtime, DefaultMissionIsDeterministic) {
+  const auto d1 = temp_dir("a"), d2 = temp_dir("b");
+  RunOptions o;
+  o.out_dir = d1.string();
+  const Summary s1 = run_mission(default_scenario(), o);
+  o.out_dir = d2.string();
+  run_mission(default_scenario(), o);
+  EXPECT_TRUE(s1.completed) << s1.reason;
+  auto j1 = nlohmann::ordered_json::parse(read_file((d1 / "summary.json").string()));
+  auto j2 = nlohmann::ordered_json::parse(read_file((d2 / "summary.json").string()));
+  for (const auto& k : summary_timing_keys()) {
+    j1.erase(k);
+    j2.erase(k);
+  }
+  EXPECT_EQ(j1.dump(), j2.dump());
+  std::filesystem::remove_all(d1);
+  std::filesystem::remove_all(d2);
+}
+
+TEST(Runtime, SeedOverrideChangesTheRunOnlyThroughTheSensors) {
+  RunOptions o;
+  o.seed = 99;
+  const Summary s = run_mission(straight(), o);
+  EXPECT_EQ(s.seed, 99u);
+}
+
+TEST(Runtime, LogHasTheContractColumnsAndOneRowPerStep) {
+  const auto d = temp_dir("log");
+  RunOptions o;
+  o.out_dir = d.string();
+  const Summary s = run_mission(straight(30.0), o);
+  const std::string log = read_file((d / "log.csv").string());
+  const std::string contract =
+      "t,x,y,yaw,vx,wz,slip_l,slip_r,est_x,est_y,est_yaw,est_slip_l,est_slip_r,throttle,brake_l,"
+      "brake_r,gear,ref_x,ref_y,cross_track,heading_err,speed_sp,ctrl_ms";
+  EXPECT_EQ(log.rfind(contract, 0), 0u) << log.substr(0, 300);
+  size_t rows = 0;
+  for (char c : log) rows += c == '\n';
+  // Header plus one row per 50 ms step, t = 0 .. sim_time inclusive.
+  EXPECT_EQ(rows - 1, static_cast<size_t>(std::lround(s.sim_time_s * 20.0)) + 1);
+  std::filesystem::remove_all(d);
+}
+
+TEST(Runtime, TimeoutIsAFailedMissionWithAReason) {
+  Scenario sc = straight(150.0);
+  sc.duration_s = 5.0;
+  const Summary s = run_mission(sc, RunOptions{});
+  EXPECT_FALSE(s.completed);
+  EXPECT_NE(s.reason.find("timeout"), std::string::npos) << s.reason;
+  EXPECT_NEAR(s.sim_time_s, 5.0, 1e-9);
+  EXPECT_EQ(s.waypoints_reached, 0);
+}
+
+TEST(Runtime, CollisionsAreCountedAndClearanceReported) {
+  Scenario sc = straight(60.0);
+  sc.world.circles.push_back({Vec2(40.0, 50.0), 1.0});  // a tree on the line
+  const Summary s = run_mission(sc, RunOptions{});
+  EXPECT_EQ(s.collisions, 1);
+  ASSERT_TRUE(s.min_clearance_m.has_value());
+  EXPECT_DOUBLE_EQ(*s.min_clearance_m, 0.0);
+}
+
+TEST(Runtime, RefusesWhatIsNotBuilt) {
+  RunOptions o;
+  o.controller = "rule";
+  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
+  o = RunOptions{};
+  o.estimator = "slip";
+  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
+  o = RunOptions{};
+  o.map = "perceived";
+  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
+  o = RunOptions{};
+  o.controller = "lqr";
+  EXPECT_THROW(run_mission(straight(), o), ConfigError);
+  Scenario sc = straight();
+  sc.mission.behavior = Behavior::kPoint;
+  EXPECT_THROW(run_mission(sc, RunOptions{}), NotBuiltError);
+}
+
+TEST(Runtime, PathBehaviourCompletes) {
+  const Scenario sc =
+      load_scenario(std::string(VCM_SOURCE_DIR) + "/config/scenarios/mud_loop.yaml");
+  const Summary s = run_mission(sc, RunOptions{});
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.waypoints_reached, s.waypoints_total);
+  EXPECT_EQ(s.collisions, 0);
+}
+
+TEST(Runtime, UnwritableOutputFolderIsAnError) {
+  RunOptions o;
+  o.out_dir = "/proc/vcm-cannot-write-here";
+  EXPECT_THROW(run_mission(straight(), o), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace vcm::app

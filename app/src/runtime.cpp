@@ -8,9 +8,9 @@
 #include <memory>
 #include <vector>
 
+#include "vcm/app/factories.hpp"
 #include "vcm/app/log_writer.hpp"
 #include "vcm/control/guidance.hpp"
-#include "vcm/control/pid_controller.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/sim_backend.hpp"
@@ -21,52 +21,6 @@ namespace vcm::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-VehicleState truth_state(const sim::PlantState& p) {
-  VehicleState s;
-  s.t = p.t;
-  s.pose = p.pose;
-  s.vx = p.vx;
-  s.vy = p.vy;
-  s.wz = p.wz;
-  s.roll = p.roll;
-  s.pitch = p.pitch;
-  s.v_l = p.v_l;
-  s.v_r = p.v_r;
-  s.slip_l = p.slip_l;
-  s.slip_r = p.slip_r;
-  s.slip_s = p.slip_s;
-  s.valid = true;
-  return s;
-}
-
-// `--estimator truth`: an oracle that hands the controllers the plant's true state. It exists to
-// separate control from estimation in trials; it is not an estimator a vehicle could run, and
-// the runtime is the only place that feeds it.
-class TruthOracle final : public estimation::Estimator {
- public:
-  explicit TruthOracle(const sim::Simulator& sim) : sim_(sim) {}
-  std::string name() const override { return "truth"; }
-  void add(const EncoderReading&) override {}
-  void add(const GnssFix&) override {}
-  void add(const ImuReading&) override {}
-  void update(double) override { state_ = truth_state(sim_.truth()); }
-  VehicleState estimate() const override { return state_; }
-  estimation::EstimatorStatus status() const override {
-    return state_.valid ? estimation::EstimatorStatus::kOk
-                        : estimation::EstimatorStatus::kUninitialised;
-  }
-  void reset() override { state_ = VehicleState{}; }
-
- private:
-  const sim::Simulator& sim_;
-  VehicleState state_;
-};
-
-std::unique_ptr<control::Controller> make_controller(const RunOptions& o) {
-  if (o.controller == "pid") return std::make_unique<control::PidController>();
-  throw NotBuiltError("--controller " + o.controller + " is not built yet (available: pid)");
-}
 
 void require_one_of(const std::string& flag, const std::string& v,
                     const std::vector<std::string>& valid, const std::vector<std::string>& built) {
@@ -93,8 +47,8 @@ void require_one_of(const std::string& flag, const std::string& v,
 }  // namespace
 
 void RunOptions::validate() const {
-  require_one_of("--controller", controller, {"pid", "rule", "mpc"}, {"pid"});
-  require_one_of("--estimator", estimator, {"slip", "noslip", "truth"}, {"truth"});
+  require_one_of("--controller", controller, controller_names(), built_controller_names());
+  require_one_of("--estimator", estimator, estimator_names(), built_estimator_names());
   require_one_of("--map", map, {"truth", "perceived"}, {"truth"});
   require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
   if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
@@ -145,8 +99,9 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   so.imu = sc.imu;
   sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
   drivers::SimDevices dev = drivers::make_sim_devices(simulator);
-  TruthOracle estimator(simulator);
-  std::unique_ptr<control::Controller> controller = make_controller(opt);
+  std::unique_ptr<estimation::Estimator> estimator_ptr = make_estimator(opt, sc, simulator);
+  estimation::Estimator& estimator = *estimator_ptr;
+  std::unique_ptr<control::Controller> controller = make_controller(opt, sc);
 
   GridMap map = simulator.world().static_obstacle_map(0.5);
   map.compute_distance_field();

@@ -3,6 +3,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "vcm/core/units.hpp"
@@ -180,10 +181,11 @@ TEST(World, ClearanceToCircles) {
   // Nearest point is a corner: the footprint at (4.75, -3.55) has its corner at (8, -2), the
   // circle's centre (10, 0) is (2, 2) away from it.
   EXPECT_NEAR(w.clearance({4.75, -3.55, 0.0}, fp, 0.0), std::hypot(2.0, 2.0) - 1.0, 1e-12);
-  // Rotated by 45 degrees: the nearest feature is the corner at distance
-  // (3.25 + 1.55) cos 45 along x from the centre.
-  const double reach = (3.25 + 1.55) * std::sqrt(0.5);
-  EXPECT_NEAR(w.clearance({0, 0, 0.25 * kPi}, fp, 0.0), 10 - reach - 1.0, 1e-12);
+  // Rotated by 45 degrees: the nearest feature is the corner (a, -b) of the footprint, at
+  // ((a + b) cos 45, (a - b) cos 45) in the world.
+  const double h = std::sqrt(0.5);
+  EXPECT_NEAR(w.clearance({0, 0, 0.25 * kPi}, fp, 0.0),
+              std::hypot(10 - (3.25 + 1.55) * h, (3.25 - 1.55) * h) - 1.0, 1e-12);
   EXPECT_EQ(w.clearance({8, 0, 0.3}, fp, 0.0), 0.0);
   EXPECT_TRUE(w.in_collision({8, 0, 0.3}, fp, 0.0));
   EXPECT_FALSE(w.in_collision({0, 0, 0.0}, fp, 0.0));

@@ -1,0 +1,35 @@
+// Controllers and estimators by their command-line names.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vcm/control/controller.hpp"
+#include "vcm/estimation/estimator.hpp"
+#include "vcm/sim/simulator.hpp"
+
+namespace vcm::app {
+
+struct RunOptions;
+struct Scenario;
+
+/// Every name of the contract, and the ones this build has.
+const std::vector<std::string>& controller_names();
+const std::vector<std::string>& built_controller_names();
+const std::vector<std::string>& estimator_names();
+const std::vector<std::string>& built_estimator_names();
+
+/// Throws NotBuiltError for a contract name this build lacks, ConfigError for an unknown name.
+std::unique_ptr<control::Controller> make_controller(const RunOptions& options,
+                                                     const Scenario& scenario);
+
+/// `sim` is used only by the `truth` oracle; real estimators get sensor messages alone.
+std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& options,
+                                                      const Scenario& scenario,
+                                                      const sim::Simulator& sim);
+
+/// The truth as a VehicleState (for scoring and the `truth` oracle).
+VehicleState truth_state(const sim::PlantState& p);
+
+}  // namespace vcm::app

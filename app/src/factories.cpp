@@ -1,0 +1,81 @@
+#include "vcm/app/factories.hpp"
+
+#include "vcm/app/runtime.hpp"
+#include "vcm/app/scenario.hpp"
+#include "vcm/control/pid_controller.hpp"
+#include "vcm/core/error.hpp"
+
+namespace vcm::app {
+namespace {
+
+// `--estimator truth`: an oracle that hands the controllers the plant's true state. It exists to
+// separate control from estimation in trials; it is not an estimator a vehicle could run.
+class TruthOracle final : public estimation::Estimator {
+ public:
+  explicit TruthOracle(const sim::Simulator& sim) : sim_(sim) {}
+  std::string name() const override { return "truth"; }
+  void add(const EncoderReading&) override {}
+  void add(const GnssFix&) override {}
+  void add(const ImuReading&) override {}
+  void update(double) override { state_ = truth_state(sim_.truth()); }
+  VehicleState estimate() const override { return state_; }
+  estimation::EstimatorStatus status() const override {
+    return state_.valid ? estimation::EstimatorStatus::kOk
+                        : estimation::EstimatorStatus::kUninitialised;
+  }
+  void reset() override { state_ = VehicleState{}; }
+
+ private:
+  const sim::Simulator& sim_;
+  VehicleState state_;
+};
+
+}  // namespace
+
+const std::vector<std::string>& controller_names() {
+  static const std::vector<std::string> v = {"pid", "rule", "mpc"};
+  return v;
+}
+const std::vector<std::string>& built_controller_names() {
+  static const std::vector<std::string> v = {"pid"};
+  return v;
+}
+const std::vector<std::string>& estimator_names() {
+  static const std::vector<std::string> v = {"slip", "noslip", "truth"};
+  return v;
+}
+const std::vector<std::string>& built_estimator_names() {
+  static const std::vector<std::string> v = {"truth"};
+  return v;
+}
+
+VehicleState truth_state(const sim::PlantState& p) {
+  VehicleState s;
+  s.t = p.t;
+  s.pose = p.pose;
+  s.vx = p.vx;
+  s.vy = p.vy;
+  s.wz = p.wz;
+  s.roll = p.roll;
+  s.pitch = p.pitch;
+  s.v_l = p.v_l;
+  s.v_r = p.v_r;
+  s.slip_l = p.slip_l;
+  s.slip_r = p.slip_r;
+  s.slip_s = p.slip_s;
+  s.valid = true;
+  return s;
+}
+
+std::unique_ptr<control::Controller> make_controller(const RunOptions& o, const Scenario&) {
+  if (o.controller == "pid") return std::make_unique<control::PidController>();
+  throw NotBuiltError("--controller " + o.controller + " is not built yet");
+}
+
+std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& o, const Scenario&,
+                                                      const sim::Simulator& sim) {
+  if (o.estimator == "truth") return std::make_unique<TruthOracle>(sim);
+  throw NotBuiltError("--estimator " + o.estimator + " is not built yet");
+}
+
+}  // namespace vcm::app

@@ -47,24 +47,33 @@ void GuidanceOptions::validate() const {
 
 size_t closest_point_on_path(const Path& path, const Vec2& p, Vec2* point, double* s,
                              double* lateral) {
+  if (!p.allFinite()) throw std::invalid_argument("closest_point_on_path: the point is not finite");
   double best = std::numeric_limits<double>::infinity();
   size_t best_i = 0;
   double acc = 0.0, best_s = 0.0;
-  Vec2 best_pt = path.points.front();
+  bool found = false;
+  Vec2 best_pt = Vec2::Zero();
   for (size_t i = 0; i + 1 < path.points.size(); ++i) {
     const Vec2& a = path.points[i];
     const Vec2& b = path.points[i + 1];
+    const double seg = (b - a).norm();
+    // A zero-length segment has no tangent (its lateral sign would be arbitrary); its point is
+    // also the end of a neighbouring segment, which is searched instead.
+    if (!(seg > 0.0)) continue;
     const double u = project(a, b, p);
     const Vec2 q = a + u * (b - a);
     const double d = (p - q).squaredNorm();
-    const double seg = (b - a).norm();
     if (d < best) {
+      found = true;
       best = d;
       best_i = i;
       best_pt = q;
       best_s = acc + u * seg;
     }
     acc += seg;
+  }
+  if (!found) {
+    throw std::invalid_argument("closest_point_on_path: the path needs at least 2 distinct points");
   }
   if (point) *point = best_pt;
   if (s) *s = best_s;

@@ -68,11 +68,8 @@ double CalibrationTable::inverse(double y) const {
   return interp(ry, rx, y);
 }
 
-CalibrationTable CalibrationTable::from_yaml(const YAML::Node& node, const std::string& where) {
-  // `where` is "file" or "file:key.path"; split off the file for the messages.
-  const size_t colon = where.find(':');
-  const std::string file = colon == std::string::npos ? where : where.substr(0, colon);
-  const std::string path = colon == std::string::npos ? std::string() : where.substr(colon + 1);
+CalibrationTable CalibrationTable::from_yaml(const YAML::Node& node, const std::string& file,
+                                             const std::string& path) {
   YamlMap m(node, file, path);
   YAML::Node xn = m.take_required("x");
   YAML::Node yn = m.take_required("y");

@@ -14,7 +14,9 @@ namespace vcm::sim {
 namespace {
 
 /// Below `band` gives 0, above rescaled linearly so that 1 stays 1.
-double dead_band(double u, double band) { return u <= band ? 0.0 : (u - band) / (1.0 - band); }
+double dead_band(double u, double band) {
+  return u <= band ? 0.0 : (u - band) / (1.0 - band);
+}
 
 /// Backlash of width `band` on a command in [0, 1]: the output moves only when the input is
 /// more than band/2 away from it. At the end stops (0 and 1) the play is taken up.
@@ -33,7 +35,9 @@ double tanh_secant(double x, double eps) {
   return std::tanh(r) / x;
 }
 
-double lag_alpha(double dt, double tau) { return tau > 0.0 ? -std::expm1(-dt / tau) : 1.0; }
+double lag_alpha(double dt, double tau) {
+  return tau > 0.0 ? -std::expm1(-dt / tau) : 1.0;
+}
 
 }  // namespace
 
@@ -90,12 +94,12 @@ void TrackedVehiclePlant::step(double dt) {
     alpha_throttle_ = lag_alpha(dt, p.throttle_lag_s);
     alpha_brake_ = lag_alpha(dt, p.brake_lag_s);
   }
-  throttle_filtered_ += alpha_throttle_ * (dead_band(cmd_.throttle, p.throttle_deadband) -
-                                           throttle_filtered_);
-  brake_hyst_l_ = backlash(dead_band(cmd_.brake_l, p.brake_deadband), brake_hyst_l_,
-                           p.brake_hysteresis);
-  brake_hyst_r_ = backlash(dead_band(cmd_.brake_r, p.brake_deadband), brake_hyst_r_,
-                           p.brake_hysteresis);
+  throttle_filtered_ +=
+      alpha_throttle_ * (dead_band(cmd_.throttle, p.throttle_deadband) - throttle_filtered_);
+  brake_hyst_l_ =
+      backlash(dead_band(cmd_.brake_l, p.brake_deadband), brake_hyst_l_, p.brake_hysteresis);
+  brake_hyst_r_ =
+      backlash(dead_band(cmd_.brake_r, p.brake_deadband), brake_hyst_r_, p.brake_hysteresis);
   brake_lag_l_ += alpha_brake_ * (brake_hyst_l_ - brake_lag_l_);
   brake_lag_r_ += alpha_brake_ * (brake_hyst_r_ - brake_lag_r_);
   const double tb_l = brake_lag_l_ * p.max_brake_torque_nm;
@@ -162,10 +166,9 @@ void TrackedVehiclePlant::step(double dt) {
   // mu_max/(0.925 + 0.15 R/B), R = |vx/wz|, written smooth in wz: M_r = c_turn * wz.
   const double m_max = 0.25 * len * (soil_l.mu_t * w_l + soil_r.mu_t * w_r);
   constexpr double kTurnEps = 0.02;  // [rad/s], smooths the sign of M_r at wz = 0
-  const double c_turn =
-      m_max * p.track_gauge_m /
-      (0.925 * std::fabs(s.wz) * p.track_gauge_m + 0.15 * std::fabs(s.vx) +
-       kTurnEps * p.track_gauge_m);
+  const double c_turn = m_max * p.track_gauge_m /
+                        (0.925 * std::fabs(s.wz) * p.track_gauge_m + 0.15 * std::fabs(s.vx) +
+                         kTurnEps * p.track_gauge_m);
   const double mu_lat = w_total > 0.0 ? (soil_l.mu_t * w_l + soil_r.mu_t * w_r) / w_total : 0.0;
   const double c_lat = mu_lat * w_total * tanh_secant(s.vy, vf);
 

@@ -14,9 +14,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-bool finite(const Vec2& p) { return std::isfinite(p.x()) && std::isfinite(p.y()); }
+bool finite(const Vec2& p) {
+  return std::isfinite(p.x()) && std::isfinite(p.y());
+}
 
-double cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+double cross(const Vec2& a, const Vec2& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 double signed_area(const std::vector<Vec2>& poly) {
   double a = 0.0;
@@ -82,8 +86,8 @@ double segment_segment_distance(const Vec2& a, const Vec2& b, const Vec2& c, con
 /// The footprint as an oriented rectangle.
 struct Rect {
   Vec2 c;
-  Vec2 u;  // body x (unit)
-  Vec2 v;  // body y (unit)
+  Vec2 u;    // body x (unit)
+  Vec2 v;    // body y (unit)
   double a;  // half length
   double b;  // half width
 
@@ -184,7 +188,8 @@ World::World(WorldSpec spec) : spec_(std::move(spec)) {
       if (!finite(m.path[k])) throw std::invalid_argument(what + ": path point is not finite");
       if (k > 0) cum.push_back(cum.back() + (m.path[k] - m.path[k - 1]).norm());
     }
-    if (m.loop && m.path.size() > 1) cum.push_back(cum.back() + (m.path.front() - m.path.back()).norm());
+    if (m.loop && m.path.size() > 1)
+      cum.push_back(cum.back() + (m.path.front() - m.path.back()).norm());
     moving_cumlen_.push_back(std::move(cum));
   }
 }

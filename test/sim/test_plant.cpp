@@ -37,9 +37,9 @@ WorldSpec flat(const std::string& soil) {
 
 /// Asphalt with a hill of 30 m height and 150 m radius at (500, 500): steepest at r = 75 m,
 /// slope 30 pi / 300 = 0.314 (17.4 degrees).
-WorldSpec steep_hill(const std::string& soil = "asphalt") {
+WorldSpec steep_hill(const std::string& soil = "asphalt", double height_m = 30.0) {
   WorldSpec s = flat(soil);
-  s.hills.push_back({500.0, 500.0, 30.0, 150.0});
+  s.hills.push_back({500.0, 500.0, height_m, 150.0});
   return s;
 }
 
@@ -49,10 +49,33 @@ DbwCommand drive(double throttle, double brake_l = 0.0, double brake_r = 0.0,
 }
 
 bool all_finite(const PlantState& s) {
-  for (double v : {s.t, s.pose.x, s.pose.y, s.pose.yaw, s.z, s.vx, s.vy, s.wz, s.roll, s.pitch,
-                   s.omega_l, s.omega_r, s.v_l, s.v_r, s.v_ground_l, s.v_ground_r, s.slip_l,
-                   s.slip_r, s.slip_s, s.thrust_l, s.thrust_r, s.drive_torque, s.brake_torque_l,
-                   s.brake_torque_r, s.brake_cmd_l, s.brake_cmd_r, s.turn_moment,
+  for (double v : {s.t,
+                   s.pose.x,
+                   s.pose.y,
+                   s.pose.yaw,
+                   s.z,
+                   s.vx,
+                   s.vy,
+                   s.wz,
+                   s.roll,
+                   s.pitch,
+                   s.omega_l,
+                   s.omega_r,
+                   s.v_l,
+                   s.v_r,
+                   s.v_ground_l,
+                   s.v_ground_r,
+                   s.slip_l,
+                   s.slip_r,
+                   s.slip_s,
+                   s.thrust_l,
+                   s.thrust_r,
+                   s.drive_torque,
+                   s.brake_torque_l,
+                   s.brake_torque_r,
+                   s.brake_cmd_l,
+                   s.brake_cmd_r,
+                   s.turn_moment,
                    s.lateral_force}) {
     if (!std::isfinite(v)) return false;
   }
@@ -97,7 +120,7 @@ TEST(Plant, ResetPlacesTheVehicleAtRestOnTheTerrain) {
   const PlantState& s = rig.plant.state();
   EXPECT_EQ(s.t, 12.5);
   EXPECT_EQ(s.gear, Gear::kForward);
-  EXPECT_NEAR(s.z, 15.0, 1e-9);                   // half way up
+  EXPECT_NEAR(s.z, 15.0, 1e-9);                        // half way up
   EXPECT_NEAR(s.pitch, -std::atan(0.1 * kPi), 1e-12);  // facing uphill: nose up
   EXPECT_EQ(s.vx, 0.0);
   EXPECT_EQ(s.brake_cmd_l, 1.0);  // parked with the brakes on
@@ -126,15 +149,15 @@ TEST(Plant, ConstantThrottleOnAsphaltSettlesAtTheBalanceSpeed) {
     const double v60 = rig.plant.state().vx;
     rig.run(10.0);
     const PlantState& s = rig.plant.state();
-    EXPECT_NEAR(s.vx, v60, 1e-4);         // settled
+    EXPECT_NEAR(s.vx, v60, 1e-4);  // settled
     EXPECT_NEAR(s.ax, 0.0, 1e-4);
-    EXPECT_LT(s.vx, p.top_speed_mps);     // governed below the top speed
+    EXPECT_LT(s.vx, p.top_speed_mps);        // governed below the top speed
     EXPECT_GT(s.vx, 0.9 * p.top_speed_mps);  // on asphalt the governor, not the power, limits
     const double w_pred = predicted_steady_omega(p, soil_by_name("asphalt"), throttle);
     EXPECT_NEAR(s.omega_l, w_pred, 1e-3 * w_pred);
     EXPECT_NEAR(s.vx, p.sprocket_radius_m * w_pred, 2e-3 * s.vx);
     EXPECT_NEAR(s.thrust_l + s.thrust_r, s.rolling_l + s.rolling_r, 1.0);  // force balance [N]
-    EXPECT_LT(s.slip_l, 1e-3);  // asphalt hardly slips
+    EXPECT_LT(s.slip_l, 1e-3);                                             // asphalt hardly slips
     EXPECT_GT(s.slip_l, 0.0);
     EXPECT_NEAR(s.pose.y, 2500.0, 1e-9);  // straight
   }
@@ -214,10 +237,10 @@ TEST(Plant, BrakingOneTrackTurnsTowardsIt) {
   const auto right = turn(0.0, 0.4);
   const auto harder = turn(0.6, 0.0);
   EXPECT_NEAR(straight->plant.state().pose.yaw, 0.0, 1e-12);
-  EXPECT_GT(left->plant.state().wz, 0.1);           // counter-clockwise, to the left
+  EXPECT_GT(left->plant.state().wz, 0.1);  // counter-clockwise, to the left
   EXPECT_GT(left->plant.state().pose.yaw, 0.5);
   EXPECT_GT(left->plant.state().pose.y, 2500.0 + 5.0);
-  EXPECT_LT(left->plant.state().vx, straight->plant.state().vx - 2.0);  // and slower
+  EXPECT_LT(left->plant.state().vx, straight->plant.state().vx - 2.0);              // and slower
   EXPECT_NEAR(right->plant.state().pose.yaw, -left->plant.state().pose.yaw, 1e-9);  // mirror
   EXPECT_NEAR(right->plant.state().pose.y - 2500.0, -(left->plant.state().pose.y - 2500.0), 1e-6);
   // A tighter turn costs more forward speed (the lateral resistance moment).
@@ -247,7 +270,7 @@ TEST(Plant, ReportedSlipIsTheSeedDefinition) {
       ASSERT_NEAR(s.slip_r, std::clamp((s.v_r - s.v_ground_r) / s.v_r, -1.0, 1.0), 1e-12);
       ASSERT_NEAR(s.slip_s, s.vy / s.vx, 1e-12);
       ++checked;
-      if (i > 12500) {  // after the brake lag
+      if (i > 12500) {             // after the brake lag
         ASSERT_LT(s.slip_l, 0.0);  // braking: the track is slower than the ground
         ++braking_checked;
       } else if (i > 500 && i < 12000) {
@@ -350,8 +373,8 @@ TEST(Plant, BrakeDeadBandBacklashAndLag) {
   EXPECT_LT(rig.plant.state().brake_torque_l, 1e-3 * p.max_brake_torque_nm);
   rig.plant.command(drive(0.0, 1.0, 0.0));
   rig.run(p.brake_lag_s);
-  EXPECT_NEAR(rig.plant.state().brake_torque_l,
-              (1.0 - std::exp(-1.0)) * p.max_brake_torque_nm, 3e-3 * p.max_brake_torque_nm);
+  EXPECT_NEAR(rig.plant.state().brake_torque_l, (1.0 - std::exp(-1.0)) * p.max_brake_torque_nm,
+              3e-3 * p.max_brake_torque_nm);
   EXPECT_LT(rig.plant.state().brake_torque_r, 1e-3 * p.max_brake_torque_nm);
 }
 
@@ -410,9 +433,12 @@ TEST(Plant, SideSlopeShiftsLoadAndPushesDownhill) {
 class StandstillOnSlope : public ::testing::TestWithParam<double> {};
 
 TEST_P(StandstillOnSlope, FullBrakesHoldWithSmallBoundedCreep) {
+  // 17.4 deg slopes, except mud: its lateral resistance mu_t = 0.3 cannot hold a vehicle
+  // across a slope steeper than atan(0.3) = 16.7 deg (see SlidesOffASideSlopeSteeperThanMuT);
+  // 20 m gives 11.8 deg.
   for (const std::string soil : {"asphalt", "sandy_loam", "mud", "heavy_clay"}) {
     SCOPED_TRACE(soil);
-    Rig rig(steep_hill(soil));
+    Rig rig(steep_hill(soil, soil == "mud" ? 20.0 : 30.0));
     rig.plant.reset({425.0, 500.0, GetParam()}, Gear::kForward);
     // Parked in gear: idle throttle, full brakes (the safe command).
     rig.plant.command(DbwCommand::safe_stop(Gear::kForward));
@@ -429,11 +455,22 @@ TEST_P(StandstillOnSlope, FullBrakesHoldWithSmallBoundedCreep) {
       }
     }
     const PlantState& s = rig.plant.state();
-    EXPECT_LT(vmax, 0.02);  // creep below 2 cm/s
+    // Creep of the regularised brake (along the slope, ~1-3 mm/s) and of the regularised
+    // lateral friction (across it, ~4-9 mm/s): small and bounded.
+    const bool along_slope = std::fabs(std::sin(GetParam())) < 1e-6;
+    EXPECT_LT(vmax, along_slope ? 0.003 : 0.01);
     EXPECT_LT(std::fabs(s.omega_l), 0.01);
-    EXPECT_LT(std::hypot(s.pose.x - 425.0, s.pose.y - 500.0), 1.0);  // in a minute
+    EXPECT_LT(std::hypot(s.pose.x - 425.0, s.pose.y - 500.0), along_slope ? 0.2 : 0.6);
     EXPECT_LT(vmax_late - vmin_late, 1e-4);  // no oscillation
   }
+}
+
+TEST(Plant, SlidesOffASideSlopeSteeperThanMuT) {
+  Rig rig(steep_hill("mud"));  // tan(17.4 deg) = 0.31 > mu_t = 0.3
+  rig.plant.reset({425.0, 500.0, 0.5 * kPi}, Gear::kForward);
+  rig.run(10.0);
+  EXPECT_GT(rig.plant.state().vy, 0.1);  // sliding sideways, downhill (to the left)
+  EXPECT_TRUE(all_finite(rig.plant.state()));
 }
 
 TEST(Plant, LockedTracksHoldAgainstTheEngine) {
@@ -467,8 +504,7 @@ TEST(Plant, LockedTracksHoldAgainstTheEngine) {
   EXPECT_LT(std::fabs(pivot.plant.state().omega_l), 0.05);  // the braked sprocket holds
 }
 
-INSTANTIATE_TEST_SUITE_P(Headings, StandstillOnSlope,
-                         ::testing::Values(0.0, kPi, 0.5 * kPi, 0.8));
+INSTANTIATE_TEST_SUITE_P(Headings, StandstillOnSlope, ::testing::Values(0.0, kPi, 0.5 * kPi, 0.8));
 
 TEST(Plant, StepSizeConvergence) {
   // The same manoeuvre at 1 ms and at 0.1 ms: a first-order scheme agrees to O(dt).

@@ -17,9 +17,8 @@ constexpr double kA = 0.6 * 3.8;
 constexpr double kL = 3.8;
 
 TEST(Soil, NamesResolveInTableOrder) {
-  const std::vector<std::string> expected = {"dry_sand", "sandy_loam", "clay",
-                                             "heavy_clay", "mud", "grass",
-                                             "gravel", "asphalt", "snow"};
+  const std::vector<std::string> expected = {
+      "dry_sand", "sandy_loam", "clay", "heavy_clay", "mud", "grass", "gravel", "asphalt", "snow"};
   EXPECT_EQ(soil_names(), expected);
   for (const std::string& n : expected) EXPECT_EQ(soil_by_name(n).name, n);
 }
@@ -40,7 +39,7 @@ TEST(Soil, WongTableValuesInSiUnits) {
   const Soil& s = soil_by_name("sandy_loam");
   EXPECT_DOUBLE_EQ(s.cohesion_pa, 1720.0);
   EXPECT_NEAR(s.friction_angle, deg_to_rad(29.0), 1e-12);
-  EXPECT_DOUBLE_EQ(s.k_c, 5270.0);      // 5.27 kN/m^(n+1)
+  EXPECT_DOUBLE_EQ(s.k_c, 5270.0);       // 5.27 kN/m^(n+1)
   EXPECT_DOUBLE_EQ(s.k_phi, 1515000.0);  // 1515 kN/m^(n+2)
   EXPECT_DOUBLE_EQ(s.n, 0.7);
   const Soil& hc = soil_by_name("heavy_clay");

@@ -16,8 +16,8 @@ namespace {
 struct NumericField {
   const char* name;
   double VehicleParams::*member;
-  bool zero_ok;      // 0 is a valid value
-  bool fraction;     // must be < 1
+  bool zero_ok;   // 0 is a valid value
+  bool fraction;  // must be < 1
 };
 
 const NumericField kFields[] = {
@@ -120,7 +120,8 @@ TEST(VehicleParams, ValidateRejectsInconsistentGeometry) {
 TEST(VehicleParams, YamlOverridesOnTopOfThePreset) {
   const YAML::Node node = load_yaml_string(
       "mass_kg: 12000\ntop_speed_mps: 10.5\nname: light\nbrake_hysteresis: 0\n", "veh.yaml");
-  const VehicleParams p = vehicle_from_yaml(node, "veh.yaml", "vehicle", vehicle_preset("tracked_15t"));
+  const VehicleParams p =
+      vehicle_from_yaml(node, "veh.yaml", "vehicle", vehicle_preset("tracked_15t"));
   EXPECT_EQ(p.name, "light");
   EXPECT_DOUBLE_EQ(p.mass_kg, 12000.0);
   EXPECT_DOUBLE_EQ(p.top_speed_mps, 10.5);

@@ -3,8 +3,8 @@
 #include <limits>
 #include <stdexcept>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "vcm/core/units.hpp"
 #include "vcm/sim/world.hpp"
@@ -22,7 +22,7 @@ WorldSpec one_hill() {
 TEST(World, HillElevationProfile) {
   const World w(one_hill());
   EXPECT_NEAR(w.elevation(Vec2(100, 100)), 6.0, 1e-12);
-  EXPECT_NEAR(w.elevation(Vec2(120, 100)), 3.0, 1e-12);     // r = R/2
+  EXPECT_NEAR(w.elevation(Vec2(120, 100)), 3.0, 1e-12);  // r = R/2
   EXPECT_NEAR(w.elevation(Vec2(100, 70)), 0.5 * 6.0 * (1 + std::cos(kPi * 30 / 40)), 1e-12);
   EXPECT_EQ(w.elevation(Vec2(140.0, 100.0)), 0.0);
   EXPECT_EQ(w.elevation(Vec2(10.0, 10.0)), 0.0);
@@ -37,8 +37,8 @@ TEST(World, GradientMatchesFiniteDifference) {
   spec.hills.push_back({130.0, 90.0, -3.0, 25.0});
   const World w(spec);
   const double h = 1e-5;
-  for (const Vec2& p : {Vec2(85, 92), Vec2(120, 100), Vec2(131, 95), Vec2(100, 135.5),
-                        Vec2(70.2, 80.1)}) {
+  for (const Vec2& p :
+       {Vec2(85, 92), Vec2(120, 100), Vec2(131, 95), Vec2(100, 135.5), Vec2(70.2, 80.1)}) {
     const Vec2 g = w.elevation_gradient(p);
     const double gx = (w.elevation(p + Vec2(h, 0)) - w.elevation(p - Vec2(h, 0))) / (2 * h);
     const double gy = (w.elevation(p + Vec2(0, h)) - w.elevation(p - Vec2(0, h))) / (2 * h);
@@ -201,8 +201,7 @@ TEST(World, ClearanceToPolygons) {
   EXPECT_NEAR(w.clearance({0, 0, 0}, fp, 0.0), 8 - 3.25, 1e-12);
   EXPECT_NEAR(w.clearance({0, 0, 0.5 * kPi}, fp, 0.0), 8 - 1.55, 1e-12);
   // Rotated 45 degrees: the corner (3.394, 0) is nearest to the edge x = 8.
-  EXPECT_NEAR(w.clearance({0, 0, 0.25 * kPi}, fp, 0.0), 8 - (3.25 + 1.55) * std::sqrt(0.5),
-              1e-12);
+  EXPECT_NEAR(w.clearance({0, 0, 0.25 * kPi}, fp, 0.0), 8 - (3.25 + 1.55) * std::sqrt(0.5), 1e-12);
   // Edge to edge: the footprint's lower edge y = 3.5 above the square's top edge y = 2.
   EXPECT_NEAR(w.clearance({8.0 - 1.0, 2.0 + 1.55 + 1.5, 0.0}, fp, 0.0), 1.5, 1e-12);
   // Corner to corner: footprint corner at (6, 4) vs polygon corner (8, 2).

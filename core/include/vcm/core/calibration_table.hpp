@@ -29,9 +29,11 @@ class CalibrationTable {
   const std::vector<double>& y() const { return y_; }
   bool increasing() const { return increasing_; }
 
-  /// Reads {x: [...], y: [...]} from a YAML node. Throws ConfigError naming `where`
-  /// (file and key path) and the line on a missing key, an unknown key or a non-monotone table.
-  static CalibrationTable from_yaml(const YAML::Node& node, const std::string& where);
+  /// Reads {x: [...], y: [...], description: "..."} from a YAML node; `file` and `path` (the
+  /// key path, may be empty) name it in messages. Throws ConfigError with file, line and key on a
+  /// missing key, an unknown key, a wrong type or a non-monotone table.
+  static CalibrationTable from_yaml(const YAML::Node& node, const std::string& file,
+                                    const std::string& path = "");
   /// Reads a file holding the map above at its top level.
   static CalibrationTable load(const std::string& path);
 

@@ -35,6 +35,7 @@ class GridMap {
   }
   /// Occupancy value (0 free .. 100 occupied, -1 unknown). Throws std::out_of_range.
   int8_t at(int col, int row) const;
+  /// Changing cells (set, fill_disk, fill_polygon) discards a computed distance field.
   void set(int col, int row, int8_t value);
   /// Occupied when value >= threshold; unknown counts as occupied when unknown_is_occupied.
   bool occupied(int col, int row, int8_t threshold = 50, bool unknown_is_occupied = true) const;

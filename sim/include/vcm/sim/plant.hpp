@@ -44,7 +44,7 @@ struct PlantState {
   // Diagnostics of the last step (forces as applied by the implicit step).
   double normal_load_l = 0.0;  ///< normal load on the left track [N]
   double normal_load_r = 0.0;
-  double rolling_l = 0.0;      ///< rolling resistance of the left track, along +x when positive [N]
+  double rolling_l = 0.0;  ///< rolling resistance of the left track, along +x when positive [N]
   double rolling_r = 0.0;
   double turn_moment = 0.0;    ///< skid-steer lateral resistance moment M_r (opposes wz) [N m]
   double lateral_force = 0.0;  ///< lateral sliding force F_lat (body y) [N]

@@ -39,9 +39,9 @@ struct VehicleParams {
   double brake_deadband = 0.05;
   double brake_hysteresis = 0.03;  ///< backlash width on the command
   // Regularisation
-  double slip_min_speed_mps = 0.05;  ///< speed below which slip is regularised
+  double slip_min_speed_mps = 0.05;      ///< speed below which slip is regularised
   double friction_min_speed_mps = 0.01;  ///< regularising speed of tanh(v/v_f) friction [m/s]
-  double brake_min_speed_radps = 0.01;  ///< omega_eps of the brake's tanh(omega/omega_eps) [rad/s]
+  double brake_min_speed_radps = 0.01;   ///< omega_eps of the brake's tanh(omega/omega_eps) [rad/s]
 
   /// Throws std::invalid_argument naming the first field that is not finite or out of range.
   void validate() const;

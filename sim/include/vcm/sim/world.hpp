@@ -108,7 +108,7 @@ class World {
   WorldSpec spec_;
   std::vector<const Soil*> region_soils_;
   const Soil* default_soil_;
-  std::vector<std::vector<double>> moving_cumlen_;  ///< cumulative lengths of each closed path
+  std::vector<std::vector<double>> moving_cumlen_;   ///< cumulative lengths of each closed path
   std::vector<std::array<double, 4>> region_boxes_;  ///< xmin, ymin, xmax, ymax per region
 };
 

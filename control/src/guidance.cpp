@@ -104,6 +104,15 @@ PathGuidance::PathGuidance(Path path, const GuidanceOptions& options)
   }
 }
 
+Vec2 PathGuidance::point_at(double s) const {
+  if (s <= 0.0) return path_.points.front();
+  if (s >= cumlen_.back()) return path_.points.back();
+  const size_t i = static_cast<size_t>(std::upper_bound(cumlen_.begin(), cumlen_.end(), s) -
+                                       cumlen_.begin());  // cumlen_[i-1] <= s < cumlen_[i]
+  const double u = (s - cumlen_[i - 1]) / (cumlen_[i] - cumlen_[i - 1]);
+  return path_.points[i - 1] + u * (path_.points[i] - path_.points[i - 1]);
+}
+
 GuidanceOutput PathGuidance::update(const Pose2& pose, double speed) {
   const Vec2 p(pose.x, pose.y);
   const size_t nseg = path_.points.size() - 1;
@@ -115,8 +124,11 @@ GuidanceOutput PathGuidance::update(const Pose2& pose, double speed) {
   }
   // Waypoint navigation never searches past the segment that ends at the next vertex to visit.
   const size_t seg_end = opt_.visit_vertices ? next_vertex_ : nseg;
-  // Search from one segment back to a window ahead, so progress is monotone along loops.
+  // Search from one segment back to segments starting within lookahead_max_m of the previous
+  // reference, so that a later pass of the path that comes near (loops, out-and-back, figure
+  // eights) is not taken for progress.
   const size_t i0 = segment_ > 0 ? segment_ - 1 : 0;
+  const double s_window = s_ref_ + opt_.lookahead_max_m;
   double best = std::numeric_limits<double>::infinity();
   size_t best_i = segment_;
   double best_u = 0.0;
@@ -130,7 +142,7 @@ GuidanceOutput PathGuidance::update(const Pose2& pose, double speed) {
       best_i = i;
       best_u = u;
     }
-    if (cumlen_[i] - cumlen_[segment_] > opt_.preview_m + 2.0 * opt_.lookahead_max_m) break;
+    if (i + 1 < seg_end && cumlen_[i + 1] > s_window) break;
   }
   segment_ = best_i;
   const Vec2& a = path_.points[best_i];
@@ -145,6 +157,7 @@ GuidanceOutput PathGuidance::update(const Pose2& pose, double speed) {
   out.heading_error = wrap_angle(out.path_heading - pose.yaw);
   out.cross_track_m = (cross2(tangent, p - out.reference) >= 0.0 ? 1.0 : -1.0) * std::sqrt(best);
   const double s_ref = cumlen_[best_i] + best_u * (b - a).norm();
+  s_ref_ = s_ref;
   const double total = cumlen_.back();
   out.distance_to_goal_m = std::max(0.0, total - s_ref);
   const double dist_goal_direct = (p - path_.points.back()).norm();
@@ -168,17 +181,21 @@ GuidanceOutput PathGuidance::update(const Pose2& pose, double speed) {
   const double alpha = wrap_angle(out.setpoints.heading - pose.yaw);
   out.setpoints.curvature = to_la.norm() > 1e-3 ? 2.0 * std::sin(alpha) / to_la.norm() : 0.0;
 
-  // Speed: cruise, limited by the turns ahead and by stopping at the goal.
+  // Speed: cruise, limited by the turns ahead and by stopping at the goal. The radius at each
+  // vertex ahead is that of the circle through the path points one lookahead before and after
+  // it: the arc the pursuit flies through a sharp corner, and the true radius of a densely
+  // sampled curve.
   double v = opt_.cruise_speed_mps;
   for (size_t j = best_i + 1; j < nseg; ++j) {
     const double dist = cumlen_[j] - s_ref;
     if (dist > opt_.preview_m) break;
-    const Vec2 t0 = (path_.points[j] - path_.points[j - 1]).normalized();
-    const Vec2 t1 = (path_.points[j + 1] - path_.points[j]).normalized();
-    const double turn = std::abs(std::atan2(cross2(t0, t1), t0.dot(t1)));
-    if (turn < 1e-3) continue;
-    // The pursuit cuts the corner on an arc of roughly this radius.
-    const double radius = std::max(1.0, 0.5 * L / std::max(std::sin(0.5 * turn), 1e-3));
+    const Vec2 pa = point_at(cumlen_[j] - L);
+    const Vec2& pb = path_.points[j];
+    const Vec2 pc = point_at(cumlen_[j] + L);
+    const double ab = (pb - pa).norm(), bc = (pc - pb).norm(), ca = (pa - pc).norm();
+    const double area2 = std::abs(cross2(pb - pa, pc - pa));         // twice the triangle's area
+    if (ab < 1e-6 || bc < 1e-6 || area2 < 1e-9 * ab * bc) continue;  // straight
+    const double radius = std::max(1.0, ab * bc * ca / (2.0 * area2));
     const double v_turn = std::sqrt(opt_.max_lateral_accel_mps2 * radius);
     v = std::min(v, std::sqrt(v_turn * v_turn + 2.0 * opt_.decel_mps2 * std::max(0.0, dist)));
   }

@@ -49,6 +49,7 @@ class PathGuidance {
   void reset() {
     segment_ = 0;
     next_vertex_ = 1;
+    s_ref_ = 0.0;
   }
   /// With visit_vertices: vertices passed so far, excluding the first.
   size_t vertices_visited() const { return next_vertex_ - 1; }
@@ -57,15 +58,19 @@ class PathGuidance {
   const GuidanceOptions& options() const { return opt_; }
 
  private:
+  /// Point at arc length s along the path, clamped to its ends.
+  Vec2 point_at(double s) const;
   Path path_;
   GuidanceOptions opt_;
   std::vector<double> cumlen_;
   size_t segment_ = 0;
   size_t next_vertex_ = 1;
+  double s_ref_ = 0.0;  ///< arc length of the previous reference point [m]
 };
 
 /// Closest point on the polyline to p, searching all segments: returns segment index and writes
 /// the point, the parameter along the path [m] and the signed lateral offset (positive left).
+/// Throws std::invalid_argument on a path with fewer than 2 points or a non-finite p.
 size_t closest_point_on_path(const Path& path, const Vec2& p, Vec2* point, double* s,
                              double* lateral);
 

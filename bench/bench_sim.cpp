@@ -13,9 +13,12 @@
 
 namespace {
 
-void run_scenario(benchmark::State& state, const vcm::app::Scenario& sc) {
+void run_scenario(benchmark::State& state, const vcm::app::Scenario& sc,
+                  const std::string& controller = "pid") {
   double sim_s = 0.0;
-  vcm::app::RunOptions opt;  // pid baseline, truth estimator, no files
+  vcm::app::RunOptions opt;  // no files
+  opt.controller = controller;
+  opt.estimator = "truth";
   for (auto _ : state) {
     const vcm::app::Summary s = vcm::app::run_mission(sc, opt);
     benchmark::DoNotOptimize(s.distance_m);
@@ -29,6 +32,11 @@ void BM_MissionDefault(benchmark::State& state) {
   run_scenario(state, vcm::app::default_scenario());
 }
 BENCHMARK(BM_MissionDefault)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_MissionDefaultRule(benchmark::State& state) {
+  run_scenario(state, vcm::app::default_scenario(), "rule");
+}
+BENCHMARK(BM_MissionDefaultRule)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_MissionMudLoop(benchmark::State& state) {
   run_scenario(state, vcm::app::load_scenario(std::string(VCM_SOURCE_DIR) +

@@ -1,8 +1,12 @@
 #include "vcm/app/factories.hpp"
 
+#include <cstdlib>
+#include <filesystem>
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
+
 #include "vcm/control/pid_controller.hpp"
+#include "vcm/control/rule_controller.hpp"
 #include "vcm/core/error.hpp"
 
 namespace vcm::app {
@@ -37,7 +41,7 @@ const std::vector<std::string>& controller_names() {
   return v;
 }
 const std::vector<std::string>& built_controller_names() {
-  static const std::vector<std::string> v = {"pid"};
+  static const std::vector<std::string> v = {"pid", "rule"};
   return v;
 }
 const std::vector<std::string>& estimator_names() {
@@ -67,8 +71,18 @@ VehicleState truth_state(const sim::PlantState& p) {
   return s;
 }
 
+std::string config_dir() {
+  if (const char* env = std::getenv("VCM_CONFIG_DIR"); env && *env) return env;
+  if (std::filesystem::exists(VCM_CONFIG_DIR)) return VCM_CONFIG_DIR;
+  return VCM_INSTALLED_CONFIG_DIR;
+}
+
 std::unique_ptr<control::Controller> make_controller(const RunOptions& o, const Scenario&) {
   if (o.controller == "pid") return std::make_unique<control::PidController>();
+  if (o.controller == "rule") {
+    return std::make_unique<control::RuleController>(
+        control::load_rule_options(config_dir() + "/controllers/rule.yaml"));
+  }
   throw NotBuiltError("--controller " + o.controller + " is not built yet");
 }
 

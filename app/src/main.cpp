@@ -3,11 +3,13 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "vcm/app/identify.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/core/error.hpp"
@@ -42,6 +44,24 @@ int run_sim(const std::string& scenario_file, vcm::app::RunOptions opt, bool qui
   return kExitOk;
 }
 
+int run_identify(const vcm::app::IdentifyOptions& o, const std::string& out) {
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw vcm::ConfigError(e.what());
+  }
+  const std::string yaml = vcm::app::calibration_yaml(vcm::app::identify_calibration(o), o);
+  if (out.empty()) {
+    std::cout << yaml;
+    return kExitOk;
+  }
+  std::ofstream f(out, std::ios::binary);
+  f << yaml;
+  if (!f) throw std::runtime_error(out + ": cannot write");
+  std::cerr << "vcm identify: wrote " << out << "\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -65,6 +85,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sim->add_flag("--quiet", quiet, "No progress and no summary table");
 
+  vcm::app::IdentifyOptions id_opt;
+  std::string id_out;
+  CLI::App* identify =
+      app.add_subcommand("identify", "Identify the calibration tables on the simulator");
+  identify->add_option("--vehicle", id_opt.vehicle, "Vehicle preset")->capture_default_str();
+  identify->add_option("--soil", id_opt.soil, "Soil of the flat test ground")
+      ->capture_default_str();
+  identify->add_option("--out", id_out, "Calibration YAML to write (default: stdout)");
+
   CLI::App* trial = app.add_subcommand("trial", "A/B trial over scenarios, controllers and seeds");
   trial->allow_extras();
   CLI::App* plan = app.add_subcommand("plan", "Plan a path on a grid map");
@@ -86,6 +115,7 @@ int main(int argc, char** argv) {
       if (seed_opt->count() > 0) opt.seed = seed;
       return run_sim(scenario_file, opt, quiet);
     }
+    if (identify->parsed()) return run_identify(id_opt, id_out);
     const char* verb = trial->parsed() ? "trial" : "plan";
     std::cerr << "vcm " << verb << ": not built yet (available: sim)\n";
     return kExitBadInput;

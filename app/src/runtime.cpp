@@ -213,7 +213,10 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       out.status = control::ControlStatus::kSafeStop;
     }
     if (out.status == control::ControlStatus::kFallback) ++sum.fallbacks;
-    if (out.status == control::ControlStatus::kException) ++sum.exceptions;
+    // An EXCEPTION counts once per episode, not once per control step.
+    if (out.status == control::ControlStatus::kException && prev_status != out.status) {
+      ++sum.exceptions;
+    }
     if (out.status != prev_status || (out.status != control::ControlStatus::kOk &&
                                       out.status != control::ControlStatus::kStopped)) {
       row.event = out.reason;

@@ -62,7 +62,7 @@ TEST_F(Cli, SimWithNoArgumentsCompletesTheDefaultMission) {
   const auto j = nlohmann::json::parse(slurp(dir_ / "vcm-out" / "summary.json"));
   EXPECT_TRUE(j["completed"].get<bool>());
   EXPECT_EQ(j["scenario"], "default");
-  EXPECT_EQ(j["controller"], "pid");
+  EXPECT_EQ(j["controller"], "rule");
   EXPECT_EQ(j["waypoints_reached"], j["waypoints_total"]);
   EXPECT_TRUE(fs::exists(dir_ / "vcm-out" / "log.csv"));
 }
@@ -128,7 +128,7 @@ TEST_F(Cli, BadArgumentsExitTwo) {
 }
 
 TEST_F(Cli, NotYetBuiltValuesAreRefusedClearly) {
-  for (const char* args : {"sim --controller rule", "sim --controller mpc", "sim --estimator slip",
+  for (const char* args : {"sim --controller mpc", "sim --estimator slip",
                            "sim --map perceived", "trial --out x", "plan --map m.yaml"}) {
     SCOPED_TRACE(args);
     const Result r = run(args);

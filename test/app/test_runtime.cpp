@@ -123,7 +123,7 @@ TEST(Runtime, CollisionsAreCountedAndClearanceReported) {
 
 TEST(Runtime, RefusesWhatIsNotBuilt) {
   RunOptions o;
-  o.controller = "rule";
+  o.controller = "mpc";
   EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
   o = RunOptions{};
   o.estimator = "slip";

@@ -29,6 +29,10 @@ std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& options,
                                                       const Scenario& scenario,
                                                       const sim::Simulator& sim);
 
+/// Folder of the controller gains and calibration tables: $VCM_CONFIG_DIR, else the source
+/// tree's config/ when it exists, else the installed share/vcm/config.
+std::string config_dir();
+
 /// The truth as a VehicleState (for scoring and the `truth` oracle).
 VehicleState truth_state(const sim::PlantState& p);
 

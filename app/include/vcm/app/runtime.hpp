@@ -13,7 +13,7 @@
 namespace vcm::app {
 
 struct RunOptions {
-  std::string controller = "pid";   ///< pid (rule and mpc: not built yet)
+  std::string controller = "rule";  ///< pid, rule (mpc: not built yet)
   std::string solver = "ipopt";     ///< with controller mpc only
   std::string estimator = "truth";  ///< truth (slip, noslip: not built yet)
   std::string map = "truth";        ///< truth (perceived: not built yet)

@@ -23,3 +23,11 @@ vcm_test_folder(drivers vcm_drivers)
 vcm_test_folder(estimation vcm_estimation)
 vcm_test_folder(control vcm_control)
 vcm_test_folder(app vcm_app nlohmann_json::nlohmann_json)
+
+# find_package(vcm) after cmake --install works for another project.
+add_test(NAME Install.FindPackageConsumer
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_check -P
+                 ${CMAKE_CURRENT_SOURCE_DIR}/install/run.cmake)
+set_tests_properties(Install.FindPackageConsumer PROPERTIES TIMEOUT 600)

@@ -52,8 +52,9 @@ double deceleration(Bench& b, double brake, double throttle_v0, const IdentifyOp
   const double v1 = b.plant.state().vx;
   for (int i = 0; i < per_s / 2; ++i) b.plant.step(o.physics_dt_s);
   if (b.plant.state().vx < 0.5) {
-    throw std::runtime_error("identify: the vehicle stopped inside the measuring window; raise "
-                             "brake_test_speed_mps");
+    throw std::runtime_error(
+        "identify: the vehicle stopped inside the measuring window; raise "
+        "brake_test_speed_mps");
   }
   return (v1 - b.plant.state().vx) / 0.5;
 }

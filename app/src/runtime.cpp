@@ -51,14 +51,12 @@ void RunOptions::validate() const {
   require_one_of("--estimator", estimator, estimator_names(), built_estimator_names());
   require_one_of("--map", map, {"truth", "perceived"}, {"truth"});
   require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
-  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
+  if (control_rate_hz &&
+      !(std::isfinite(*control_rate_hz) && *control_rate_hz >= 1.0 && *control_rate_hz <= 1000.0)) {
     throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
   }
   if (!(std::isfinite(physics_dt_s) && physics_dt_s > 0.0 && physics_dt_s <= 0.01)) {
     throw ConfigError("physics_dt_s must be in (0, 0.01] s");
-  }
-  if (physics_dt_s > 1.0 / control_rate_hz) {
-    throw ConfigError("physics_dt_s must not exceed the control period");
   }
 }
 
@@ -123,8 +121,12 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.seed = seed;
   sum.waypoints_total = static_cast<int>(sc.mission.waypoints.size());
 
-  const double dt = 1.0 / opt.control_rate_hz;
-  const long steps_max = static_cast<long>(std::ceil(sc.duration_s * opt.control_rate_hz - 1e-9));
+  const double rate = opt.control_rate_hz.value_or(sc.control_rate_hz);
+  if (opt.physics_dt_s > 1.0 / rate) {
+    throw ConfigError("physics_dt_s must not exceed the control period 1/control_rate_hz");
+  }
+  const double dt = 1.0 / rate;
+  const long steps_max = static_cast<long>(std::ceil(sc.duration_s * rate - 1e-9));
   std::vector<EncoderReading> enc_buf;
   std::vector<GnssFix> gnss_buf;
   std::vector<ImuReading> imu_buf;

@@ -249,6 +249,12 @@ void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
     if (s->duration_s <= 0.0)
       throw ConfigError(yaml_where(n, file, "duration_s") + ": must be > 0");
   }
+  if (YAML::Node n = m.take("control_rate_hz"); n.IsDefined()) {
+    s->control_rate_hz = yaml_double(n, file, "control_rate_hz");
+    if (!(s->control_rate_hz >= 1.0 && s->control_rate_hz <= 1000.0)) {
+      throw ConfigError(yaml_where(n, file, "control_rate_hz") + ": must be in [1, 1000] Hz");
+    }
+  }
   if (YAML::Node vn = m.take("vehicle"); vn.IsDefined()) {
     if (vn.IsScalar()) {
       try {

@@ -128,8 +128,8 @@ TEST_F(Cli, BadArgumentsExitTwo) {
 }
 
 TEST_F(Cli, NotYetBuiltValuesAreRefusedClearly) {
-  for (const char* args : {"sim --controller mpc", "sim --estimator slip",
-                           "sim --map perceived", "trial --out x", "plan --map m.yaml"}) {
+  for (const char* args : {"sim --controller mpc", "sim --estimator slip", "sim --map perceived",
+                           "trial --out x", "plan --map m.yaml"}) {
     SCOPED_TRACE(args);
     const Result r = run(args);
     EXPECT_EQ(r.code, 2);

@@ -102,6 +102,23 @@ TEST(Runtime, LogHasTheContractColumnsAndOneRowPerStep) {
   std::filesystem::remove_all(d);
 }
 
+TEST(Runtime, ControlRateComesFromTheScenario) {
+  const auto d = temp_dir("rate");
+  Scenario sc = straight(30.0);
+  sc.control_rate_hz = 10.0;
+  RunOptions o;
+  o.out_dir = d.string();
+  const Summary s = run_mission(sc, o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  const std::string log = read_file((d / "log.csv").string());
+  size_t rows = 0;
+  for (char c : log) rows += c == '\n';
+  EXPECT_EQ(rows - 1, static_cast<size_t>(std::lround(s.sim_time_s * 10.0)) + 1);
+  std::filesystem::remove_all(d);
+  o.control_rate_hz = 0.5;
+  EXPECT_THROW(run_mission(sc, o), ConfigError);
+}
+
 TEST(Runtime, TimeoutIsAFailedMissionWithAReason) {
   Scenario sc = straight(150.0);
   sc.duration_s = 5.0;

@@ -66,6 +66,7 @@ sensors:
   EXPECT_EQ(s.name, "custom");
   EXPECT_EQ(s.seed, 42u);
   EXPECT_DOUBLE_EQ(s.duration_s, 99.0);
+  EXPECT_DOUBLE_EQ(s.control_rate_hz, 20.0);
   EXPECT_DOUBLE_EQ(s.start.x, 5.0);
   EXPECT_NEAR(s.start.yaw, kPi / 2, 1e-12);
   EXPECT_EQ(s.mission.behavior, Behavior::kPath);
@@ -142,6 +143,7 @@ TEST(Scenario, WrongTypesAndValues) {
   expect_config_error("sensors: {gnss: {outages: [[5, 2]]}}\n", {"test.yaml:1", "t0 < t1"});
   expect_config_error("sensors: {gnss: {rate_hz: 0}}\n", {"test.yaml", "rate_hz"});
   expect_config_error("seed: -1\n", {"test.yaml:1", "seed"});
+  expect_config_error("control_rate_hz: 0.5\n", {"test.yaml:1", "control_rate_hz"});
   expect_config_error("mission: {waypoints: [[1000, 10]]}\n", {"test.yaml", "outside the world"});
   expect_config_error("start: {x: -1}\n", {"test.yaml", "start"});
   expect_config_error("mission: {waypoints: []}\n", {"test.yaml", "needs at least one waypoint"});

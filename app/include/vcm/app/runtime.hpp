@@ -13,12 +13,12 @@
 namespace vcm::app {
 
 struct RunOptions {
-  std::string controller = "rule";  ///< pid, rule (mpc: not built yet)
-  std::string solver = "ipopt";     ///< with controller mpc only
-  std::string estimator = "truth";  ///< truth (slip, noslip: not built yet)
-  std::string map = "truth";        ///< truth (perceived: not built yet)
-  std::optional<uint64_t> seed;     ///< overrides the scenario's seed
-  double control_rate_hz = 20.0;
+  std::string controller = "rule";        ///< pid, rule (mpc: not built yet)
+  std::string solver = "ipopt";           ///< with controller mpc only
+  std::string estimator = "truth";        ///< truth (slip, noslip: not built yet)
+  std::string map = "truth";              ///< truth (perceived: not built yet)
+  std::optional<uint64_t> seed;           ///< overrides the scenario's seed
+  std::optional<double> control_rate_hz;  ///< overrides the scenario's control_rate_hz
   double physics_dt_s = 0.001;
   std::string out_dir;  ///< empty: write no files
   /// Called about once per simulated second with (sim time, duration).

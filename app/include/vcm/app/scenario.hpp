@@ -39,7 +39,8 @@ struct Scenario {
   std::string name = "default";
   uint64_t seed = 1;
   double duration_s = 600.0;
-  sim::VehicleParams vehicle;  ///< preset tracked_15t plus overrides
+  double control_rate_hz = 20.0;  ///< rate of the control loop (extension of the schema)
+  sim::VehicleParams vehicle;     ///< preset tracked_15t plus overrides
   sim::WorldSpec world;
   Pose2 start;
   Mission mission;

@@ -10,9 +10,14 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
+include(GNUInstallDirs)
 option(VCM_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(VCM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(VCM_WERROR "Treat warnings as errors" OFF)
+# Shared module libraries: their private dependencies (Ipopt, NLopt, OMPL, PCL, Boost) stay out of
+# the exported link interface, so that find_package(vcm) needs only Eigen and yaml-cpp.
+option(BUILD_SHARED_LIBS "Build the module libraries as shared libraries" ON)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 set(VCM_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the real test data (GPS logs, maps, point clouds, stereo); tests skip where absent")
 
@@ -27,7 +32,6 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-include(GNUInstallDirs)
 include(cmake/VcmModule.cmake)
 
 add_subdirectory(core)
@@ -35,6 +39,9 @@ add_subdirectory(sim)
 add_subdirectory(drivers)
 add_subdirectory(estimation)
 add_subdirectory(control)
+add_subdirectory(perception)
+add_subdirectory(mpc)
+add_subdirectory(planning)
 add_subdirectory(app)
 
 if(VCM_BUILD_TESTS)
@@ -57,3 +64,4 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vcmConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/vcmConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vcm)
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vcm/config)
+install(FILES scripts/trial_report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/vcm/scripts)

@@ -20,9 +20,14 @@ endfunction()
 vcm_test_folder(core vcm_core)
 vcm_test_folder(sim vcm_sim)
 vcm_test_folder(drivers vcm_drivers)
-vcm_test_folder(estimation vcm_estimation)
-vcm_test_folder(control vcm_control)
+vcm_test_folder(estimation vcm_estimation vcm_app)
+vcm_test_folder(control vcm_control vcm_mpc)
+find_package(PNG REQUIRED)  # test/perception reads the Aloe stereo pair
+find_package(JPEG REQUIRED)
+vcm_test_folder(perception vcm_perception vcm_drivers PNG::PNG JPEG::JPEG)
 vcm_test_folder(app vcm_app nlohmann_json::nlohmann_json)
+vcm_test_folder(mpc vcm_app)
+vcm_test_folder(planning vcm_planning nlohmann_json::nlohmann_json)
 
 # find_package(vcm) after cmake --install works for another project.
 add_test(NAME Install.FindPackageConsumer

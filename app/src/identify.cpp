@@ -1,9 +1,13 @@
 #include "vcm/app/identify.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
+
+#include <Eigen/Dense>
 
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/world.hpp"
@@ -140,7 +144,130 @@ IdentifyResult identify_calibration(const IdentifyOptions& o) {
     if (bx.back() < 0.01) bdead = r.brake_cmd[i];
   }
   r.brake = monotone_table(bx, r.brake_cmd, bdead);
+  r.track_model = identify_track_model(r, o);
   return r;
+}
+
+namespace {
+
+// Right-hand sides of the track model of TrackModelFit.
+void track_model_rates(const TrackModelFit& m, double v, double d, double u, double bl, double br,
+                       double* dv, double* dd) {
+  const double sg = std::tanh(v / m.v_eps);
+  *dv = m.k_u * u - m.c1 * v - (m.c0 + m.k_b * 0.5 * (bl + br)) * sg;
+  *dd = m.k_d * (bl - br) * sg - m.c_d * d;
+}
+
+}  // namespace
+
+TrackModelFit identify_track_model(const IdentifyResult& tab, const IdentifyOptions& o) {
+  o.validate();
+  TrackModelFit m;
+  // A wide flat test ground: the sequence turns.
+  sim::WorldSpec ws;
+  ws.size_m = {6000.0, 6000.0};
+  ws.default_soil = o.soil;
+  const sim::World world(ws);
+  sim::TrackedVehiclePlant plant(sim::vehicle_preset(o.vehicle), world);
+  plant.reset({3000.0, 3000.0, 0.0}, Gear::kForward);
+  // Deterministic sequence (xorshift64): 4 s holds of drive, coast, mean brake, differential
+  // brake while driving, in proportions that keep the vehicle moving most of the time.
+  uint64_t rng = 0x9E3779B97F4A7C15ull;
+  auto uniform = [&rng]() {
+    rng ^= rng << 13;
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return static_cast<double>(rng >> 11) * (1.0 / 9007199254740992.0);
+  };
+  const int per_sample = static_cast<int>(std::lround(m.sample_s / o.physics_dt_s));
+  const int samples_per_hold = static_cast<int>(std::lround(4.0 / m.sample_s));
+  const int holds = 90;
+  std::vector<double> vl, vr, du, dbl, dbr;
+  for (int h = 0; h < holds; ++h) {
+    double u = 0.0, bl = 0.0, br = 0.0;
+    const double p = uniform();
+    if (p < 0.35) {
+      u = 0.15 + 0.8 * uniform();  // drive
+    } else if (p < 0.45) {
+      u = 0.0;  // coast
+    } else if (p < 0.6) {
+      bl = br = 0.6 * uniform();  // mean brake
+    } else {
+      u = 0.2 + 0.6 * uniform();  // drive and turn
+      (uniform() < 0.5 ? bl : br) = 0.1 + 0.6 * uniform();
+    }
+    plant.command({tab.throttle(u), tab.brake(bl), tab.brake(br), Gear::kForward});
+    for (int k = 0; k < samples_per_hold; ++k) {
+      const sim::PlantState& s = plant.state();
+      vl.push_back(s.v_l);
+      vr.push_back(s.v_r);
+      du.push_back(u);
+      dbl.push_back(bl);
+      dbr.push_back(br);
+      for (int i = 0; i < per_sample; ++i) plant.step(o.physics_dt_s);
+    }
+  }
+  const size_t n = vl.size();
+  m.duration_s = n * m.sample_s;
+  // Least squares on central differences (rows where the command did not change across the
+  // difference, so that a step does not smear into the derivative).
+  std::vector<Eigen::Vector4d> xm;
+  std::vector<Eigen::Vector2d> xd;
+  std::vector<double> ym, yd;
+  for (size_t k = 1; k + 1 < n; ++k) {
+    if (du[k - 1] != du[k + 1] || dbl[k - 1] != dbl[k + 1] || dbr[k - 1] != dbr[k + 1]) continue;
+    const double v = 0.5 * (vl[k] + vr[k]), d = vr[k] - vl[k];
+    const double av = (0.5 * (vl[k + 1] + vr[k + 1]) - 0.5 * (vl[k - 1] + vr[k - 1])) /
+                      (2.0 * m.sample_s);
+    const double ad = ((vr[k + 1] - vl[k + 1]) - (vr[k - 1] - vl[k - 1])) / (2.0 * m.sample_s);
+    const double sg = std::tanh(v / m.v_eps);
+    xm.emplace_back(du[k], -v, -sg, -0.5 * (dbl[k] + dbr[k]) * sg);
+    ym.push_back(av);
+    xd.emplace_back((dbl[k] - dbr[k]) * sg, -d);
+    yd.push_back(ad);
+  }
+  if (xm.size() < 100) throw std::runtime_error("identify: too few samples for the track model");
+  Eigen::MatrixXd am(xm.size(), 4), ad(xd.size(), 2);
+  Eigen::VectorXd bm(xm.size()), bd(xd.size());
+  for (size_t i = 0; i < xm.size(); ++i) {
+    am.row(i) = xm[i].transpose();
+    bm(i) = ym[i];
+    ad.row(i) = xd[i].transpose();
+    bd(i) = yd[i];
+  }
+  const Eigen::Vector4d pm = am.colPivHouseholderQr().solve(bm);
+  const Eigen::Vector2d pd = ad.colPivHouseholderQr().solve(bd);
+  m.k_u = pm(0);
+  m.c1 = pm(1);
+  m.c0 = pm(2);
+  m.k_b = pm(3);
+  m.k_d = pd(0);
+  m.c_d = pd(1);
+  if (!(m.k_u > 0.0 && m.k_b > 0.0 && m.k_d > 0.0 && m.c1 > 0.0 && m.c_d > 0.0)) {
+    throw std::runtime_error("identify: track model fit is degenerate (non-positive gain or drag)");
+  }
+  m.rms_mean_mps2 = std::sqrt((am * pm - bm).squaredNorm() / xm.size());
+  m.rms_diff_mps2 = std::sqrt((ad * pd - bd).squaredNorm() / xd.size());
+  // Validation: 1 s open-loop predictions (Euler at the sample step) from every 10th sample.
+  const int horizon = static_cast<int>(std::lround(1.0 / m.sample_s));
+  double se = 0.0;
+  long cnt = 0;
+  for (size_t k0 = 0; k0 + horizon < n; k0 += 10) {
+    double v = 0.5 * (vl[k0] + vr[k0]), d = vr[k0] - vl[k0];
+    for (int j = 0; j < horizon; ++j) {
+      double dv, dd;
+      const size_t k = k0 + j;
+      track_model_rates(m, v, d, du[k], dbl[k], dbr[k], &dv, &dd);
+      v += m.sample_s * dv;
+      d += m.sample_s * dd;
+    }
+    const size_t k = k0 + horizon;
+    const double el = (v - 0.5 * d) - vl[k], er = (v + 0.5 * d) - vr[k];
+    se += el * el + er * er;
+    cnt += 2;
+  }
+  m.rms_pred_1s_mps = std::sqrt(se / std::max<long>(cnt, 1));
+  return m;
 }
 
 std::string calibration_yaml(const IdentifyResult& r, const IdentifyOptions& o) {
@@ -163,6 +290,31 @@ std::string calibration_yaml(const IdentifyResult& r, const IdentifyOptions& o) 
      << "  steady_speed_mps: " << list(r.steady_speed_mps, "%.4f") << "\n"
      << "  brake_cmd: " << list(r.brake_cmd, "%.4f") << "\n"
      << "  decel_mps2: " << list(r.decel_mps2, "%.4f") << "\n";
+  const TrackModelFit& m = r.track_model;
+  char buf[64];
+  auto num = [&buf](double v) {
+    std::snprintf(buf, sizeof buf, "%.5g", v);
+    return std::string(buf);
+  };
+  os << "# track_model: the MPC's track-speed model, least squares on " << num(m.duration_s)
+     << " s of throttle and\n"
+     << "# brake steps sampled at " << num(m.sample_s)
+     << " s; u, b_l, b_r are demands (inputs of the tables above),\n"
+     << "# V = (V_L + V_R)/2, D = V_R - V_L [m/s], sigma = tanh(V / v_eps):\n"
+     << "#   dV/dt = k_u u - c1 V - (c0 + k_b (b_l + b_r)/2) sigma\n"
+     << "#   dD/dt = k_d (b_l - b_r) sigma - c_d D\n"
+     << "track_model:\n"
+     << "  k_u: " << num(m.k_u) << "\n"
+     << "  c1: " << num(m.c1) << "\n"
+     << "  c0: " << num(m.c0) << "\n"
+     << "  k_b: " << num(m.k_b) << "\n"
+     << "  k_d: " << num(m.k_d) << "\n"
+     << "  c_d: " << num(m.c_d) << "\n"
+     << "  v_eps: " << num(m.v_eps) << "\n"
+     << "  fit:\n"
+     << "    rms_mean_mps2: " << num(m.rms_mean_mps2) << "\n"
+     << "    rms_diff_mps2: " << num(m.rms_diff_mps2) << "\n"
+     << "    rms_pred_1s_mps: " << num(m.rms_pred_1s_mps) << "\n";
   return os.str();
 }
 

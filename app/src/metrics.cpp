@@ -25,7 +25,8 @@ std::optional<double> percentile(std::vector<double> v, double p) {
 
 const std::vector<std::string>& summary_timing_keys() {
   static const std::vector<std::string> keys = {"ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max",
-                                                "wall_time_s"};
+                                                "wall_time_s", "perception_ms_p50",
+                                                "perception_ms_p99"};
   return keys;
 }
 
@@ -66,6 +67,10 @@ std::string summary_to_json(const Summary& s) {
   j["fallbacks"] = s.fallbacks;
   j["exceptions"] = s.exceptions;
   j["wall_time_s"] = s.wall_time_s;
+  j["perception_precision"] = opt(s.perception_precision);
+  j["perception_recall"] = opt(s.perception_recall);
+  j["perception_ms_p50"] = opt(s.perception_ms_p50);
+  j["perception_ms_p99"] = opt(s.perception_ms_p99);
   return j.dump(2) + "\n";
 }
 
@@ -101,6 +106,12 @@ std::string summary_table(const Summary& s) {
   row("control p50 / p99", num(s.ctrl_ms_p50, "%.4f ms") + " / " + num(s.ctrl_ms_p99, "%.4f ms"));
   row("fallbacks / exceptions", std::to_string(s.fallbacks) + " / " + std::to_string(s.exceptions));
   row("wall time", num(s.wall_time_s, "%.2f s"));
+  if (s.perception_precision || s.perception_recall || s.perception_ms_p50) {
+    row("perception prec / rec",
+        num(s.perception_precision, "%.3f") + " / " + num(s.perception_recall, "%.3f"));
+    row("perception p50 / p99",
+        num(s.perception_ms_p50, "%.1f ms") + " / " + num(s.perception_ms_p99, "%.1f ms"));
+  }
   return os.str();
 }
 

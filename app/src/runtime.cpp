@@ -10,17 +10,25 @@
 
 #include "vcm/app/factories.hpp"
 #include "vcm/app/log_writer.hpp"
+#include "vcm/app/navigator.hpp"
 #include "vcm/control/guidance.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/sim_backend.hpp"
 #include "vcm/estimation/estimator.hpp"
+#include "vcm/perception/pipeline.hpp"
+#include "vcm/perception/scoring.hpp"
 #include "vcm/sim/simulator.hpp"
 
 namespace vcm::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// --map perceived: the stereo pair at 5 Hz instead of the camera's 10 Hz (the laser stays at
+// 10 Hz). Rendering a pair costs about 85 ms and matching it about 60 ms on this machine, so at
+// 10 Hz a mission runs slower than real time; the laser alone marks an obstacle in one scan.
+constexpr double kPerceivedStereoRateHz = 5.0;
 
 void require_one_of(const std::string& flag, const std::string& v,
                     const std::vector<std::string>& valid, const std::vector<std::string>& built) {
@@ -44,12 +52,31 @@ void require_one_of(const std::string& flag, const std::string& v,
   }
 }
 
+// The perceived grid as the navigator and the controllers read it: unknown cells (not yet seen,
+// behind obstacles, beyond the sensors' range) count as free, like the truth map, which has no
+// unknown cells. (The collision checker blocks unknown cells, which would block every plan.)
+// The sensors see about 40 m ahead, far more than the stopping distance at 20 km/h, and the path
+// is rechecked against every new snapshot, so an obstacle that appears is planned around.
+std::shared_ptr<const GridMap> unknown_as_free(const GridMap& g) {
+  auto m = std::make_shared<GridMap>(g.width(), g.height(), g.resolution(), g.origin(),
+                                     GridMap::kFree);
+  const std::vector<int8_t>& c = g.cells();
+  for (int r = 0; r < g.height(); ++r) {
+    for (int col = 0; col < g.width(); ++col) {
+      const int8_t v = c[static_cast<size_t>(r) * g.width() + col];
+      if (v > 0) m->set(col, r, v);
+    }
+  }
+  m->compute_distance_field(50, false);
+  return m;
+}
+
 }  // namespace
 
 void RunOptions::validate() const {
   require_one_of("--controller", controller, controller_names(), built_controller_names());
   require_one_of("--estimator", estimator, estimator_names(), built_estimator_names());
-  require_one_of("--map", map, {"truth", "perceived"}, {"truth"});
+  require_one_of("--map", map, {"truth", "perceived"}, {"truth", "perceived"});
   require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
   if (control_rate_hz &&
       !(std::isfinite(*control_rate_hz) && *control_rate_hz >= 1.0 && *control_rate_hz <= 1000.0)) {
@@ -69,25 +96,27 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = Clock::now();
   const uint64_t seed = opt.seed.value_or(sc.seed);
 
-  // The mission's reference path: the start, then the waypoints.
-  Path path;
-  path.points.emplace_back(sc.start.x, sc.start.y);
-  for (const Vec2& w : sc.mission.waypoints) path.points.push_back(w);
-  if (sc.mission.behavior == Behavior::kPoint || sc.mission.behavior == Behavior::kTeleguide) {
-    throw NotBuiltError(std::string("mission.behavior ") + to_string(sc.mission.behavior) +
-                        " needs the planner and is not built yet (available: waypoints, path)");
-  }
+  // The mission polyline (start, then the waypoints): scores `path` missions' waypoints.
+  Path mission_path;
+  mission_path.points.emplace_back(sc.start.x, sc.start.y);
+  for (const Vec2& w : sc.mission.waypoints) mission_path.points.push_back(w);
   control::GuidanceOptions gopt;
   gopt.cruise_speed_mps = sc.mission.speed_mps;
   gopt.goal_tolerance_m = sc.mission.goal_tolerance_m;
   gopt.visit_vertices = sc.mission.behavior == Behavior::kWaypoints;
-  std::unique_ptr<control::PathGuidance> guidance, scorer;
+  const bool tele = sc.mission.behavior == Behavior::kTeleguide;
+  std::unique_ptr<control::PathGuidance> mission_scorer, scorer;
   try {
-    guidance = std::make_unique<control::PathGuidance>(path, gopt);
-    scorer = std::make_unique<control::PathGuidance>(path, gopt);
+    if (!tele) mission_scorer = std::make_unique<control::PathGuidance>(mission_path, gopt);
   } catch (const std::invalid_argument& e) {
     throw ConfigError(sc.source + ": mission.waypoints: " + e.what());
   }
+  NavigatorOptions nopt;
+  nopt.robot_radius_m = std::hypot(0.5 * sc.vehicle.length_m, 0.5 * sc.vehicle.width_m);
+  Navigator navigator(sc, gopt, nopt);
+  // Waypoints scored: all of them, the goal alone for point seeking.
+  std::vector<Vec2> score_wps = sc.mission.waypoints;
+  if (sc.mission.behavior == Behavior::kPoint) score_wps = {sc.mission.waypoints.back()};
 
   sim::SimulatorOptions so;
   so.physics_dt_s = opt.physics_dt_s;
@@ -95,14 +124,40 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   so.encoders = sc.encoders;
   so.gnss = sc.gnss;
   so.imu = sc.imu;
+  const bool perceived = opt.map == "perceived";
+  if (perceived) {
+    so.laser_enabled = true;
+    so.stereo_enabled = true;
+    so.stereo.rate_hz = kPerceivedStereoRateHz;
+  }
   sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
   drivers::SimDevices dev = drivers::make_sim_devices(simulator);
   std::unique_ptr<estimation::Estimator> estimator_ptr = make_estimator(opt, sc, simulator);
   estimation::Estimator& estimator = *estimator_ptr;
   std::unique_ptr<control::Controller> controller = make_controller(opt, sc);
 
-  GridMap map = simulator.world().static_obstacle_map(0.5);
-  map.compute_distance_field();
+  // --map truth: the simulator's static obstacles, and the moving ones at their true positions
+  // and velocities (an oracle standing in for perception).
+  auto truth_map = std::make_shared<GridMap>(simulator.world().static_obstacle_map(0.5));
+  truth_map->compute_distance_field();
+  ObstacleSnapshot obstacles;
+  obstacles.map = truth_map;
+  // --map perceived: the laser and the stereo pair into the pipeline's grid; the navigator and
+  // the controllers read that grid only (moving obstacles appear in it and are planned around;
+  // perception does not track them). Before the first snapshot: an all-free map (the sensors
+  // sample at the start time, so the first snapshot exists at the first control step).
+  std::unique_ptr<perception::Pipeline> pipe;
+  std::vector<LaserScan> scan_buf;
+  std::vector<StereoFrame> stereo_buf;
+  uint64_t scored_fused = 0;
+  double prec_sum = 0.0, rec_sum = 0.0;
+  int prec_n = 0, rec_n = 0;
+  if (perceived) {
+    if (!dev.laser || !dev.stereo) throw std::logic_error("perceived map without the sensors");
+    pipe = std::make_unique<perception::Pipeline>(perception::PipelineOptions{},
+                                                  sc.world.size_m);
+    obstacles.map = unknown_as_free(*pipe->latest());
+  }
   const sim::Footprint footprint = simulator.plant().footprint();
 
   std::unique_ptr<LogWriter> log;
@@ -119,7 +174,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   if (opt.controller == "mpc") sum.solver = opt.solver;
   sum.estimator = opt.estimator;
   sum.seed = seed;
-  sum.waypoints_total = static_cast<int>(sc.mission.waypoints.size());
+  sum.waypoints_total = static_cast<int>(score_wps.size());
 
   const double rate = opt.control_rate_hz.value_or(sc.control_rate_hz);
   if (opt.physics_dt_s > 1.0 / rate) {
@@ -158,47 +213,101 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     const VehicleState est = estimator.estimate();
     const sim::PlantState& tr = simulator.truth();
 
-    // 2. Scoring against the truth.
-    const control::GuidanceOutput ref = scorer->update(tr.pose, tr.vx);
+    // 2. Behaviour and guidance on the estimate.
+    obstacles.moving.clear();
+    if (pipe) {
+      // The frames of this control step with the estimate (deterministic: fused before the
+      // navigator runs). Without a valid estimate the frames are not pushed.
+      scan_buf.clear();
+      stereo_buf.clear();
+      dev.laser->read(&scan_buf);
+      dev.stereo->read(&stereo_buf);
+      if (est.valid) {
+        for (auto& f : scan_buf) pipe->push(std::move(f), est.pose);
+        for (auto& f : stereo_buf) pipe->push(std::move(f), est.pose);
+      }
+      pipe->wait();
+      if (pipe->fused() != scored_fused) {
+        scored_fused = pipe->fused();
+        const std::shared_ptr<const GridMap> snap = pipe->latest();
+        obstacles.map = unknown_as_free(*snap);
+        // Score against the truth: static obstacles plus the moving ones at t.
+        GridMap truth = *truth_map;
+        for (size_t i = 0; i < sc.world.moving.size(); ++i) {
+          truth.fill_disk(simulator.world().moving_position(i, t), sc.world.moving[i].radius_m);
+        }
+        const perception::GridScore gs =
+            perception::score_grid(*snap, truth, Vec2(tr.pose.x, tr.pose.y));
+        if (std::isfinite(gs.precision)) {
+          prec_sum += gs.precision;
+          ++prec_n;
+        }
+        if (std::isfinite(gs.recall)) {
+          rec_sum += gs.recall;
+          ++rec_n;
+        }
+      }
+    } else {
+      for (size_t i = 0; i < sc.world.moving.size(); ++i) {
+        obstacles.moving.push_back({simulator.world().moving_position(i, t),
+                                    simulator.world().moving_velocity(i, t),
+                                    sc.world.moving[i].radius_m});
+      }
+    }
+    NavOutput nav;
+    control::GuidanceOutput& g = nav.guidance;
+    if (est.valid) nav = navigator.update(t, est, obstacles);
+    if (nav.path_changed || (!scorer && !navigator.reference().empty())) {
+      scorer = std::make_unique<control::PathGuidance>(navigator.reference(), gopt);
+    }
+
+    // 3. Scoring against the truth.
+    control::GuidanceOutput ref;
+    if (scorer) ref = scorer->update(tr.pose, tr.vx);
+    if (tele && nav.hint_heading) ref.heading_error = wrap_angle(*nav.hint_heading - tr.pose.yaw);
+    const control::GuidanceOutput mref =
+        mission_scorer ? mission_scorer->update(tr.pose, tr.vx) : control::GuidanceOutput{};
     const double clearance = simulator.world().clearance(tr.pose, footprint, t);
     if (clearance <= 0.0 && !in_contact) ++sum.collisions;
     in_contact = clearance <= 0.0;
     min_clear = std::min(min_clear, clearance);
     const Vec2 tp(tr.pose.x, tr.pose.y);
-    while (next_wp < sc.mission.waypoints.size()) {
-      const bool near = (tp - sc.mission.waypoints[next_wp]).norm() <= sc.mission.goal_tolerance_m;
+    while (next_wp < score_wps.size()) {
+      const bool near = (tp - score_wps[next_wp]).norm() <= sc.mission.goal_tolerance_m;
       // Path following may cut an intermediate corner: it counts once the reference passes it.
       const bool passed = sc.mission.behavior == Behavior::kPath &&
-                          next_wp + 1 < sc.mission.waypoints.size() && ref.segment > next_wp;
+                          next_wp + 1 < score_wps.size() && mref.segment > next_wp;
       if (!(near || passed)) break;
       ++next_wp;
     }
-    if (next_wp == sc.mission.waypoints.size()) {
+    const bool goals_done = next_wp == score_wps.size();
+    if (goals_done && (!tele || nav.state == NavState::kDone)) {
       completed = true;
-      reason = "goal reached";
+      reason = tele ? "hints done" : "goal reached";
     } else if (!simulator.world().contains(tp)) {
       reason = "left the world";
     } else if (k >= steps_max) {
       char buf[160];
-      std::snprintf(buf, sizeof buf, "timeout after %.1f s, %.1f m from the next waypoint",
-                    sc.duration_s, (tp - sc.mission.waypoints[next_wp]).norm());
+      if (goals_done) {
+        std::snprintf(buf, sizeof buf, "timeout after %.1f s", sc.duration_s);
+      } else {
+        std::snprintf(buf, sizeof buf, "timeout after %.1f s, %.1f m from the next waypoint",
+                      sc.duration_s, (tp - score_wps[next_wp]).norm());
+      }
       reason = buf;
     }
 
-    // 3. Guidance and control on the estimate.
-    control::GuidanceOutput g;
+    // 4. Control.
     control::ControlInput in;
     in.t = t;
     in.dt = dt;
     in.state = est;
     in.engaged_gear = dev.dbw->feedback().gear;
-    in.path = &guidance->path();
-    in.map = &map;
+    in.path = &navigator.reference();
+    in.map = obstacles.map.get();
+    in.setpoints = g.setpoints;
     LogRow row;
-    if (est.valid) {
-      g = guidance->update(est.pose, est.vx);
-      in.setpoints = g.setpoints;
-    }
+    row.event = nav.event;
     const auto c0 = Clock::now();
     control::ControlOutput out = controller->update(in);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - c0).count();
@@ -221,7 +330,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     }
     if (out.status != prev_status || (out.status != control::ControlStatus::kOk &&
                                       out.status != control::ControlStatus::kStopped)) {
-      row.event = out.reason;
+      if (!out.reason.empty()) row.event += (row.event.empty() ? "" : "; ") + out.reason;
     }
     prev_status = out.status;
     dev.dbw->send(out.command);
@@ -229,8 +338,10 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     // 4. Metrics and the log row.
     const bool active = reason.empty() || completed;
     if (active) {
-      xt_rms.add(ref.cross_track_m);
-      xt_max = std::max(xt_max, std::abs(ref.cross_track_m));
+      if (!tele) {
+        xt_rms.add(ref.cross_track_m);
+        xt_max = std::max(xt_max, std::abs(ref.cross_track_m));
+      }
       head_rms.add(rad_to_deg(ref.heading_error));
       speed_rms.add(g.setpoints.speed_mps - tr.vx);
       if (score_estimate && est.valid) {
@@ -305,6 +416,13 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.ctrl_ms_p50 = percentile(ctrl_ms, 50.0);
   sum.ctrl_ms_p99 = percentile(ctrl_ms, 99.0);
   sum.ctrl_ms_max = percentile(ctrl_ms, 100.0);
+  if (pipe) {
+    if (prec_n > 0) sum.perception_precision = prec_sum / prec_n;
+    if (rec_n > 0) sum.perception_recall = rec_sum / rec_n;
+    const std::vector<double> pair_ms = pipe->pair_ms();
+    sum.perception_ms_p50 = percentile(pair_ms, 50.0);
+    sum.perception_ms_p99 = percentile(pair_ms, 99.0);
+  }
   sum.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   if (!opt.out_dir.empty()) {
     const std::string p = opt.out_dir + "/summary.json";

@@ -19,8 +19,8 @@ law: pid                        # pid | sliding_mode
 exception_error_deg: 135        # ["much too large"] orientation error that raises the EXCEPTION
 exception_persist_s: 10         # an EXCEPTION held this long brakes the vehicle to a stop
 orient_kp: 1.2                  # differential brake per rad of orientation error, at the reference speed
-orient_ki: 0.15                 # per rad s
-orient_kd: 0.6                  # per rad/s of yaw-rate error (desired minus measured)
+orient_ki: 0.03                 # per rad s
+orient_kd: 0.8                  # per rad/s of yaw-rate error (desired minus measured)
 # [variable orientation control parameters]
 #   kp = orient_kp * f(v) * g(|e|),  kd = orient_kd * f(v),  ki = orient_ki
 #   f(v) = clamp(schedule_speed_ref_mps / max(|v|, schedule_speed_min_mps), factor_min, factor_max)

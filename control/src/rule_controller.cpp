@@ -78,12 +78,16 @@ RuleController::RuleController(RuleControllerOptions options) : opt_(std::move(o
   opt_.validate();
 }
 
-void RuleController::reset() {
+void RuleController::reset_integrators() {
   speed_int_ = 0.0;
   orient_int_ = 0.0;
   prev_speed_err_ = 0.0;
   have_prev_ = false;
-  exception_since_ = -1.0;
+}
+
+void RuleController::reset() {
+  reset_integrators();
+  exception_since_.reset();
   exception_latched_ = false;
 }
 
@@ -101,6 +105,9 @@ std::optional<std::string> RuleController::validate_input(const ControlInput& in
   }
   if (!std::isfinite(s.t) || in.t - s.t > opt_.max_state_age_s) {
     return std::string("state estimate is stale");
+  }
+  if (s.t - in.t > opt_.max_state_age_s) {
+    return std::string("state estimate is from the future (clock mismatch)");
   }
   const Setpoints& sp = in.setpoints;
   if (!(std::isfinite(sp.speed_mps) && std::isfinite(sp.heading) && std::isfinite(sp.curvature))) {
@@ -143,10 +150,14 @@ RuleController::SpeedOutput RuleController::speed_control(double sp, double v, d
   return out;
 }
 
+double RuleController::speed_factor(double v) const {
+  return std::clamp(
+      opt_.schedule_speed_ref_mps / std::max(std::abs(v), opt_.schedule_speed_min_mps),
+      opt_.schedule_factor_min, opt_.schedule_factor_max);
+}
+
 RuleController::OrientationGains RuleController::schedule_gains(double v, double error) const {
-  const double f =
-      std::clamp(opt_.schedule_speed_ref_mps / std::max(std::abs(v), opt_.schedule_speed_min_mps),
-                 opt_.schedule_factor_min, opt_.schedule_factor_max);
+  const double f = speed_factor(v);
   const double g =
       1.0 + opt_.schedule_error_gain * std::min(std::abs(error) / opt_.schedule_error_ref_rad, 1.0);
   return {opt_.orient_kp * f * g, opt_.orient_ki, opt_.orient_kd * f};
@@ -162,8 +173,7 @@ double RuleController::orientation_control(double e, double e_rate, double v, do
   }
   if (opt_.law == OrientationLaw::kSlidingMode) {
     const double s = e_rate + opt_.smc_lambda * e;
-    const double f = g.kd > 0.0 && opt_.orient_kd > 0.0 ? g.kd / opt_.orient_kd : 1.0;
-    return sat(opt_.smc_gain * f * sat(s / opt_.smc_boundary) + orient_int_);
+    return sat(opt_.smc_gain * speed_factor(v) * sat(s / opt_.smc_boundary) + orient_int_);
   }
   return sat(g.kp * e + orient_int_ + g.kd * e_rate);
 }
@@ -185,8 +195,10 @@ RuleController::Brakes RuleController::mix_brakes(double mean, double oc) const 
 
 ControlOutput RuleController::update(const ControlInput& in) {
   // Inputs validation.
+  // The design's "reset controller" clears the integrators; a latched EXCEPTION stays latched
+  // until reset() (a bad sample or a stop must not release it).
   if (auto why = validate_input(in)) {
-    reset();
+    reset_integrators();
     return safe(in.engaged_gear, ControlStatus::kSafeStop, *why);
   }
   const VehicleState& s = in.state;
@@ -195,19 +207,19 @@ ControlOutput RuleController::update(const ControlInput& in) {
   const double sp = truncate_setpoint(in.setpoints.speed_mps);
   const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;
   if (std::abs(sp) < opt_.very_small_speed_mps) {
-    reset();
+    reset_integrators();
     return safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear, ControlStatus::kStopped,
                 "speed setpoint very small");
   }
-  if (dir != direction_ || in.engaged_gear != gear) {
+  if (exception_latched_) {
+    return safe(in.engaged_gear, ControlStatus::kException,
+                "EXCEPTION persisted: braking to a stop");
+  }
+  if (in.engaged_gear != gear) {
     // Gear changes only at standstill: stop first, the drive-by-wire shifts when stopped.
-    direction_ = dir;
-    if (in.engaged_gear != gear) {
-      reset();
-      ControlOutput out =
-          safe(gear, ControlStatus::kOk, std::string("stopping to engage ") + to_string(gear));
-      return out;
-    }
+    reset_integrators();
+    return safe(gear, ControlStatus::kStopped,
+                std::string("stopping to engage ") + to_string(gear));
   }
   ControlOutput out;
   // Speed controller, along the direction of travel.
@@ -217,13 +229,13 @@ ControlOutput RuleController::update(const ControlInput& in) {
   const double yaw_travel = dir > 0 ? s.pose.yaw : wrap_angle(s.pose.yaw + kPi);
   const double e = wrap_angle(in.setpoints.heading - yaw_travel);
   if (std::abs(e) > opt_.exception_error_rad) {
-    if (exception_since_ < 0.0) exception_since_ = in.t;
-    if (in.t - exception_since_ >= opt_.exception_persist_s) exception_latched_ = true;
+    if (!exception_since_) exception_since_ = in.t;
+    if (in.t - *exception_since_ >= opt_.exception_persist_s) exception_latched_ = true;
     out.status = ControlStatus::kException;
     out.reason = "EXCEPTION: orientation error " + std::to_string(rad_to_deg(e)) + " deg exceeds " +
                  std::to_string(rad_to_deg(opt_.exception_error_rad)) + " deg";
   } else {
-    exception_since_ = -1.0;
+    exception_since_.reset();
   }
   if (exception_latched_) {
     return safe(in.engaged_gear, ControlStatus::kException,
@@ -250,6 +262,7 @@ void load_calibration(const std::string& path, RuleControllerOptions* o) {
   (void)m.take("soil");
   (void)m.take("generated_by");
   (void)m.take("identification");
+  (void)m.take("track_model");  // the MPC's track-speed model (read in mpc/)
   m.finish();
   o->throttle_table = CalibrationTable::from_yaml(th, path, "throttle");
   o->brake_table = CalibrationTable::from_yaml(br, path, "brake");
@@ -280,7 +293,8 @@ RuleControllerOptions rule_options_from_yaml(const YAML::Node& node, const std::
     }
   }
   auto deg = [&](const char* key, double* out) {
-    double d = rad_to_deg(*out);
+    if (!m.has(key)) return;  // keep the base value exactly (no deg-rad round trip)
+    double d = 0.0;
     m.get(key, &d);
     *out = deg_to_rad(d);
   };

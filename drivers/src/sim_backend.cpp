@@ -56,6 +56,24 @@ class SimImu final : public Imu {
   sim::Simulator& sim_;
 };
 
+class SimLaser final : public Laser {
+ public:
+  explicit SimLaser(sim::Simulator& s) : sim_(s) {}
+  void read(std::vector<LaserScan>* out) override { sim_.laser()->drain(sim_.now(), out); }
+
+ private:
+  sim::Simulator& sim_;
+};
+
+class SimStereoCamera final : public StereoCamera {
+ public:
+  explicit SimStereoCamera(sim::Simulator& s) : sim_(s) {}
+  void read(std::vector<StereoFrame>* out) override { sim_.stereo()->drain(sim_.now(), out); }
+
+ private:
+  sim::Simulator& sim_;
+};
+
 }  // namespace
 
 SimDevices make_sim_devices(sim::Simulator& sim) {
@@ -64,6 +82,8 @@ SimDevices make_sim_devices(sim::Simulator& sim) {
   d.encoders = std::make_unique<SimEncoders>(sim);
   d.gnss = std::make_unique<SimGnss>(sim);
   d.imu = std::make_unique<SimImu>(sim);
+  if (sim.laser()) d.laser = std::make_unique<SimLaser>(sim);
+  if (sim.stereo()) d.stereo = std::make_unique<SimStereoCamera>(sim);
   return d;
 }
 

@@ -29,6 +29,9 @@ void SimulatorOptions::validate() const {
   encoders.validate();
   gnss.validate();
   imu.validate();
+  if (laser_enabled) laser.validate();
+  if (stereo_enabled) stereo.validate();
+  if (laser_enabled || stereo_enabled) obstacle_heights.validate();
 }
 
 Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const SimulatorOptions& options,
@@ -39,6 +42,15 @@ Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const Simula
       encoders_(options_.encoders, vehicle.sprocket_radius_m),
       gnss_(options_.gnss, Rng(options_.seed).split(SimulatorOptions::kGnssStream)),
       imu_(options_.imu, Rng(options_.seed).split(SimulatorOptions::kImuStream)) {
+  if (options_.laser_enabled) {
+    laser_ = std::make_unique<LaserModel>(options_.laser, *world_, options_.obstacle_heights,
+                                          Rng(options_.seed).split(SimulatorOptions::kLaserStream));
+  }
+  if (options_.stereo_enabled) {
+    stereo_ = std::make_unique<StereoCameraModel>(
+        options_.stereo, *world_, options_.obstacle_heights,
+        Rng(options_.seed).split(SimulatorOptions::kStereoStream));
+  }
   plant_->reset(start, Gear::kNeutral, 0.0);
   t_start_ = plant_->state().t;
   update_sensors();
@@ -49,6 +61,8 @@ void Simulator::update_sensors() {
   encoders_.update(s);
   gnss_.update(s);
   imu_.update(s);
+  if (laser_) laser_->update(s);
+  if (stereo_) stereo_->update(s);
 }
 
 void Simulator::advance(double duration) {

@@ -127,14 +127,40 @@ TEST_F(Cli, BadArgumentsExitTwo) {
   EXPECT_EQ(run("fly").code, 2);
 }
 
-TEST_F(Cli, NotYetBuiltValuesAreRefusedClearly) {
-  for (const char* args : {"sim --controller mpc", "sim --estimator slip", "sim --map perceived",
-                           "trial --out x", "plan --map m.yaml"}) {
-    SCOPED_TRACE(args);
-    const Result r = run(args);
-    EXPECT_EQ(r.code, 2);
-    EXPECT_NE(r.err.find("not built yet"), std::string::npos) << r.err;
-  }
+TEST_F(Cli, MapPerceivedRunsAndReportsPerception) {
+  // A 15 m drive past a tree (issue 7): the perception keys are numbers; with --map truth, null.
+  write("p.yaml",
+        "name: p\nduration_s: 15\nworld: {size_m: [60, 40], terrain: {default: sandy_loam, "
+        "regions: []}, hills: [], obstacles: [{x: 18, y: 26, radius_m: 1.0}]}\n"
+        "start: {x: 5, y: 20, yaw_deg: 0}\n"
+        "mission: {behavior: waypoints, waypoints: [[20, 20]], speed_mps: 4}\n");
+  const char* keys[] = {"perception_precision", "perception_recall", "perception_ms_p50",
+                        "perception_ms_p99"};
+  Result r = run("sim --quiet --scenario p.yaml --map perceived --out per");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(slurp(dir_ / "per" / "summary.json"));
+  EXPECT_TRUE(j["completed"].get<bool>()) << j.dump();
+  for (const char* k : keys) EXPECT_TRUE(j[k].is_number()) << k << " " << j.dump();
+  r = run("sim --quiet --scenario p.yaml --map truth --out tru");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(slurp(dir_ / "tru" / "summary.json"));
+  for (const char* k : keys) EXPECT_TRUE(j.contains(k) && j[k].is_null()) << k;
+  EXPECT_EQ(run("sim --map lidar").code, 2);
+}
+
+TEST_F(Cli, MissingArgumentsOfTrialAndPlanExitTwoNamingThem) {
+  Result r = run("trial --out x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--scenarios"), std::string::npos) << r.err;
+  r = run("trial --scenarios a.yaml --out x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--controllers"), std::string::npos) << r.err;
+  r = run("trial --scenarios nope.yaml --controllers pid --out x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nope.yaml"), std::string::npos) << r.err;
+  r = run("trial --scenarios nope.yaml --controllers pid --seeds 3-1 --out x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--seeds"), std::string::npos) << r.err;
 }
 
 TEST_F(Cli, HelpExitsZero) {

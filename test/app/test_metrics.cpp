@@ -60,13 +60,20 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
                                          "ctrl_ms_max",
                                          "fallbacks",
                                          "exceptions",
-                                         "wall_time_s"};
+                                         "wall_time_s",
+                                         // issue 7, after the contract's keys (null: not perceived)
+                                         "perception_precision",
+                                         "perception_recall",
+                                         "perception_ms_p50",
+                                         "perception_ms_p99"};
   ASSERT_EQ(j.size(), keys.size());
   size_t i = 0;
   for (auto it = j.begin(); it != j.end(); ++it, ++i) EXPECT_EQ(it.key(), keys[i]);
   EXPECT_TRUE(j["solver"].is_null());
   EXPECT_TRUE(j["est_slip_rms"].is_null());
   EXPECT_TRUE(j["min_clearance_m"].is_null());
+  EXPECT_TRUE(j["perception_precision"].is_null());
+  EXPECT_TRUE(j["perception_ms_p99"].is_null());
   EXPECT_DOUBLE_EQ(j["cross_track_rms_m"].get<double>(), 0.5);
   EXPECT_FALSE(j["completed"].get<bool>());
 }

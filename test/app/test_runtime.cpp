@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,7 @@ std::filesystem::path temp_dir(const std::string& name) {
 
 TEST(Runtime, StraightMissionCompletes) {
   RunOptions o;
+  o.estimator = "truth";
   const Summary s = run_mission(straight(), o);
   EXPECT_TRUE(s.completed) << s.reason;
   EXPECT_EQ(s.reason, "goal reached");
@@ -130,30 +132,99 @@ TEST(Runtime, TimeoutIsAFailedMissionWithAReason) {
 }
 
 TEST(Runtime, CollisionsAreCountedAndClearanceReported) {
+  // Obstacles are not physical in the plant: a vehicle driving head-on down the route at 5 m/s
+  // meets ours (which stops for it) and drives through it. One contact episode.
   Scenario sc = straight(60.0);
-  sc.world.circles.push_back({Vec2(40.0, 50.0), 1.0});  // a tree on the line
-  const Summary s = run_mission(sc, RunOptions{});
+  sc.world.moving.push_back({1.0, {Vec2(100, 50), Vec2(0, 50)}, 5.0, false});
+  RunOptions o;
+  o.estimator = "truth";
+  const Summary s = run_mission(sc, o);
   EXPECT_EQ(s.collisions, 1);
   ASSERT_TRUE(s.min_clearance_m.has_value());
   EXPECT_DOUBLE_EQ(*s.min_clearance_m, 0.0);
 }
 
-TEST(Runtime, RefusesWhatIsNotBuilt) {
-  RunOptions o;
-  o.controller = "mpc";
-  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
-  o = RunOptions{};
-  o.estimator = "slip";
-  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
-  o = RunOptions{};
-  o.map = "perceived";
-  EXPECT_THROW(run_mission(straight(), o), NotBuiltError);
-  o = RunOptions{};
-  o.controller = "lqr";
-  EXPECT_THROW(run_mission(straight(), o), ConfigError);
-  Scenario sc = straight();
+TEST(Runtime, RefusesUnknownOptionValues) {
+  for (auto set : std::vector<std::function<void(RunOptions&)>>{
+           [](RunOptions& o) { o.controller = "lqr"; }, [](RunOptions& o) { o.estimator = "ukf"; },
+           [](RunOptions& o) { o.map = "satellite"; }, [](RunOptions& o) { o.solver = "cplex"; }}) {
+    RunOptions o;
+    set(o);
+    EXPECT_THROW(run_mission(straight(), o), ConfigError);
+  }
+}
+
+// Point seeking around a wall: the planner finds the way, the vehicle keeps clear of it.
+TEST(Runtime, PointSeekingPlansAroundAnObstacle) {
+  Scenario sc = straight(80.0);
   sc.mission.behavior = Behavior::kPoint;
-  EXPECT_THROW(run_mission(sc, RunOptions{}), NotBuiltError);
+  sc.world.polygons.push_back({{Vec2(45, 35), Vec2(50, 35), Vec2(50, 65), Vec2(45, 65)}});
+  RunOptions o;
+  o.estimator = "truth";
+  const Summary s = run_mission(sc, o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.collisions, 0);
+  ASSERT_TRUE(s.min_clearance_m.has_value());
+  EXPECT_GT(*s.min_clearance_m, 0.5);
+  // The detour around a 30 m wall is longer than the 80 m straight line.
+  EXPECT_GT(s.distance_m, 82.0);
+}
+
+// No way to the goal: a controlled stop (no collision, no crash), the run ends by timeout.
+TEST(Runtime, NoPathGivesAControlledStop) {
+  Scenario sc = straight(80.0);
+  sc.duration_s = 20.0;
+  sc.mission.behavior = Behavior::kPoint;
+  // The goal (90, 50) boxed in by walls.
+  sc.world.polygons.push_back({{Vec2(80, 40), Vec2(100, 40), Vec2(100, 42), Vec2(80, 42)}});
+  sc.world.polygons.push_back({{Vec2(80, 58), Vec2(100, 58), Vec2(100, 60), Vec2(80, 60)}});
+  sc.world.polygons.push_back({{Vec2(80, 40), Vec2(82, 40), Vec2(82, 60), Vec2(80, 60)}});
+  sc.world.polygons.push_back({{Vec2(98, 40), Vec2(100, 40), Vec2(100, 60), Vec2(98, 60)}});
+  RunOptions o;
+  o.estimator = "truth";
+  const auto d = temp_dir("nopath");
+  o.out_dir = d.string();
+  const Summary s = run_mission(sc, o);
+  EXPECT_FALSE(s.completed);
+  EXPECT_NE(s.reason.find("timeout"), std::string::npos) << s.reason;
+  EXPECT_EQ(s.collisions, 0);
+  EXPECT_LT(s.distance_m, 0.5);  // it never drove off
+  EXPECT_NE(read_file((d / "log.csv").string()).find("controlled stop: no safe path"),
+            std::string::npos);
+  std::filesystem::remove_all(d);
+}
+
+// A vehicle crossing the route: yield, then go on.
+TEST(Runtime, YieldsToAMovingObstacleAndGoesOn) {
+  Scenario sc = straight(100.0);
+  sc.world.moving.push_back({1.5, {Vec2(40, 20), Vec2(40, 80)}, 3.0, false});
+  RunOptions o;
+  o.estimator = "truth";
+  const auto d = temp_dir("yield");
+  o.out_dir = d.string();
+  const Summary s = run_mission(sc, o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.collisions, 0);
+  const std::string log = read_file((d / "log.csv").string());
+  EXPECT_NE(log.find("yielding: moving obstacle 0"), std::string::npos);
+  EXPECT_NE(log.find("way clear: going on"), std::string::npos);
+  std::filesystem::remove_all(d);
+  // Without yielding the same crossing would have hit it: the plain path mission on a straight
+  // line meets the obstacle at x = 40 (checked by the clearance dropping near zero there).
+}
+
+TEST(Runtime, TeleguideFollowsHintsAroundObstacles) {
+  const Scenario sc =
+      load_scenario(std::string(VCM_SOURCE_DIR) + "/config/scenarios/teleguide.yaml");
+  RunOptions o;
+  o.estimator = "truth";
+  const Summary s = run_mission(sc, o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.reason, "hints done");
+  EXPECT_EQ(s.collisions, 0);
+  EXPECT_FALSE(s.cross_track_rms_m.has_value());  // no path to be across of
+  ASSERT_TRUE(s.heading_rms_deg.has_value());
+  EXPECT_GT(s.distance_m, 200.0);
 }
 
 TEST(Runtime, PathBehaviourCompletes) {

@@ -7,11 +7,14 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vcm/control/controller.hpp"
 #include "vcm/control/pid_controller.hpp"
+#include "vcm/control/rule_controller.hpp"
 #include "vcm/core/units.hpp"
+#include "vcm/mpc/mpc_controller.hpp"
 
 namespace vcm::control {
 namespace {
@@ -24,8 +27,21 @@ struct ControllerCase {
 const std::vector<ControllerCase>& controllers() {
   static const std::vector<ControllerCase> kControllers = {
       {"pid", [] { return std::make_unique<PidController>(); }},
-      // {"rule", [] { return std::make_unique<RuleController>(); }},
-      // {"mpc", [] { return std::make_unique<MpcController>(); }},
+      {"rule",
+       [] {
+         RuleControllerOptions o;  // identity calibration tables on [0, 1]
+         o.throttle_table = CalibrationTable();
+         o.brake_table = CalibrationTable();
+         return std::make_unique<RuleController>(std::move(o));
+       }},
+      {"mpc",
+       [] {
+         mpc::MpcControllerOptions o;  // Ipopt, identity tables, the shipped track model
+         o.throttle_table = CalibrationTable();
+         o.brake_table = CalibrationTable();
+         o.budget_fraction = 20.0;  // 1 s: a loaded machine must not make the runs differ
+         return std::make_unique<mpc::MpcController>(std::move(o));
+       }},
   };
   return kControllers;
 }

@@ -32,6 +32,9 @@ std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& options,
 /// Folder of the controller gains and calibration tables: $VCM_CONFIG_DIR, else the source
 /// tree's config/ when it exists, else the installed share/vcm/config.
 std::string config_dir();
+/// Folder of the helper scripts (trial report): $VCM_SCRIPTS_DIR, else the source tree's
+/// scripts/ when it exists, else the installed share/vcm/scripts.
+std::string scripts_dir();
 
 /// The truth as a VehicleState (for scoring and the `truth` oracle).
 VehicleState truth_state(const sim::PlantState& p);

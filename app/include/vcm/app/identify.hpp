@@ -27,16 +27,47 @@ struct IdentifyOptions {
   void validate() const;
 };
 
+/// Track-speed model for the MPC, fitted by least squares to a recorded sequence of throttle and
+/// brake steps on the simulator (identify_track_model). In the demand space of the calibration
+/// tables (u, b_l, b_r in [0, 1], applied through the tables), with V = (V_L + V_R)/2 and
+/// D = V_R - V_L (track speeds [m/s]) and sigma(V) = tanh(V / v_eps):
+///   dV/dt = k_u u - c1 V - (c0 + k_b (b_l + b_r)/2) sigma(V)
+///   dD/dt = k_d (b_l - b_r) sigma(V) - c_d D
+/// (an open differential: braking the left track speeds the right one up and turns CCW).
+struct TrackModelFit {
+  double k_u = 0.0;   ///< drive gain [m/s^2 per unit demand]
+  double c1 = 0.0;    ///< linear drag [1/s]
+  double c0 = 0.0;    ///< constant resistance [m/s^2]
+  double k_b = 0.0;   ///< brake deceleration per unit mean brake demand [m/s^2]
+  double k_d = 0.0;   ///< differential gain [m/s^2 per unit of b_l - b_r]
+  double c_d = 0.0;   ///< decay of the speed difference [1/s]
+  double v_eps = 0.5; ///< smoothing speed of the sign function [m/s]
+  double sample_s = 0.05;         ///< sampling of the record [s]
+  double duration_s = 0.0;        ///< length of the record [s]
+  double rms_mean_mps2 = 0.0;     ///< rms residual of dV/dt [m/s^2]
+  double rms_diff_mps2 = 0.0;     ///< rms residual of dD/dt [m/s^2]
+  double rms_pred_1s_mps = 0.0;   ///< rms error of 1 s open-loop predictions of V_L, V_R [m/s]
+};
+
 struct IdentifyResult {
   CalibrationTable throttle;
   CalibrationTable brake;
   std::vector<double> throttle_cmd, steady_speed_mps;  ///< the raw sweep
   std::vector<double> brake_cmd, decel_mps2;
+  TrackModelFit track_model;  ///< filled by identify_calibration via identify_track_model
 };
 
+/// Runs the throttle and brake sweeps for the tables, then identify_track_model on them.
 IdentifyResult identify_calibration(const IdentifyOptions& options);
 
-/// The calibration file (as read by control::load_calibration), with the raw sweeps.
+/// Track-speed model identification: a deterministic sequence of 4 s holds of throttle, mean
+/// and differential brake demands (through the tables of `tables`) on flat ground of
+/// options.soil, sampled at 50 ms; least-squares fit of the model of TrackModelFit to central
+/// differences. Throws std::runtime_error if the fit is degenerate.
+TrackModelFit identify_track_model(const IdentifyResult& tables, const IdentifyOptions& options);
+
+/// The calibration file (as read by control::load_calibration), with the raw sweeps and the
+/// `track_model:` section (read by the MPC).
 std::string calibration_yaml(const IdentifyResult& result, const IdentifyOptions& options);
 
 }  // namespace vcm::app

@@ -15,8 +15,8 @@ namespace vcm::app {
 struct RunOptions {
   std::string controller = "rule";        ///< pid, rule (mpc: not built yet)
   std::string solver = "ipopt";           ///< with controller mpc only
-  std::string estimator = "truth";        ///< truth (slip, noslip: not built yet)
-  std::string map = "truth";              ///< truth (perceived: not built yet)
+  std::string estimator = "slip";         ///< slip, noslip, truth (the oracle)
+  std::string map = "truth";              ///< truth | perceived (laser + stereo into the grid)
   std::optional<uint64_t> seed;           ///< overrides the scenario's seed
   std::optional<double> control_rate_hz;  ///< overrides the scenario's control_rate_hz
   double physics_dt_s = 0.001;

@@ -43,8 +43,8 @@ struct RuleControllerOptions {
   double exception_error_rad = 2.356;   ///< 135 deg: "much too large" -> EXCEPTION
   double exception_persist_s = 10.0;    ///< EXCEPTION held this long: brake to a stop
   double orient_kp = 1.2;               ///< nominal brake fraction per rad at speed_ref
-  double orient_ki = 0.15;              ///< per rad s
-  double orient_kd = 0.6;               ///< per rad/s of yaw-rate error
+  double orient_ki = 0.03;              ///< per rad s
+  double orient_kd = 0.8;               ///< per rad/s of yaw-rate error
   double schedule_speed_ref_mps = 4.0;  ///< speed at which the nominal gains hold
   double schedule_speed_min_mps = 1.0;  ///< below it the speed factor is held
   double schedule_factor_min = 0.6;     ///< clamp of the speed factor
@@ -110,6 +110,8 @@ class RuleController final : public Controller {
   /// f(v) = clamp(v_ref / max(|v|, v_min), f_min, f_max), g(e) = 1 + k_e min(|e|/e_ref, 1);
   /// kd = kd0 * f(v); ki = ki0.
   OrientationGains schedule_gains(double speed_abs, double error) const;
+  /// f(v) of the gain schedule (also scales the sliding-mode gain).
+  double speed_factor(double speed_abs) const;
   /// Orientation control in [-1, 1] (positive: turn CCW), with the integrator rules.
   double orientation_control(double error, double yaw_rate_error, double speed_abs, double dt);
 
@@ -126,14 +128,14 @@ class RuleController final : public Controller {
   const RuleControllerOptions& options() const { return opt_; }
 
  private:
+  void reset_integrators();
   RuleControllerOptions opt_;
   double speed_int_ = 0.0;   ///< integrator contribution to the throttle demand
   double orient_int_ = 0.0;  ///< integrator contribution to the orientation control
   double prev_speed_err_ = 0.0;
   bool have_prev_ = false;
-  double exception_since_ = -1.0;
+  std::optional<double> exception_since_;  ///< start of the current EXCEPTION episode [s]
   bool exception_latched_ = false;
-  int direction_ = 1;  ///< direction being driven
 };
 
 }  // namespace vcm::control

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace vcm {
 
@@ -42,6 +43,60 @@ struct ImuReading {
   double yaw_rate = 0.0;  ///< [rad/s]
   double roll = 0.0;      ///< [rad], positive left side up
   double pitch = 0.0;     ///< [rad], positive nose down
+};
+
+/// One return of a multi-beam laser scanner, in the scanner's stabilised frame: origin at the
+/// scanner's optical centre, x along the vehicle's heading projected on the horizontal plane, y
+/// left, z up (gravity); the mount compensates roll and pitch (REP-103 axes).
+/// azimuth: counter-clockwise from x [rad]; elevation: above the horizontal [rad].
+struct LaserReturn {
+  float range_m = 0.0f;    ///< distance along the beam [m]; <= 0 or NaN: no return (dropout, sky)
+  float azimuth = 0.0f;    ///< [rad]
+  float elevation = 0.0f;  ///< [rad]
+};
+
+/// One revolution of a multi-beam laser scanner, every return taken at time t (the sweep's motion
+/// distortion is not modelled). mount_* place the scanner's optical centre in the vehicle's level
+/// frame (origin at the reference point on the ground, x along the heading, y left, z up) [m].
+struct LaserScan {
+  double t = 0.0;
+  uint64_t seq = 0;  ///< the device's own sequence number (consecutive scans: +1)
+  float max_range_m = 0.0f;
+  double mount_x_m = 0.0;
+  double mount_y_m = 0.0;
+  double mount_z_m = 0.0;  ///< height of the optical centre above the ground at the reference point
+  std::vector<LaserReturn> returns;  ///< beam-major or column-major: order carries no meaning
+};
+
+/// Pinhole intrinsics in pixels: u = fx X/Z + cx, v = fy Y/Z + cy in the camera's optical frame
+/// (z forward along the optical axis, x right, y down). Pixel (0, 0) is the top-left pixel centre.
+struct CameraIntrinsics {
+  double fx = 0.0;
+  double fy = 0.0;
+  double cx = 0.0;
+  double cy = 0.0;
+};
+
+/// A rectified stereo pair delivered by the frame grabber with one timestamp: both images have the
+/// same size and intrinsics, rows are epipolar lines, and a left pixel (u, v) with disparity d
+/// matches the right pixel (u - d, v); depth Z = fx baseline / d. The mount is stabilised (roll and
+/// pitch compensated) and level: the left camera's optical frame has z along the vehicle's
+/// heading (horizontal), x to the right, y down; the right camera sits baseline_m to the right of
+/// the left one. mount_* place the left camera's optical centre in the vehicle's level frame
+/// (as for LaserScan) [m]. Images are row-major, channels bytes per pixel (1 grey, 3 RGB).
+struct StereoFrame {
+  double t = 0.0;
+  uint64_t seq = 0;
+  int width = 0;
+  int height = 0;
+  int channels = 1;
+  CameraIntrinsics intrinsics;
+  double baseline_m = 0.0;
+  double mount_x_m = 0.0;
+  double mount_y_m = 0.0;
+  double mount_z_m = 0.0;
+  std::vector<uint8_t> left;   ///< width * height * channels bytes
+  std::vector<uint8_t> right;  ///< likewise
 };
 
 }  // namespace vcm

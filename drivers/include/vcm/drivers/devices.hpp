@@ -49,4 +49,19 @@ class Imu {
   virtual void read(std::vector<ImuReading>* out) = 0;
 };
 
+/// A multi-beam laser scanner on the stabilised mount (frames: vcm::LaserScan).
+class Laser {
+ public:
+  virtual ~Laser() = default;
+  virtual void read(std::vector<LaserScan>* out) = 0;
+};
+
+/// The stereo camera pair behind its frame grabber: both images of a pair with one timestamp
+/// (frames and rectification: vcm::StereoFrame).
+class StereoCamera {
+ public:
+  virtual ~StereoCamera() = default;
+  virtual void read(std::vector<StereoFrame>* out) = 0;
+};
+
 }  // namespace vcm::drivers

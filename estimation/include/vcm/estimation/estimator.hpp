@@ -1,7 +1,13 @@
 // The estimator interface: sensor messages in, a VehicleState estimate out. Implementations never
 // see the simulator; they get what a real vehicle's drivers give them.
+//
+// Frames and units: REP-103 (world ENU, body x forward, y left, z up, yaw counter-clockwise
+// positive), SI units (m, s, rad, m/s, rad/s). add() and update() never throw on bad data: a
+// message with NaN/inf fields is refused and counted in diagnostics(); expected outcomes
+// (sensor stale, estimate lost) are statuses.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "vcm/core/sensor_messages.hpp"
@@ -17,6 +23,19 @@ enum class EstimatorStatus {
 };
 const char* to_string(EstimatorStatus s);
 
+/// Counters an estimator keeps about the inputs it refused or discarded (cumulative since
+/// construction or reset()). The runtime may log them; they never change the estimate.
+struct EstimatorDiagnostics {
+  uint64_t accepted = 0;             ///< messages taken in by add()
+  uint64_t refused_nonfinite = 0;    ///< messages with a NaN or infinite field
+  uint64_t refused_too_old = 0;      ///< older than the history the estimator keeps
+  uint64_t refused_implausible = 0;  ///< e.g. an encoder jump beyond the speed limit, no fix
+  uint64_t gated = 0;                ///< measurements rejected by the chi-square gate
+  uint64_t forced = 0;               ///< applied without the gate after repeated rejections
+  uint64_t replays = 0;              ///< late messages that made the filter re-apply its history
+  std::string last_refusal;          ///< why the latest message was refused (empty if none)
+};
+
 class Estimator {
  public:
   virtual ~Estimator() = default;
@@ -31,6 +50,8 @@ class Estimator {
   virtual EstimatorStatus status() const = 0;
   /// Human-readable reason for the current status (empty when kOk).
   virtual std::string status_reason() const { return {}; }
+  /// Input counters (refused, gated, replayed messages); all zero for estimators without them.
+  virtual EstimatorDiagnostics diagnostics() const { return {}; }
   virtual void reset() = 0;
 };
 

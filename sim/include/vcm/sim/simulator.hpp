@@ -5,21 +5,32 @@
 #include <memory>
 #include <vector>
 
+#include "vcm/sim/laser.hpp"
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/sensors.hpp"
+#include "vcm/sim/stereo_camera.hpp"
 #include "vcm/sim/world.hpp"
 
 namespace vcm::sim {
 
-/// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream).
+/// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream), the
+/// laser split(kLaserStream), the stereo camera split(kStereoStream).
 struct SimulatorOptions {
   static constexpr uint64_t kGnssStream = 1;
   static constexpr uint64_t kImuStream = 2;
+  static constexpr uint64_t kLaserStream = 3;
+  static constexpr uint64_t kStereoStream = 4;
   double physics_dt_s = 0.001;  ///< fixed integration step, in (0, 0.01]
   uint64_t seed = 1;
   EncoderParams encoders;
   GnssParams gnss;
   ImuParams imu;
+  /// The perception sensors cost simulation time (ray casting), so they are off unless enabled.
+  bool laser_enabled = false;
+  LaserParams laser;
+  bool stereo_enabled = false;
+  StereoCameraParams stereo;
+  ObstacleHeights obstacle_heights;  ///< what the laser and the cameras see of the obstacles
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
 };
@@ -51,6 +62,9 @@ class Simulator {
   EncoderModel& encoders() { return encoders_; }
   GnssModel& gnss() { return gnss_; }
   ImuModel& imu() { return imu_; }
+  /// nullptr unless enabled in the options.
+  LaserModel* laser() { return laser_.get(); }
+  StereoCameraModel* stereo() { return stereo_.get(); }
 
  private:
   SimulatorOptions options_;
@@ -59,6 +73,8 @@ class Simulator {
   EncoderModel encoders_;
   GnssModel gnss_;
   ImuModel imu_;
+  std::unique_ptr<LaserModel> laser_;
+  std::unique_ptr<StereoCameraModel> stereo_;
   double t_start_ = 0.0;  ///< origin of the physics grid
   uint64_t steps_ = 0;    ///< grid points reached
   void update_sensors();

@@ -1,0 +1,134 @@
+// Perception cost: one laser scan plus one stereo pair into the grid (target: <= 100 ms at the
+// median, i.e. 10 Hz, on this machine), with per-thread figures, and the simulator's cost of
+// rendering the two sensors. Frames are rendered once from the default scenario's world along a
+// 3 m/s drive from its start, then cycled.
+// Run: build/bench/bench_perception --benchmark_format=json
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "vcm/app/scenario.hpp"
+#include "vcm/perception/pipeline.hpp"
+#include "vcm/sim/laser.hpp"
+#include "vcm/sim/stereo_camera.hpp"
+
+namespace {
+
+using namespace vcm;
+
+struct Frames {
+  sim::WorldSpec spec;
+  std::vector<LaserScan> scans;
+  std::vector<StereoFrame> pairs;
+  std::vector<Pose2> poses;
+};
+
+sim::PlantState drive_state(const sim::World& w, const Pose2& start, int k) {
+  sim::PlantState s;
+  s.t = 0.1 * k;
+  s.pose = {start.x + 3.0 * s.t * std::cos(start.yaw), start.y + 3.0 * s.t * std::sin(start.yaw),
+            start.yaw};
+  s.z = w.elevation(Vec2(s.pose.x, s.pose.y));
+  return s;
+}
+
+const Frames& frames() {
+  static const Frames f = [] {
+    Frames f;
+    const app::Scenario sc = app::default_scenario();
+    f.spec = sc.world;
+    const sim::World w(f.spec);
+    sim::LaserModel laser(sim::LaserParams{}, w, sim::ObstacleHeights{}, sim::Rng(1));
+    sim::StereoCameraModel cam(sim::StereoCameraParams{}, w, sim::ObstacleHeights{}, sim::Rng(2));
+    for (int k = 0; k < 10; ++k) {
+      const sim::PlantState s = drive_state(w, sc.start, k);
+      f.poses.push_back(s.pose);
+      f.scans.push_back(laser.render(s));
+      f.pairs.push_back(cam.render(s));
+    }
+    return f;
+  }();
+  return f;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = static_cast<size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
+  return v[i];
+}
+
+/// The runtime's use: push the scan and the pair of one instant, wait until both are fused.
+void run_pipeline(benchmark::State& state, perception::PipelineOptions::Mode mode) {
+  const Frames& f = frames();
+  perception::PipelineOptions o;
+  o.mode = mode;
+  perception::Pipeline p(o, f.spec.size_m);
+  size_t k = 0;
+  for (auto _ : state) {
+    const size_t i = k++ % f.scans.size();
+    p.push(f.scans[i], f.poses[i]);
+    p.push(f.pairs[i], f.poses[i]);
+    p.wait();
+  }
+  const std::vector<perception::FrameTiming> tm = p.timings();
+  std::vector<double> stereo, laser, fusion;
+  for (const auto& t : tm) {
+    (t.source == perception::Source::kStereo ? stereo : laser).push_back(t.process_ms);
+    fusion.push_back(t.fusion_ms);
+  }
+  const std::vector<double> pair = p.pair_ms();
+  state.counters["pair_ms_p50"] = percentile(pair, 0.5);
+  state.counters["pair_ms_p99"] = percentile(pair, 0.99);
+  state.counters["A_stereo_ms_p50"] = percentile(stereo, 0.5);
+  state.counters["B_laser_ms_p50"] = percentile(laser, 0.5);
+  state.counters["C_fusion_ms_p50"] = percentile(fusion, 0.5);  // per frame (two per pair)
+}
+
+void BM_PerceptionPairThreaded(benchmark::State& state) {
+  run_pipeline(state, perception::PipelineOptions::Mode::kThreaded);
+}
+BENCHMARK(BM_PerceptionPairThreaded)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_PerceptionPairSynchronous(benchmark::State& state) {
+  run_pipeline(state, perception::PipelineOptions::Mode::kSynchronous);
+}
+BENCHMARK(BM_PerceptionPairSynchronous)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_StereoMatchOnly(benchmark::State& state) {
+  const Frames& f = frames();
+  const perception::StereoOptions o;
+  size_t k = 0;
+  for (auto _ : state) {
+    const perception::DisparityImage d =
+        perception::match_stereo(f.pairs[k++ % f.pairs.size()], o.match);
+    benchmark::DoNotOptimize(d.d.data());
+  }
+}
+BENCHMARK(BM_StereoMatchOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SimRenderLaser(benchmark::State& state) {
+  const Frames& f = frames();
+  const sim::World w(f.spec);
+  sim::LaserModel laser(sim::LaserParams{}, w, sim::ObstacleHeights{}, sim::Rng(1));
+  const Pose2 start = app::default_scenario().start;
+  int k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(laser.render(drive_state(w, start, k++ % 10)));
+}
+BENCHMARK(BM_SimRenderLaser)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SimRenderStereo(benchmark::State& state) {
+  const Frames& f = frames();
+  const sim::World w(f.spec);
+  sim::StereoCameraModel cam(sim::StereoCameraParams{}, w, sim::ObstacleHeights{}, sim::Rng(2));
+  const Pose2 start = app::default_scenario().start;
+  int k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(cam.render(drive_state(w, start, k++ % 10)));
+}
+BENCHMARK(BM_SimRenderStereo)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,47 @@
+# The nonlinear MPC (`--controller mpc --solver ipopt|nlopt`): horizon, cost weights, limits and
+# the real-time settings. Every key is optional (defaults: mpc/include/vcm/mpc/ocp.hpp, solver.hpp,
+# mpc_controller.hpp; step_s, w_cross_track and w_heading here differ from those defaults, tuned
+# in closed loop); unknown keys are errors. The backend comes from --solver. Cost terms and
+# their units are in docs/MPC.md; the decision variables are the demands of the calibration tables
+# (throttle, brake_l, brake_r in [0, 1]), sent through the tables as the rule-based controller does.
+
+# -- Horizon --
+horizon: 20                    # N stages
+step_s: 0.2                    # h: stage length [s] (N h = 4 s look-ahead: skid steering by braking is slow)
+
+# -- Cost weights (each term a sum over the horizon) --
+w_cross_track: 4.0             # per m^2 of lateral offset to the reference segment
+w_heading: 1.0                 # per rad^2 of yaw error to the path tangent
+w_speed: 1.0                   # per (m/s)^2 of forward-speed error to the guidance setpoint
+w_throttle: 0.05               # effort, per (throttle demand)^2
+w_brake: 0.1                   # effort, per (brake demand)^2 and track
+w_dthrottle: 2.0               # smoothness, per (change of throttle demand per stage)^2
+w_dbrake: 2.0                  # smoothness, per (change of brake demand per stage)^2 and track
+w_terminal_cross_track: 10.0   # extra on the last stage [1/m^2]
+w_terminal_heading: 10.0       # [1/rad^2]
+w_terminal_speed: 2.0          # [s^2/m^2]
+w_obstacle: 200.0              # per m^2 of clearance slack (soft obstacle constraint)
+
+# -- Limits --
+clearance_m: 2.5               # d_safe: wanted distance of the reference point to obstacles
+min_clearance_m: 1.0           # a solution predicting less than this brakes to a stop
+max_speed_mps: 5.556           # speed limit (20 km/h)
+speed_limit_decel_mps2: 1.5    # starting above the limit, it is lowered at this rate
+rate_throttle_per_s: 2.0       # |d throttle demand / dt| limit [1/s]
+rate_brake_per_s: 4.0          # |d brake demand / dt| limit [1/s]
+
+# -- Solver and real time --
+max_iterations: 60
+tolerance: 1.0e-4
+acceptable_tolerance: 1.0e-3
+warm_start_multipliers: true   # Ipopt: warm start with the shifted multipliers
+budget_fraction: 0.5           # wall-time budget per solve, fraction of the control period
+max_failures: 3                # K: consecutive failures before the rule controller takes over
+
+# -- Input validation --
+very_small_speed_mps: 0.1      # |setpoint| below it: full brake, reset
+max_state_age_s: 0.5           # an older estimate is stale: safe command
+
+# -- Files (relative to this one) --
+calibration: ../calibration/tracked_15t.yaml   # tables and track_model (vcm identify)
+rule: rule.yaml                                # the fallback controller

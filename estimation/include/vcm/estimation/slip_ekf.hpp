@@ -1,0 +1,216 @@
+// The extended Kalman filter behind `--estimator slip` and `--estimator noslip`: the numerical
+// core (state, prediction, corrections, gating, covariance conditioning) without any buffering.
+// SlipEstimator (slip_estimator.hpp) wraps it with message ordering, delay handling and health.
+//
+// State (StateIndex), world ENU / body REP-103, SI units:
+//   x, y   position of the vehicle reference point [m]
+//   yaw    psi, counter-clockwise from world x [rad], wrapped to (-pi, pi]
+//   i_L, i_R, i_s   the seed's track slips and side slip [-] (bounded random walks)
+//   b_g    gyro bias [rad/s] (random walk)
+//   roll, pitch   phi (left side up) and theta (nose down) [rad] (random walks)
+//
+// Prediction (inputs: track speeds V_L, V_R from the encoders, gyro rate w_g):
+//   [x_dot, y_dot] = c_theta * SkidSteerKinematics::pose_rate(...)[0..1]   (the seed's model,
+//                    c_theta = cos(pitch) if project_on_slope, else 1: the horizontal projection)
+//   psi_dot = (w_g - b_g) cos(phi)/cos(theta)                (the seed's attitude equation)
+//   slips, bias, attitude: random walks.
+// Corrections: GNSS position, GNSS velocity (speed and course as ENU components), the yaw-rate
+// constraint w_g = w_z(V_L, V_R, i_L, i_R) + b_g with w_z = (V_R(1-i_R) - V_L(1-i_L))/b (the
+// seed's track-speed yaw rate in the REP-103 sign; this is what makes the slips observable),
+// and the IMU's roll and pitch. Docs: docs/ESTIMATOR.md.
+//
+// Throws: the constructor throws std::invalid_argument when options.validate() fails. The
+// predict/update functions do not throw; non-finite results are reported by healthy().
+#pragma once
+
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "vcm/core/kinematic_model.hpp"
+#include "vcm/core/sensor_messages.hpp"
+
+namespace vcm::estimation {
+
+enum StateIndex : int {
+  kX = 0,
+  kY,
+  kYaw,
+  kSlipL,
+  kSlipR,
+  kSlipS,
+  kGyroBias,
+  kRoll,
+  kPitch,
+  kStateDim
+};
+using StateVec = Eigen::Matrix<double, kStateDim, 1>;
+using StateCov = Eigen::Matrix<double, kStateDim, kStateDim>;
+
+struct SlipEkfOptions {
+  // --- Vehicle geometry and sensors (the estimator may know these, never the plant's state).
+  double track_gauge_m = 2.5;      ///< b, between the track centre lines [m]
+  double sprocket_radius_m = 0.3;  ///< [m]
+  double counts_per_rev = 4096.0;  ///< encoder counts per sprocket revolution
+  /// false: `noslip`, the slips are fixed at zero (not estimated, no yaw-rate constraint
+  /// except at standstill).
+  bool estimate_slips = true;
+  /// Multiply the horizontal motion by cos(pitch) (the plant moves along the slope).
+  bool project_on_slope = true;
+
+  // --- Process noise (continuous-time densities).
+  double position_noise = 0.01;             ///< [m/sqrt(s)]
+  double position_noise_per_speed = 0.003;  ///< extra [m/sqrt(s) per m/s of forward speed]
+  /// The track slips walk in the basis of their mean (i_L + i_R)/2, set by the total traction
+  /// demand (soil, load, grade: slow), and their difference i_R - i_L, set by the turning
+  /// moment (changes with every steering action) [1/sqrt(s)].
+  /// The mean walks faster while the tracks accelerate (the drive force changes): its density
+  /// is the root sum of squares of slip_mean_walk, slip_mean_walk_per_accel * (|a| - deadband)
+  /// with a the tracks' mean acceleration, and slip_mean_walk_per_slip * |mean slip|.
+  double slip_mean_walk = 0.002;
+  double slip_mean_walk_per_accel = 0.1;  ///< [1/sqrt(s) per m/s^2]
+  double slip_accel_deadband = 0.1;       ///< |a| below this counts as steady [m/s^2]
+  /// ... and faster at high slip, where the thrust-slip curve flattens and a small change of
+  /// the drive force moves the slip a lot: plus slip_mean_walk_per_slip * |mean slip|.
+  double slip_mean_walk_per_slip = 0.2;  ///< [1/sqrt(s)]
+  double slip_diff_walk = 0.15;
+  double side_slip_walk = 0.003;     ///< i_s random walk [1/sqrt(s)]
+  double gyro_noise_density = 2e-4;  ///< gyro white noise [rad/s/sqrt(Hz)]
+  double gyro_bias_walk = 5e-5;      ///< [rad/s/sqrt(s)]
+  double attitude_walk = 0.1;        ///< roll and pitch random walk [rad/sqrt(s)]
+
+  // --- Measurement noise.
+  double gyro_sigma_radps = 0.002;            ///< 1-sigma per gyro sample [rad/s]
+  double yaw_rate_model_sigma_radps = 0.004;  ///< instantaneous gyro vs interval-mean speeds
+  double attitude_sigma_rad = 0.003;          ///< IMU roll and pitch 1-sigma [rad]
+  double gnss_velocity_sigma_mps = 0.05;      ///< per ENU component at HDOP 1 [m/s]
+  /// Per fix kind, 1-sigma per axis at HDOP 1 [m], used when a fix reports no sigma_m > 0.
+  double sigma_gps_m = 2.5;
+  double sigma_dgps_m = 0.5;
+  double sigma_rtk_float_m = 0.2;
+  double sigma_rtk_fixed_m = 0.02;
+  double gnss_sigma_floor_m = 0.01;  ///< no fix is trusted more than this [m]
+
+  // --- Bounds (the random walks are clamped to a physical range after every correction).
+  double slip_min = -1.0;
+  double slip_max = 1.0;
+  double side_slip_max = 0.5;  ///< |i_s| <= this
+  double gyro_bias_max_radps = 0.05;
+  double attitude_max_rad = 1.2;  ///< |roll|, |pitch| <= this (< pi/2)
+
+  /// A track's slip is held (not updated, no process noise) while |V| < this; i_s while
+  /// |V_x| < this. The seed's slips are undefined at standstill.
+  double slip_hold_speed_mps = 0.1;
+
+  // --- Gating: a measurement whose NIS exceeds the chi-square quantile is rejected.
+  double gate_probability = 0.9995;
+  /// After this many consecutive rejections of one measurement kind, the next one is applied
+  /// without the gate (the filter, not the sensor, is then assumed wrong).
+  int gate_force_after = 10;
+
+  // --- Initialisation (at the first GNSS fix).
+  std::optional<double> initial_yaw;  ///< [rad]; empty: from the first fix with a course
+  double initial_yaw_sigma_rad = 0.05;
+  double course_yaw_sigma_rad = 0.2;  ///< when the yaw comes from a GNSS course
+  double initial_slip_sigma = 0.1;
+  double initial_side_slip_sigma = 0.01;
+  double initial_gyro_bias_sigma_radps = 0.005;
+  double initial_attitude_sigma_rad = 0.02;
+
+  // --- Integration.
+  double max_step_s = 0.02;  ///< longer predictions are split into steps of at most this
+
+  /// Throws std::invalid_argument naming the first bad field and the valid range.
+  void validate() const;
+};
+
+/// What drives one prediction interval (and linearises the corrections in it).
+struct EkfInput {
+  double v_l = 0.0;          ///< left track speed V_L [m/s]
+  double v_r = 0.0;          ///< right track speed V_R [m/s]
+  double gyro = 0.0;         ///< raw gyro yaw rate w_g, bias included [rad/s]
+  double speed_sigma = 0.0;  ///< 1-sigma of each track speed (encoder quantisation) [m/s]
+  double accel = 0.0;        ///< mean track acceleration, low-passed [m/s^2]
+};
+
+struct EkfState {
+  double t = 0.0;  ///< time of validity [s]
+  StateVec x = StateVec::Zero();
+  StateCov P = StateCov::Identity();
+};
+
+enum class UpdateResult { kAccepted, kGated, kSkipped };
+
+struct UpdateInfo {
+  UpdateResult result = UpdateResult::kSkipped;
+  double nis = 0.0;  ///< normalised innovation squared y' S^-1 y
+  int dof = 0;
+};
+
+class SlipEkf {
+ public:
+  explicit SlipEkf(const SlipEkfOptions& options);
+
+  const SlipEkfOptions& options() const { return opt_; }
+  const SkidSteerKinematics& kinematics() const { return kin_; }
+
+  /// The state at the first fix: position (1-sigma pos_sigma per axis) from it, yaw given,
+  /// slips and bias 0, attitude given; the initial sigmas of the options.
+  EkfState initial_state(double t, double x, double y, double pos_sigma, double yaw,
+                         double yaw_sigma, double roll, double pitch) const;
+
+  /// Predicts s by dt >= 0 seconds with input u held over the interval (split into steps of at
+  /// most max_step_s). Slips are held while their track is (nearly) stationary.
+  void predict(EkfState& s, const EkfInput& u, double dt) const;
+
+  /// Corrections. `force` skips the gate. Returns whether the measurement was applied.
+  UpdateInfo update_position(EkfState& s, const EkfInput& u, double x, double y, double sigma_m,
+                             bool force = false) const;
+  /// GNSS ground velocity, ENU components [m/s].
+  UpdateInfo update_velocity(EkfState& s, const EkfInput& u, double ve, double vn, double sigma_mps,
+                             bool force = false) const;
+  /// Yaw-rate constraint: the gyro reading against the track model (with slips) plus the bias.
+  /// In `noslip` mode applied only when both tracks are stationary (then w_z = 0: the gyro
+  /// measures its bias).
+  UpdateInfo update_yaw_rate(EkfState& s, const EkfInput& u, double gyro, bool force = false) const;
+  /// IMU roll and pitch [rad].
+  UpdateInfo update_attitude(EkfState& s, const EkfInput& u, double roll, double pitch,
+                             bool force = false) const;
+
+  /// 1-sigma per axis for a fix: its own sigma_m when > 0, else the fix kind's value times HDOP;
+  /// at least gnss_sigma_floor_m. Empty for FixKind::kNone or an unknown kind.
+  std::optional<double> gnss_sigma(const GnssFix& f) const;
+
+  /// Body velocity of the model at the state and input (REP-103).
+  BodyVelocity body_velocity(const EkfState& s, const EkfInput& u) const;
+
+  /// Symmetrises P, removes the rows and columns of states not estimated (noslip), and floors
+  /// its eigenvalues at min_variance if it is not positive definite. False when P or x is not
+  /// finite (nothing can be repaired).
+  bool condition(EkfState& s) const;
+
+  /// Chi-square gate threshold for 1 or 2 degrees of freedom.
+  double gate(int dof) const { return dof == 1 ? gate1_ : gate2_; }
+
+  static constexpr double kMinVariance = 1e-12;
+
+ private:
+  SlipEkfOptions opt_;
+  SkidSteerKinematics kin_;
+  double gate1_ = 0.0, gate2_ = 0.0;
+
+  void step(EkfState& s, const EkfInput& u, double h) const;
+  /// Which states a correction may change (slips held at standstill or not estimated).
+  void held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDim]) const;
+  void clamp(StateVec& x) const;
+  template <int M>
+  UpdateInfo apply(EkfState& s, const EkfInput& u, const Eigen::Matrix<double, M, 1>& y,
+                   const Eigen::Matrix<double, M, kStateDim>& H,
+                   const Eigen::Matrix<double, M, M>& R, bool force, bool rate_only) const;
+};
+
+/// Upper quantile of the chi-square distribution with 1 or 2 degrees of freedom:
+/// P(X <= q) = p. Throws std::invalid_argument unless p in (0, 1) and dof in {1, 2}.
+double chi2_quantile(double p, int dof);
+
+}  // namespace vcm::estimation

@@ -1,0 +1,142 @@
+// `--estimator slip` and `--estimator noslip`: the SlipEkf (slip_ekf.hpp) behind the Estimator
+// interface, with message ordering, delayed measurements, sensor time-outs and health.
+//
+// Messages are kept, sorted by their time of validity, for history_s seconds together with a
+// checkpoint of the filter after each one. A message that arrives late (a GNSS fix after its
+// latency, or anything out of order) rolls the filter back to the checkpoint before it and
+// re-applies the history from there, so the estimate does not depend on the order or the time
+// of arrival: it equals what an on-time message applied at its own time gives.
+//
+// Inputs between messages: each encoder reading gives the mean track speeds over the interval
+// since the previous one (counts difference * 2 pi r / cpr / dt), and that speed drives the
+// prediction over that interval; the gyro is interpolated linearly between its samples. The
+// filter is committed only up to the latest time at which both are known; beyond it (up to the
+// requested time) it predicts with the last speeds and gyro rate held.
+//
+// Health (update()): kUninitialised until the first usable GNSS fix; kLost when the encoders or
+// the IMU are stale (no reading for encoder_timeout_s / imu_timeout_s), or the position or yaw
+// 1-sigma exceeds its limit, or the covariance is not finite; kDegraded when no GNSS fix was
+// accepted for gnss_timeout_s (dead reckoning). Messages with NaN/inf fields, too old for the
+// history, or implausible (encoder time not increasing, speed beyond max_track_speed_mps, fix
+// kind none) are refused and counted in diagnostics().
+//
+// Frames REP-103, SI units. Throws: the constructor throws std::invalid_argument when
+// options.validate() fails; update(t) throws std::invalid_argument when t is not finite or
+// earlier than the previous update's (misuse). add() never throws.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vcm/estimation/estimator.hpp"
+#include "vcm/estimation/slip_ekf.hpp"
+
+namespace vcm::estimation {
+
+struct SlipEstimatorOptions {
+  SlipEkfOptions ekf;
+  double history_s = 1.0;               ///< how far back late messages are re-applied [s]
+  size_t max_messages = 8192;           ///< hard cap of the message history
+  double max_lookahead_s = 0.5;         ///< an input sample further ahead than this is a gap [s]
+  double gnss_timeout_s = 1.0;          ///< no accepted fix for this long: kDegraded [s]
+  double encoder_timeout_s = 0.25;      ///< no encoder reading for this long: kLost [s]
+  double imu_timeout_s = 0.25;          ///< no IMU reading for this long: kLost [s]
+  double lost_position_sigma_m = 10.0;  ///< position 1-sigma beyond this: kLost [m]
+  double lost_yaw_sigma_rad = 0.5;      ///< yaw 1-sigma beyond this: kLost [rad]
+  double max_track_speed_mps = 25.0;    ///< encoder speeds beyond this are refused [m/s]
+  double accel_filter_s =
+      0.1;  ///< time constant of the track speed and acceleration low-passes [s]
+  /// Throws std::invalid_argument naming the first bad field (ekf.* fields included).
+  void validate() const;
+};
+
+class SlipEstimator final : public Estimator {
+ public:
+  explicit SlipEstimator(const SlipEstimatorOptions& options);
+
+  /// "slip", or "noslip" when options.ekf.estimate_slips is false.
+  std::string name() const override;
+  void add(const EncoderReading& m) override;
+  void add(const GnssFix& m) override;
+  void add(const ImuReading& m) override;
+  void update(double t) override;
+  VehicleState estimate() const override { return estimate_; }
+  EstimatorStatus status() const override { return status_; }
+  std::string status_reason() const override { return reason_; }
+  EstimatorDiagnostics diagnostics() const override;
+  void reset() override;
+
+  /// The filter's state and covariance at the last update time (for tests and NEES).
+  const EkfState& filter_state() const { return out_.ekf; }
+  bool initialised() const { return out_.initialised; }
+  const SlipEkf& filter() const { return ekf_; }
+  const SlipEstimatorOptions& options() const { return opt_; }
+
+ private:
+  enum Kind : uint8_t { kEnc = 0, kImu = 1, kGnss = 2 };
+  struct Msg {
+    double t = 0.0;
+    Kind kind = kEnc;
+    uint64_t seq = 0;
+    EncoderReading enc;
+    ImuReading imu;
+    GnssFix gnss;
+  };
+  enum Meas { kPos = 0, kVel, kRate, kAtt, kMeasKinds };
+  /// Everything that a replay must restore: filter, input bookkeeping, gate counters.
+  struct Core {
+    bool initialised = false;
+    bool blown = false;
+    EkfState ekf;
+    bool have_counts = false;
+    int64_t counts_l = 0, counts_r = 0;
+    double enc_t = 0.0;
+    double v_l = 0.0, v_r = 0.0, v_sigma = 0.0;  ///< speeds of the last encoder interval
+    double v_filt = 0.0;                         ///< low-passed mean track speed
+    double accel = 0.0;                          ///< low-passed mean track acceleration
+    bool have_imu = false;
+    double gyro = 0.0, imu_t = 0.0, roll = 0.0, pitch = 0.0;
+    double last_fix_t = 0.0;  ///< time of validity of the last accepted fix
+    int rejects[kMeasKinds] = {0, 0, 0, 0};
+    uint64_t gated = 0, forced = 0, implausible = 0;
+  };
+
+  SlipEstimatorOptions opt_;
+  SlipEkf ekf_;
+  double count_len_m_;  ///< track travel per encoder count [m]
+
+  std::vector<Msg> msgs_;   ///< sorted by (t, kind, seq)
+  std::vector<Core> ckpt_;  ///< ckpt_[i]: the core after msgs_[i]; valid for i < committed_
+  size_t committed_ = 0;
+  Core base_;  ///< the core before msgs_[0]
+  bool have_base_t_ = false;
+  double base_t_ = 0.0;  ///< time of the newest message trimmed away
+  uint64_t seq_ = 0;
+
+  bool have_enc_ = false, have_imu_ = false;
+  double last_enc_rx_ = 0.0, last_imu_rx_ = 0.0;  ///< newest time of validity received
+  bool have_update_ = false;
+  double t_update_ = 0.0;
+
+  Core out_;  ///< the core brought to t_update_
+  VehicleState estimate_;
+  EstimatorStatus status_ = EstimatorStatus::kUninitialised;
+  std::string reason_;
+  EstimatorDiagnostics diag_;
+
+  void refuse(uint64_t* counter, const std::string& why);
+  void insert(const Msg& m);
+  void process(Core& c, size_t i) const;
+  EkfInput input_for(const Core& c, double t_to, size_t i) const;
+  bool encoder_speeds(const Core& c, const EncoderReading& e, double* v_l, double* v_r,
+                      double* sigma) const;
+  void initialise(Core& c, const GnssFix& f, double sigma) const;
+  template <class F>
+  void correct(Core& c, Meas kind, F&& fn) const;
+  void trim();
+  void assess();
+};
+
+}  // namespace vcm::estimation

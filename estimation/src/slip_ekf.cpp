@@ -1,0 +1,442 @@
+#include "vcm/estimation/slip_ekf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "vcm/core/units.hpp"
+
+namespace vcm::estimation {
+namespace {
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void require(bool ok, const char* field, const std::string& what, double v) {
+  if (!ok) {
+    throw std::invalid_argument(std::string("SlipEkfOptions.") + field + " must be " + what +
+                                ", got " + num(v));
+  }
+}
+void positive(const char* field, double v) {
+  require(std::isfinite(v) && v > 0.0, field, "finite and > 0", v);
+}
+void non_negative(const char* field, double v) {
+  require(std::isfinite(v) && v >= 0.0, field, "finite and >= 0", v);
+}
+
+bool is_slip(int i) {
+  return i == kSlipL || i == kSlipR || i == kSlipS;
+}
+
+}  // namespace
+
+void SlipEkfOptions::validate() const {
+  positive("track_gauge_m", track_gauge_m);
+  positive("sprocket_radius_m", sprocket_radius_m);
+  positive("counts_per_rev", counts_per_rev);
+  non_negative("position_noise", position_noise);
+  non_negative("position_noise_per_speed", position_noise_per_speed);
+  non_negative("slip_mean_walk", slip_mean_walk);
+  non_negative("slip_mean_walk_per_accel", slip_mean_walk_per_accel);
+  non_negative("slip_accel_deadband", slip_accel_deadband);
+  non_negative("slip_mean_walk_per_slip", slip_mean_walk_per_slip);
+  non_negative("slip_diff_walk", slip_diff_walk);
+  non_negative("side_slip_walk", side_slip_walk);
+  non_negative("gyro_noise_density", gyro_noise_density);
+  non_negative("gyro_bias_walk", gyro_bias_walk);
+  non_negative("attitude_walk", attitude_walk);
+  positive("gyro_sigma_radps", gyro_sigma_radps);
+  non_negative("yaw_rate_model_sigma_radps", yaw_rate_model_sigma_radps);
+  positive("attitude_sigma_rad", attitude_sigma_rad);
+  positive("gnss_velocity_sigma_mps", gnss_velocity_sigma_mps);
+  positive("sigma_gps_m", sigma_gps_m);
+  positive("sigma_dgps_m", sigma_dgps_m);
+  positive("sigma_rtk_float_m", sigma_rtk_float_m);
+  positive("sigma_rtk_fixed_m", sigma_rtk_fixed_m);
+  positive("gnss_sigma_floor_m", gnss_sigma_floor_m);
+  require(std::isfinite(slip_min) && slip_min >= -10.0 && slip_min < 0.0, "slip_min",
+          "finite and in [-10, 0)", slip_min);
+  require(std::isfinite(slip_max) && slip_max > 0.0 && slip_max <= 1.0, "slip_max",
+          "finite and in (0, 1]", slip_max);
+  require(std::isfinite(side_slip_max) && side_slip_max > 0.0 && side_slip_max <= 1.0,
+          "side_slip_max", "finite and in (0, 1]", side_slip_max);
+  positive("gyro_bias_max_radps", gyro_bias_max_radps);
+  require(std::isfinite(attitude_max_rad) && attitude_max_rad > 0.0 && attitude_max_rad < 1.5,
+          "attitude_max_rad", "in (0, 1.5)", attitude_max_rad);
+  non_negative("slip_hold_speed_mps", slip_hold_speed_mps);
+  require(std::isfinite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
+          "gate_probability", "in (0.5, 1)", gate_probability);
+  require(gate_force_after >= 1, "gate_force_after", ">= 1", gate_force_after);
+  if (initial_yaw) {
+    require(std::isfinite(*initial_yaw), "initial_yaw", "finite (or empty)", *initial_yaw);
+  }
+  positive("initial_yaw_sigma_rad", initial_yaw_sigma_rad);
+  positive("course_yaw_sigma_rad", course_yaw_sigma_rad);
+  positive("initial_slip_sigma", initial_slip_sigma);
+  positive("initial_side_slip_sigma", initial_side_slip_sigma);
+  positive("initial_gyro_bias_sigma_radps", initial_gyro_bias_sigma_radps);
+  positive("initial_attitude_sigma_rad", initial_attitude_sigma_rad);
+  require(std::isfinite(max_step_s) && max_step_s > 0.0 && max_step_s <= 0.1, "max_step_s",
+          "in (0, 0.1] s", max_step_s);
+}
+
+double chi2_quantile(double p, int dof) {
+  if (!(p > 0.0 && p < 1.0)) throw std::invalid_argument("chi2_quantile: p must be in (0, 1)");
+  if (dof == 2) return -2.0 * std::log(1.0 - p);
+  if (dof != 1) throw std::invalid_argument("chi2_quantile: dof must be 1 or 2");
+  // X = Z^2: P(|Z| <= z) = erf(z/sqrt(2)) = p. Bisection on the monotone erf.
+  double lo = 0.0, hi = 40.0;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erf(mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  const double z = 0.5 * (lo + hi);
+  return z * z;
+}
+
+SlipEkf::SlipEkf(const SlipEkfOptions& options)
+    : opt_((options.validate(), options)), kin_(options.track_gauge_m) {
+  gate1_ = chi2_quantile(opt_.gate_probability, 1);
+  gate2_ = chi2_quantile(opt_.gate_probability, 2);
+}
+
+EkfState SlipEkf::initial_state(double t, double x, double y, double pos_sigma, double yaw,
+                                double yaw_sigma, double roll, double pitch) const {
+  EkfState s;
+  s.t = t;
+  s.x.setZero();
+  s.x[kX] = x;
+  s.x[kY] = y;
+  s.x[kYaw] = wrap_angle(yaw);
+  s.x[kRoll] = roll;
+  s.x[kPitch] = pitch;
+  clamp(s.x);
+  s.P.setZero();
+  s.P(kX, kX) = s.P(kY, kY) = pos_sigma * pos_sigma;
+  s.P(kYaw, kYaw) = yaw_sigma * yaw_sigma;
+  if (opt_.estimate_slips) {
+    s.P(kSlipL, kSlipL) = s.P(kSlipR, kSlipR) = opt_.initial_slip_sigma * opt_.initial_slip_sigma;
+    s.P(kSlipS, kSlipS) = opt_.initial_side_slip_sigma * opt_.initial_side_slip_sigma;
+  }
+  s.P(kGyroBias, kGyroBias) =
+      opt_.initial_gyro_bias_sigma_radps * opt_.initial_gyro_bias_sigma_radps;
+  s.P(kRoll, kRoll) = s.P(kPitch, kPitch) =
+      opt_.initial_attitude_sigma_rad * opt_.initial_attitude_sigma_rad;
+  return s;
+}
+
+BodyVelocity SlipEkf::body_velocity(const EkfState& s, const EkfInput& u) const {
+  KinematicInput ki;
+  ki.v_l = u.v_l;
+  ki.v_r = u.v_r;
+  ki.slip_l = s.x[kSlipL];
+  ki.slip_r = s.x[kSlipR];
+  ki.slip_s = s.x[kSlipS];
+  ki.roll = s.x[kRoll];
+  ki.pitch = s.x[kPitch];
+  return kin_.body_velocity(ki);
+}
+
+void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
+  if (!(dt > 0.0)) return;
+  const int n = std::max(1, static_cast<int>(std::ceil(dt / opt_.max_step_s - 1e-9)));
+  const double h = dt / n;
+  for (int i = 0; i < n; ++i) step(s, u, h);
+  s.t += dt;
+}
+
+void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
+  StateVec& x = s.x;
+  KinematicInput ki;
+  ki.v_l = u.v_l;
+  ki.v_r = u.v_r;
+  ki.slip_l = x[kSlipL];
+  ki.slip_r = x[kSlipR];
+  ki.slip_s = x[kSlipS];
+  ki.roll = x[kRoll];
+  ki.pitch = x[kPitch];
+  const PoseVec pose(x[kX], x[kY], x[kYaw]);
+  const PoseVec rate = kin_.pose_rate(pose, ki);
+  const KinematicJacobians j = kin_.jacobians(pose, ki);
+  const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
+  const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
+  const double cphi = std::cos(ki.roll), sphi = std::sin(ki.roll);
+  const double cp = std::cos(ki.pitch), sp = std::sin(ki.pitch);
+  const double wz = u.gyro - x[kGyroBias];
+  const double att = cphi / cp;
+
+  // Jacobian F = I + h A of the discrete step (A the continuous-time Jacobian at the start).
+  StateCov F = StateCov::Identity();
+  for (int r = 0; r < 2; ++r) {
+    F(r, kYaw) += h * cth * j.df_ds(r, 2);
+    F(r, kSlipL) = h * cth * j.df_du(r, 2);
+    F(r, kSlipR) = h * cth * j.df_du(r, 3);
+    F(r, kSlipS) = h * cth * j.df_du(r, 4);
+    F(r, kPitch) = -h * sth * rate[r];
+  }
+  F(kYaw, kGyroBias) = -h * att;
+  F(kYaw, kRoll) = -h * wz * sphi / cp;
+  F(kYaw, kPitch) = h * wz * cphi * sp / (cp * cp);
+
+  // State.
+  x[kX] += h * cth * rate[0];
+  x[kY] += h * cth * rate[1];
+  x[kYaw] = wrap_angle(x[kYaw] + h * wz * att);
+
+  // Process noise, discretised as Q h.
+  bool held[kStateDim];
+  held_mask(s, u, held);
+  const double vx = 0.5 * (u.v_l * (1.0 - ki.slip_l) + u.v_r * (1.0 - ki.slip_r));
+  const double qp =
+      opt_.position_noise * opt_.position_noise + std::pow(opt_.position_noise_per_speed * vx, 2);
+  StateVec q = StateVec::Zero();
+  q[kX] = q[kY] = qp;
+  q[kYaw] = std::pow(opt_.gyro_noise_density * att, 2);
+  // i_L = m - d/2, i_R = m + d/2 with m, d independent walks.
+  const double qm = opt_.slip_mean_walk * opt_.slip_mean_walk +
+                    std::pow(opt_.slip_mean_walk_per_accel *
+                                 std::max(0.0, std::abs(u.accel) - opt_.slip_accel_deadband),
+                             2) +
+                    std::pow(opt_.slip_mean_walk_per_slip * 0.5 * (ki.slip_l + ki.slip_r), 2);
+  const double qd = opt_.slip_diff_walk * opt_.slip_diff_walk;
+  q[kSlipL] = held[kSlipL] ? 0.0 : qm + 0.25 * qd;
+  q[kSlipR] = held[kSlipR] ? 0.0 : qm + 0.25 * qd;
+  const double q_lr = (held[kSlipL] || held[kSlipR]) ? 0.0 : qm - 0.25 * qd;
+  q[kSlipS] = held[kSlipS] ? 0.0 : opt_.side_slip_walk * opt_.side_slip_walk;
+  q[kGyroBias] = opt_.gyro_bias_walk * opt_.gyro_bias_walk;
+  q[kRoll] = q[kPitch] = opt_.attitude_walk * opt_.attitude_walk;
+
+  s.P = (F * s.P * F.transpose()).eval();
+  s.P.diagonal() += h * q;
+  s.P(kSlipL, kSlipR) += h * q_lr;
+  s.P(kSlipR, kSlipL) += h * q_lr;
+  s.P = 0.5 * (s.P + s.P.transpose()).eval();
+}
+
+void SlipEkf::held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDim]) const {
+  for (int i = 0; i < kStateDim; ++i) held[i] = false;
+  if (!opt_.estimate_slips) {
+    held[kSlipL] = held[kSlipR] = held[kSlipS] = true;
+    return;
+  }
+  const double v0 = opt_.slip_hold_speed_mps;
+  held[kSlipL] = !(std::abs(u.v_l) >= v0);
+  held[kSlipR] = !(std::abs(u.v_r) >= v0);
+  const double vx = 0.5 * (u.v_l * (1.0 - s.x[kSlipL]) + u.v_r * (1.0 - s.x[kSlipR]));
+  held[kSlipS] = !(std::abs(vx) >= v0);
+}
+
+void SlipEkf::clamp(StateVec& x) const {
+  x[kYaw] = wrap_angle(x[kYaw]);
+  if (!opt_.estimate_slips) {
+    x[kSlipL] = x[kSlipR] = x[kSlipS] = 0.0;
+  } else {
+    x[kSlipL] = std::clamp(x[kSlipL], opt_.slip_min, opt_.slip_max);
+    x[kSlipR] = std::clamp(x[kSlipR], opt_.slip_min, opt_.slip_max);
+    x[kSlipS] = std::clamp(x[kSlipS], -opt_.side_slip_max, opt_.side_slip_max);
+  }
+  x[kGyroBias] = std::clamp(x[kGyroBias], -opt_.gyro_bias_max_radps, opt_.gyro_bias_max_radps);
+  x[kRoll] = std::clamp(x[kRoll], -opt_.attitude_max_rad, opt_.attitude_max_rad);
+  x[kPitch] = std::clamp(x[kPitch], -opt_.attitude_max_rad, opt_.attitude_max_rad);
+}
+
+template <int M>
+UpdateInfo SlipEkf::apply(EkfState& s, const EkfInput& u, const Eigen::Matrix<double, M, 1>& y,
+                          const Eigen::Matrix<double, M, kStateDim>& H,
+                          const Eigen::Matrix<double, M, M>& R, bool force, bool rate_only) const {
+  UpdateInfo info;
+  info.dof = M;
+  const Eigen::Matrix<double, kStateDim, M> PHt = s.P * H.transpose();
+  const Eigen::Matrix<double, M, M> S = H * PHt + R;
+  const Eigen::LLT<Eigen::Matrix<double, M, M>> llt(S);
+  if (llt.info() != Eigen::Success) return info;
+  info.nis = y.dot(llt.solve(y));
+  if (!std::isfinite(info.nis)) return info;
+  if (!force && info.nis > gate(M)) {
+    info.result = UpdateResult::kGated;
+    return info;
+  }
+  Eigen::Matrix<double, kStateDim, M> K = llt.solve(PHt.transpose()).transpose();
+  bool held[kStateDim];
+  held_mask(s, u, held);
+  if (rate_only) {
+    // The yaw-rate constraint as a consider update: it corrects the slip difference and the
+    // gyro bias only (see update_yaw_rate); with one track held, the other track's slip.
+    if (!held[kSlipL] && !held[kSlipR]) {
+      const Eigen::Matrix<double, 1, M> mean = 0.5 * (K.row(kSlipL) + K.row(kSlipR));
+      K.row(kSlipL) -= mean;
+      K.row(kSlipR) -= mean;
+    }
+    for (int i = 0; i < kStateDim; ++i) {
+      if (i != kSlipL && i != kSlipR && i != kGyroBias) K.row(i).setZero();
+    }
+  }
+  for (int i = 0; i < kStateDim; ++i) {
+    if (held[i]) K.row(i).setZero();
+  }
+  s.x += K * y;
+  clamp(s.x);
+  // Joseph form: valid for any gain, so also with the held rows of K zeroed.
+  StateCov ikh = StateCov::Identity();
+  ikh.noalias() -= K * H;
+  s.P = (ikh * s.P * ikh.transpose() + K * R * K.transpose()).eval();
+  s.P = 0.5 * (s.P + s.P.transpose()).eval();
+  info.result = UpdateResult::kAccepted;
+  return info;
+}
+
+UpdateInfo SlipEkf::update_position(EkfState& s, const EkfInput& u, double x, double y,
+                                    double sigma_m, bool force) const {
+  Eigen::Matrix<double, 2, kStateDim> H = Eigen::Matrix<double, 2, kStateDim>::Zero();
+  H(0, kX) = 1.0;
+  H(1, kY) = 1.0;
+  const Eigen::Vector2d innov(x - s.x[kX], y - s.x[kY]);
+  const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * (sigma_m * sigma_m);
+  return apply<2>(s, u, innov, H, R, force, false);
+}
+
+UpdateInfo SlipEkf::update_velocity(EkfState& s, const EkfInput& u, double ve, double vn,
+                                    double sigma_mps, bool force) const {
+  KinematicInput ki;
+  ki.v_l = u.v_l;
+  ki.v_r = u.v_r;
+  ki.slip_l = s.x[kSlipL];
+  ki.slip_r = s.x[kSlipR];
+  ki.slip_s = s.x[kSlipS];
+  ki.roll = s.x[kRoll];
+  ki.pitch = s.x[kPitch];
+  const PoseVec pose(s.x[kX], s.x[kY], s.x[kYaw]);
+  const PoseVec rate = kin_.pose_rate(pose, ki);
+  const KinematicJacobians j = kin_.jacobians(pose, ki);
+  const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
+  const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
+  Eigen::Matrix<double, 2, kStateDim> H = Eigen::Matrix<double, 2, kStateDim>::Zero();
+  Eigen::Matrix<double, 2, 2> R = Eigen::Matrix2d::Identity() * (sigma_mps * sigma_mps);
+  for (int r = 0; r < 2; ++r) {
+    H(r, kYaw) = cth * j.df_ds(r, 2);
+    H(r, kSlipL) = cth * j.df_du(r, 2);
+    H(r, kSlipR) = cth * j.df_du(r, 3);
+    H(r, kSlipS) = cth * j.df_du(r, 4);
+    H(r, kPitch) = -sth * rate[r];
+  }
+  // The track speeds' quantisation error enters like measurement noise.
+  Eigen::Matrix<double, 2, 2> G;
+  G << cth * j.df_du(0, 0), cth * j.df_du(0, 1), cth * j.df_du(1, 0), cth * j.df_du(1, 1);
+  R.noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
+  const Eigen::Vector2d innov(ve - cth * rate[0], vn - cth * rate[1]);
+  return apply<2>(s, u, innov, H, R, force, false);
+}
+
+UpdateInfo SlipEkf::update_yaw_rate(EkfState& s, const EkfInput& u, double gyro, bool force) const {
+  const double b = kin_.track_gauge();
+  bool held[kStateDim];
+  held_mask(s, u, held);
+  // noslip: the track model's w_z (no slips) is wrong in any turn; apply it only while both
+  // tracks are stopped (then the vehicle does not turn and the gyro reads its bias).
+  const double v_stop = 0.1 * opt_.slip_hold_speed_mps;
+  if (!opt_.estimate_slips && !(std::abs(u.v_l) < v_stop && std::abs(u.v_r) < v_stop)) return {};
+  const BodyVelocity v = body_velocity(s, u);
+  Eigen::Matrix<double, 1, kStateDim> H = Eigen::Matrix<double, 1, kStateDim>::Zero();
+  if (opt_.estimate_slips) {
+    H(0, kSlipL) = u.v_l / b;
+    H(0, kSlipR) = -u.v_r / b;
+  }
+  H(0, kGyroBias) = 1.0;
+  const double gl = 1.0 - s.x[kSlipL], gr = 1.0 - s.x[kSlipR];
+  double r = opt_.gyro_sigma_radps * opt_.gyro_sigma_radps +
+             opt_.yaw_rate_model_sigma_radps * opt_.yaw_rate_model_sigma_radps +
+             u.speed_sigma * u.speed_sigma * (gl * gl + gr * gr) / (b * b);
+  // A held (nearly stopped) track's slip is undefined (up to order 1): its V (1 - i) term is
+  // known only to about |V|.
+  if (held[kSlipL]) r += std::pow(u.v_l / b, 2);
+  if (held[kSlipR]) r += std::pow(u.v_r / b, 2);
+  Eigen::Matrix<double, 1, 1> innov, R;
+  innov(0) = gyro - (v.wz + s.x[kGyroBias]);
+  R(0) = r;
+  return apply<1>(s, u, innov, H, R, force, true);
+}
+
+UpdateInfo SlipEkf::update_attitude(EkfState& s, const EkfInput& u, double roll, double pitch,
+                                    bool force) const {
+  Eigen::Matrix<double, 2, kStateDim> H = Eigen::Matrix<double, 2, kStateDim>::Zero();
+  H(0, kRoll) = 1.0;
+  H(1, kPitch) = 1.0;
+  const Eigen::Vector2d innov(wrap_angle(roll - s.x[kRoll]), wrap_angle(pitch - s.x[kPitch]));
+  const double r = opt_.attitude_sigma_rad * opt_.attitude_sigma_rad;
+  return apply<2>(s, u, innov, H, Eigen::Matrix2d::Identity() * r, force, false);
+}
+
+std::optional<double> SlipEkf::gnss_sigma(const GnssFix& f) const {
+  double base = 0.0;
+  switch (f.kind) {
+    case FixKind::kGps:
+      base = opt_.sigma_gps_m;
+      break;
+    case FixKind::kDgps:
+      base = opt_.sigma_dgps_m;
+      break;
+    case FixKind::kRtkFloat:
+      base = opt_.sigma_rtk_float_m;
+      break;
+    case FixKind::kRtkFixed:
+      base = opt_.sigma_rtk_fixed_m;
+      break;
+    default:
+      return std::nullopt;
+  }
+  const double hdop = (std::isfinite(f.hdop) && f.hdop > 0.0) ? f.hdop : 1.0;
+  const double sigma = (std::isfinite(f.sigma_m) && f.sigma_m > 0.0) ? f.sigma_m : base * hdop;
+  return std::max(sigma, opt_.gnss_sigma_floor_m);
+}
+
+bool SlipEkf::condition(EkfState& s) const {
+  if (!s.x.allFinite() || !s.P.allFinite()) return false;
+  s.P = 0.5 * (s.P + s.P.transpose()).eval();
+  if (!opt_.estimate_slips) {
+    for (int i = 0; i < kStateDim; ++i) {
+      if (!is_slip(i)) continue;
+      s.P.row(i).setZero();
+      s.P.col(i).setZero();
+    }
+  }
+  // Positive definiteness of the estimated block (the slip block of noslip is exactly zero).
+  StateCov test = s.P;
+  if (!opt_.estimate_slips) {
+    for (int i = 0; i < kStateDim; ++i) {
+      if (is_slip(i)) test(i, i) = 1.0;
+    }
+  }
+  Eigen::LLT<StateCov> llt(test);
+  bool pd = llt.info() == Eigen::Success;
+  if (pd) {
+    for (int i = 0; i < kStateDim; ++i) {
+      if (!(test(i, i) >= kMinVariance)) pd = false;
+    }
+  }
+  if (pd) return true;
+  Eigen::SelfAdjointEigenSolver<StateCov> es(test);
+  if (es.info() != Eigen::Success) return false;
+  StateVec ev = es.eigenvalues().cwiseMax(kMinVariance);
+  test = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+  test = 0.5 * (test + test.transpose()).eval();
+  if (!opt_.estimate_slips) {
+    for (int i = 0; i < kStateDim; ++i) {
+      if (!is_slip(i)) continue;
+      test.row(i).setZero();
+      test.col(i).setZero();
+    }
+  }
+  s.P = test;
+  return s.P.allFinite();
+}
+
+}  // namespace vcm::estimation

@@ -1,0 +1,471 @@
+#include "vcm/estimation/slip_estimator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <tuple>
+
+#include "vcm/core/units.hpp"
+
+namespace vcm::estimation {
+namespace {
+
+std::string num(double v, const char* fmt = "%.3g") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+void positive(const char* field, double v) {
+  if (!(std::isfinite(v) && v > 0.0)) {
+    throw std::invalid_argument(std::string("SlipEstimatorOptions.") + field +
+                                " must be finite and > 0, got " + num(v, "%.17g"));
+  }
+}
+
+bool finite(double v) {
+  return std::isfinite(v);
+}
+
+}  // namespace
+
+void SlipEstimatorOptions::validate() const {
+  ekf.validate();
+  positive("history_s", history_s);
+  if (max_messages < 16) {
+    throw std::invalid_argument("SlipEstimatorOptions.max_messages must be >= 16, got " +
+                                std::to_string(max_messages));
+  }
+  positive("max_lookahead_s", max_lookahead_s);
+  positive("gnss_timeout_s", gnss_timeout_s);
+  positive("encoder_timeout_s", encoder_timeout_s);
+  positive("imu_timeout_s", imu_timeout_s);
+  positive("lost_position_sigma_m", lost_position_sigma_m);
+  positive("lost_yaw_sigma_rad", lost_yaw_sigma_rad);
+  positive("max_track_speed_mps", max_track_speed_mps);
+  positive("accel_filter_s", accel_filter_s);
+}
+
+SlipEstimator::SlipEstimator(const SlipEstimatorOptions& options)
+    : opt_((options.validate(), options)),
+      ekf_(options.ekf),
+      count_len_m_(2.0 * kPi * options.ekf.sprocket_radius_m / options.ekf.counts_per_rev) {
+  msgs_.reserve(std::min<size_t>(opt_.max_messages, 1024));
+  ckpt_.reserve(std::min<size_t>(opt_.max_messages, 1024));
+  reset();
+}
+
+std::string SlipEstimator::name() const {
+  return opt_.ekf.estimate_slips ? "slip" : "noslip";
+}
+
+void SlipEstimator::reset() {
+  msgs_.clear();
+  ckpt_.clear();
+  committed_ = 0;
+  base_ = Core{};
+  have_base_t_ = false;
+  base_t_ = 0.0;
+  seq_ = 0;
+  have_enc_ = have_imu_ = false;
+  last_enc_rx_ = last_imu_rx_ = 0.0;
+  have_update_ = false;
+  t_update_ = 0.0;
+  out_ = Core{};
+  estimate_ = VehicleState{};
+  status_ = EstimatorStatus::kUninitialised;
+  reason_ = "waiting for the first GNSS fix";
+  diag_ = EstimatorDiagnostics{};
+}
+
+void SlipEstimator::refuse(uint64_t* counter, const std::string& why) {
+  ++*counter;
+  diag_.last_refusal = why;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Input
+
+void SlipEstimator::add(const EncoderReading& m) {
+  if (!finite(m.t)) return refuse(&diag_.refused_nonfinite, "encoder reading with t = " + num(m.t));
+  Msg msg;
+  msg.t = m.t;
+  msg.kind = kEnc;
+  msg.enc = m;
+  insert(msg);
+}
+
+void SlipEstimator::add(const ImuReading& m) {
+  if (!finite(m.t) || !finite(m.yaw_rate) || !finite(m.roll) || !finite(m.pitch)) {
+    return refuse(&diag_.refused_nonfinite,
+                  "IMU reading at t = " + num(m.t, "%.3f") + " with a non-finite field (yaw_rate " +
+                      num(m.yaw_rate) + ", roll " + num(m.roll) + ", pitch " + num(m.pitch) + ")");
+  }
+  Msg msg;
+  msg.t = m.t;
+  msg.kind = kImu;
+  msg.imu = m;
+  insert(msg);
+}
+
+void SlipEstimator::add(const GnssFix& m) {
+  const bool vel_ok = !m.has_velocity || (finite(m.speed_mps) && finite(m.course));
+  if (!finite(m.t) || !finite(m.x) || !finite(m.y) || !finite(m.sigma_m) || !finite(m.hdop) ||
+      !vel_ok) {
+    return refuse(&diag_.refused_nonfinite, "GNSS fix at t = " + num(m.t, "%.3f") +
+                                                " with a non-finite field (x " + num(m.x) + ", y " +
+                                                num(m.y) + ", sigma " + num(m.sigma_m) + ", hdop " +
+                                                num(m.hdop) + ")");
+  }
+  if (m.kind == FixKind::kNone || !ekf_.gnss_sigma(m)) {
+    return refuse(&diag_.refused_implausible, std::string("GNSS fix at t = ") + num(m.t, "%.3f") +
+                                                  " with fix kind " + to_string(m.kind));
+  }
+  Msg msg;
+  msg.t = m.t;
+  msg.kind = kGnss;
+  msg.gnss = m;
+  insert(msg);
+}
+
+void SlipEstimator::insert(const Msg& in) {
+  if (have_base_t_ && in.t <= base_t_) {
+    return refuse(&diag_.refused_too_old, "message at t = " + num(in.t, "%.3f") +
+                                              " is older than the history (from " +
+                                              num(base_t_, "%.3f") + ")");
+  }
+  if (msgs_.size() >= opt_.max_messages) trim();
+  if (msgs_.size() >= opt_.max_messages) {
+    return refuse(
+        &diag_.refused_too_old,
+        "message history full (" + std::to_string(opt_.max_messages) + " messages): call update()");
+  }
+  Msg m = in;
+  m.seq = seq_++;
+  auto key = [](const Msg& a) { return std::make_tuple(a.t, static_cast<int>(a.kind), a.seq); };
+  // Usually the newest: search from the back.
+  size_t j = msgs_.size();
+  while (j > 0 && key(m) < key(msgs_[j - 1])) --j;
+  msgs_.insert(msgs_.begin() + static_cast<std::ptrdiff_t>(j), m);
+  ckpt_.insert(ckpt_.begin() + static_cast<std::ptrdiff_t>(j), Core{});
+  ++diag_.accepted;
+  if (m.kind == kEnc) {
+    last_enc_rx_ = have_enc_ ? std::max(last_enc_rx_, m.t) : m.t;
+    have_enc_ = true;
+  } else if (m.kind == kImu) {
+    last_imu_rx_ = have_imu_ ? std::max(last_imu_rx_, m.t) : m.t;
+    have_imu_ = true;
+  }
+  // What has to be re-applied: from the message itself; for an input sample, from just after
+  // the previous sample of its kind (those steps looked ahead to the next sample).
+  size_t inv = j;
+  if (m.kind != kGnss) {
+    inv = 0;
+    for (size_t p = j; p > 0; --p) {
+      if (msgs_[p - 1].kind == m.kind) {
+        inv = p;
+        break;
+      }
+    }
+  }
+  if (inv < committed_) {
+    committed_ = inv;
+    ++diag_.replays;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Processing
+
+bool SlipEstimator::encoder_speeds(const Core& c, const EncoderReading& e, double* v_l, double* v_r,
+                                   double* sigma) const {
+  if (!c.have_counts) return false;
+  const double dt = e.t - c.enc_t;
+  if (!(dt > 0.0)) return false;
+  const double vl = static_cast<double>(e.left_counts - c.counts_l) * count_len_m_ / dt;
+  const double vr = static_cast<double>(e.right_counts - c.counts_r) * count_len_m_ / dt;
+  if (!(std::abs(vl) <= opt_.max_track_speed_mps && std::abs(vr) <= opt_.max_track_speed_mps)) {
+    return false;
+  }
+  *v_l = vl;
+  *v_r = vr;
+  // Quantisation: both ends of the difference uniform over one count.
+  *sigma = count_len_m_ / (dt * std::sqrt(6.0));
+  return true;
+}
+
+EkfInput SlipEstimator::input_for(const Core& c, double t_to, size_t i) const {
+  EkfInput u;
+  u.v_l = c.v_l;
+  u.v_r = c.v_r;
+  u.speed_sigma = c.v_sigma;
+  u.gyro = c.gyro;
+  u.accel = c.accel;
+  const double horizon = t_to + opt_.max_lookahead_s;
+  bool enc_done = false, imu_done = false;
+  for (size_t j = i; j < msgs_.size() && !(enc_done && imu_done); ++j) {
+    const Msg& m = msgs_[j];
+    if (m.t > horizon) break;
+    if (m.kind == kEnc && !enc_done) {
+      enc_done = true;
+      double vl, vr, sg;
+      if (m.t >= t_to && encoder_speeds(c, m.enc, &vl, &vr, &sg)) {
+        u.v_l = vl;
+        u.v_r = vr;
+        u.speed_sigma = sg;
+      }
+    } else if (m.kind == kImu && !imu_done) {
+      imu_done = true;
+      if (c.have_imu && m.t > c.imu_t && m.t >= t_to) {
+        // Mean of the linear interpolation over [c.ekf.t, t_to]: its value at the midpoint.
+        const double tm = 0.5 * (std::max(c.ekf.t, c.imu_t) + t_to);
+        const double a = std::clamp((tm - c.imu_t) / (m.t - c.imu_t), 0.0, 1.0);
+        u.gyro = c.gyro + a * (m.imu.yaw_rate - c.gyro);
+      }
+    }
+  }
+  return u;
+}
+
+template <class F>
+void SlipEstimator::correct(Core& c, Meas kind, F&& fn) const {
+  const bool force = c.rejects[kind] >= opt_.ekf.gate_force_after;
+  const UpdateInfo r = fn(force);
+  if (r.result == UpdateResult::kGated) {
+    ++c.rejects[kind];
+    ++c.gated;
+  } else if (r.result == UpdateResult::kAccepted) {
+    if (force) ++c.forced;
+    c.rejects[kind] = 0;
+    if (kind == kPos) c.last_fix_t = c.ekf.t;
+  }
+}
+
+void SlipEstimator::initialise(Core& c, const GnssFix& f, double sigma) const {
+  double yaw = 0.0, yaw_sigma = 0.0;
+  if (opt_.ekf.initial_yaw) {
+    yaw = *opt_.ekf.initial_yaw;
+    yaw_sigma = opt_.ekf.initial_yaw_sigma_rad;
+  } else if (f.has_velocity) {
+    yaw = f.course;
+    yaw_sigma = opt_.ekf.course_yaw_sigma_rad;
+  } else {
+    return;  // no heading yet: wait for a fix with a course
+  }
+  c.ekf = ekf_.initial_state(f.t, f.x, f.y, sigma, yaw, yaw_sigma, c.have_imu ? c.roll : 0.0,
+                             c.have_imu ? c.pitch : 0.0);
+  c.initialised = true;
+  c.last_fix_t = f.t;
+  for (int& r : c.rejects) r = 0;
+}
+
+void SlipEstimator::process(Core& c, size_t i) const {
+  const Msg& m = msgs_[i];
+  const EkfInput u = input_for(c, m.t, i);
+  if (c.initialised && m.t > c.ekf.t) ekf_.predict(c.ekf, u, m.t - c.ekf.t);
+  switch (m.kind) {
+    case kEnc: {
+      double vl, vr, sg;
+      if (encoder_speeds(c, m.enc, &vl, &vr, &sg)) {
+        // Mean track acceleration: derivative of the low-passed mean speed, low-passed again
+        // (the quantisation noise of one interval's speed is ~1 m/s^2 in a raw difference).
+        const double dt = m.t - c.enc_t;
+        const double alpha = dt / (opt_.accel_filter_s + dt);
+        const double v_prev = c.v_filt;
+        c.v_filt += alpha * (0.5 * (vl + vr) - c.v_filt);
+        c.accel += alpha * ((c.v_filt - v_prev) / dt - c.accel);
+        c.v_l = vl;
+        c.v_r = vr;
+        c.v_sigma = sg;
+      } else if (c.have_counts) {
+        ++c.implausible;  // time not increasing or a jump: re-baseline, keep the last speeds
+        if (!(m.t > c.enc_t)) break;
+      }
+      c.have_counts = true;
+      c.counts_l = m.enc.left_counts;
+      c.counts_r = m.enc.right_counts;
+      c.enc_t = m.t;
+      break;
+    }
+    case kImu: {
+      c.have_imu = true;
+      c.gyro = m.imu.yaw_rate;
+      c.imu_t = m.t;
+      c.roll = m.imu.roll;
+      c.pitch = m.imu.pitch;
+      if (!c.initialised) break;
+      correct(c, kRate, [&](bool f) { return ekf_.update_yaw_rate(c.ekf, u, m.imu.yaw_rate, f); });
+      correct(c, kAtt,
+              [&](bool f) { return ekf_.update_attitude(c.ekf, u, m.imu.roll, m.imu.pitch, f); });
+      break;
+    }
+    case kGnss: {
+      const std::optional<double> sigma = ekf_.gnss_sigma(m.gnss);
+      if (!sigma) {
+        ++c.implausible;
+        break;
+      }
+      if (!c.initialised) {
+        initialise(c, m.gnss, *sigma);
+        break;
+      }
+      correct(c, kPos, [&](bool f) {
+        return ekf_.update_position(c.ekf, u, m.gnss.x, m.gnss.y, *sigma, f);
+      });
+      if (m.gnss.has_velocity) {
+        const double ve = m.gnss.speed_mps * std::cos(m.gnss.course);
+        const double vn = m.gnss.speed_mps * std::sin(m.gnss.course);
+        const double hdop = m.gnss.hdop > 0.0 ? m.gnss.hdop : 1.0;
+        const double sv = opt_.ekf.gnss_velocity_sigma_mps * std::max(1.0, hdop);
+        correct(c, kVel, [&](bool f) { return ekf_.update_velocity(c.ekf, u, ve, vn, sv, f); });
+      }
+      break;
+    }
+  }
+  if (c.initialised && !c.blown && !ekf_.condition(c.ekf)) c.blown = true;
+}
+
+void SlipEstimator::trim() {
+  // Keep every message within history_s of the latest update (and everything not committed).
+  const double keep_from = t_update_ - opt_.history_s;
+  size_t k = 0;
+  while (k < committed_ && msgs_[k].t < keep_from) ++k;
+  if (msgs_.size() >= opt_.max_messages && k == 0 && committed_ > 0) k = committed_ / 2;
+  if (k == 0) return;
+  // Trim in batches: erasing from the front shifts the rest.
+  if (k < 64 && msgs_.size() < opt_.max_messages) return;
+  base_ = ckpt_[k - 1];
+  base_t_ = msgs_[k - 1].t;
+  have_base_t_ = true;
+  msgs_.erase(msgs_.begin(), msgs_.begin() + static_cast<std::ptrdiff_t>(k));
+  ckpt_.erase(ckpt_.begin(), ckpt_.begin() + static_cast<std::ptrdiff_t>(k));
+  committed_ -= k;
+}
+
+void SlipEstimator::update(double t) {
+  if (!finite(t)) throw std::invalid_argument("SlipEstimator::update: t is " + num(t));
+  if (have_update_ && t < t_update_) {
+    throw std::invalid_argument("SlipEstimator::update: t = " + num(t, "%.6f") +
+                                " is before the previous update's " + num(t_update_, "%.6f"));
+  }
+  have_update_ = true;
+  t_update_ = t;
+
+  // Commit up to the latest time at which both input streams are known (a stale stream does
+  // not hold the filter back: its last values are held).
+  double horizon = t;
+  if (have_enc_ && t - last_enc_rx_ <= opt_.encoder_timeout_s) {
+    horizon = std::min(horizon, last_enc_rx_);
+  }
+  if (have_imu_ && t - last_imu_rx_ <= opt_.imu_timeout_s) {
+    horizon = std::min(horizon, last_imu_rx_);
+  }
+  Core c = committed_ > 0 ? ckpt_[committed_ - 1] : base_;
+  while (committed_ < msgs_.size() && msgs_[committed_].t <= horizon) {
+    process(c, committed_);
+    ckpt_[committed_] = c;
+    ++committed_;
+  }
+  // The rest up to t on a copy, then predict to t with the inputs held.
+  for (size_t i = committed_; i < msgs_.size() && msgs_[i].t <= t; ++i) process(c, i);
+  if (c.initialised && !c.blown && t > c.ekf.t) {
+    EkfInput u;
+    u.v_l = c.v_l;
+    u.v_r = c.v_r;
+    u.speed_sigma = c.v_sigma;
+    u.gyro = c.gyro;
+    u.accel = c.accel;
+    ekf_.predict(c.ekf, u, t - c.ekf.t);
+    if (!ekf_.condition(c.ekf)) c.blown = true;
+  }
+  out_ = c;
+  assess();
+  trim();
+}
+
+void SlipEstimator::assess() {
+  const Core& c = out_;
+  const double t = t_update_;
+  EstimatorStatus st = EstimatorStatus::kOk;
+  std::string why;
+  if (c.blown) {
+    st = EstimatorStatus::kLost;
+    why = "covariance or state not finite (call reset())";
+  } else if (!c.initialised) {
+    st = EstimatorStatus::kUninitialised;
+    why = opt_.ekf.initial_yaw ? "waiting for the first GNSS fix"
+                               : "waiting for a GNSS fix with a course (no initial yaw given)";
+  } else {
+    const double sp = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));
+    const double sy = std::sqrt(c.ekf.P(kYaw, kYaw));
+    const double enc_age = have_enc_ ? t - last_enc_rx_ : INFINITY;
+    const double imu_age = have_imu_ ? t - last_imu_rx_ : INFINITY;
+    const double gnss_age = t - c.last_fix_t;
+    if (!(enc_age <= opt_.encoder_timeout_s)) {
+      st = EstimatorStatus::kLost;
+      why =
+          "encoders stale: " +
+          (have_enc_ ? "last reading " + num(enc_age) + " s ago" : std::string("no reading yet")) +
+          " (limit " + num(opt_.encoder_timeout_s) + " s)";
+    } else if (!(imu_age <= opt_.imu_timeout_s)) {
+      st = EstimatorStatus::kLost;
+      why =
+          "IMU stale: " +
+          (have_imu_ ? "last reading " + num(imu_age) + " s ago" : std::string("no reading yet")) +
+          " (limit " + num(opt_.imu_timeout_s) + " s)";
+    } else if (!(sp <= opt_.lost_position_sigma_m)) {
+      st = EstimatorStatus::kLost;
+      why = "position 1-sigma " + num(sp) + " m beyond " + num(opt_.lost_position_sigma_m) + " m";
+    } else if (!(sy <= opt_.lost_yaw_sigma_rad)) {
+      st = EstimatorStatus::kLost;
+      why = "yaw 1-sigma " + num(sy) + " rad beyond " + num(opt_.lost_yaw_sigma_rad) + " rad";
+    } else if (gnss_age > opt_.gnss_timeout_s) {
+      st = EstimatorStatus::kDegraded;
+      why = "GNSS stale: no fix accepted for " + num(gnss_age) + " s; dead reckoning";
+    }
+  }
+  const uint64_t refused =
+      diag_.refused_nonfinite + diag_.refused_too_old + diag_.refused_implausible;
+  if (st != EstimatorStatus::kOk && refused > 0) {
+    why += "; " + std::to_string(refused) + " input(s) refused (last: " + diag_.last_refusal + ")";
+  }
+  status_ = st;
+  reason_ = st == EstimatorStatus::kOk ? std::string() : why;
+
+  VehicleState s;
+  s.t = t;
+  if (c.initialised && !c.blown) {
+    const StateVec& x = c.ekf.x;
+    EkfInput u;
+    u.v_l = c.v_l;
+    u.v_r = c.v_r;
+    const BodyVelocity v = ekf_.body_velocity(c.ekf, u);
+    s.pose = Pose2{x[kX], x[kY], x[kYaw]};
+    s.vx = v.vx;
+    s.vy = v.vy;
+    s.wz = c.gyro - x[kGyroBias];
+    s.roll = x[kRoll];
+    s.pitch = x[kPitch];
+    s.v_l = c.v_l;
+    s.v_r = c.v_r;
+    // A slip is undefined while its track (or the body, for i_s) is nearly stationary: the
+    // filter holds its value, the estimate reports the seed's convention 0 (as the plant does).
+    const double v0 = opt_.ekf.slip_hold_speed_mps;
+    s.slip_l = std::abs(c.v_l) < v0 ? 0.0 : x[kSlipL];
+    s.slip_r = std::abs(c.v_r) < v0 ? 0.0 : x[kSlipR];
+    s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
+  }
+  s.valid = st == EstimatorStatus::kOk || st == EstimatorStatus::kDegraded;
+  estimate_ = s;
+}
+
+EstimatorDiagnostics SlipEstimator::diagnostics() const {
+  EstimatorDiagnostics d = diag_;
+  d.gated = out_.gated;
+  d.forced = out_.forced;
+  d.refused_implausible += out_.implausible;
+  return d;
+}
+
+}  // namespace vcm::estimation

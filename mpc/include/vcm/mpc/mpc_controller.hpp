@@ -1,0 +1,105 @@
+// The nonlinear MPC as a control::Controller (`--controller mpc --solver ipopt|nlopt`).
+//
+// Each step: validate the input (as the rule-based controller does) -> speed direction and gear
+// (as the rule-based controller: the sign of the speed setpoint, gear changes at standstill;
+// reversing is solved as forward driving of the vehicle turned by pi with the tracks swapped)
+// -> very small setpoint: full brake, reset -> the OCP's parameters (the estimate's pose, track
+// speeds, slips, roll and pitch; the reference by projecting the nominal trajectory, the shifted
+// previous solution, onto the path; the distance field linearised along it) -> solve within the
+// time budget (default half the control period) -> command = calibration tables(u_0).
+//
+// Failures (no convergence, timeout, numerical trouble): the shifted previous solution's input
+// is sent (status kFallback, reason "mpc: <status>: shifted previous solution"), and the warm
+// start is discarded (the next solve starts cold). After max_failures consecutive failures, or
+// with no previous solution, the rule-based controller drives (kFallback, reason "mpc: ...: rule
+// controller") until the MPC solves again. A solution whose predicted clearance (linearised
+// distance field) drops below min_clearance_m within the horizon gives the safe command
+// (kSafeStop, "mpc: obstacle clearance cannot be kept").
+//
+// Units SI; yaw CCW positive (REP-103). Frames: world ENU. The constructor throws
+// std::invalid_argument on bad options; update() never throws.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "vcm/control/controller.hpp"
+#include "vcm/control/rule_controller.hpp"
+#include "vcm/core/calibration_table.hpp"
+#include "vcm/mpc/ocp.hpp"
+#include "vcm/mpc/solver.hpp"
+
+namespace vcm::mpc {
+
+struct MpcControllerOptions {
+  std::string backend = "ipopt";  ///< ipopt | nlopt
+  OcpOptions ocp;
+  SolverOptions solver;
+  TrackModel track_model;
+  /// Time budget per solve as a fraction of the control period (solver.time_budget_s is set
+  /// from it each step). Above 1 only for tests that must not depend on the machine's load.
+  double budget_fraction = 0.5;
+  int max_failures = 3;                    ///< K: consecutive failures before the rule controller
+  double very_small_speed_mps = 0.1;       ///< |setpoint| below: full brake, reset
+  double max_state_age_s = 0.5;            ///< older estimates are stale
+  double min_clearance_m = 1.0;            ///< predicted clearance below it: safe command
+  double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
+  /// Identified calibration tables (demand -> command); empty: refuse to drive (safe command).
+  std::optional<CalibrationTable> throttle_table;
+  std::optional<CalibrationTable> brake_table;
+  /// The fallback controller's options (its tables default to the ones above).
+  control::RuleControllerOptions rule;
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+/// Reads config/controllers/mpc.yaml: every key optional (see that file), unknown keys are
+/// ConfigErrors with file and line; `calibration: FILE` loads the tables and the track model,
+/// `rule: FILE` the fallback's options (both relative to the YAML file). Throws ConfigError.
+MpcControllerOptions load_mpc_options(const std::string& path);
+
+class MpcController final : public control::Controller {
+ public:
+  /// Throws std::invalid_argument on bad options, vcm::NotBuiltError for a backend not built.
+  explicit MpcController(MpcControllerOptions options);
+  ~MpcController() override;
+  std::string name() const override { return "mpc"; }
+  control::ControlOutput update(const control::ControlInput& in) override;
+  void reset() override;
+
+  const MpcControllerOptions& options() const { return opt_; }
+  /// The last solve's result (status kInvalidInput before the first solve).
+  const SolveResult& last_result() const { return last_; }
+  /// Consecutive failures so far.
+  int failures() const { return failures_; }
+  /// True while the rule-based controller drives.
+  bool rule_active() const { return rule_active_; }
+  /// The parameters of the last solve (for tests and logs).
+  const OcpParameters& last_parameters() const { return params_; }
+
+ private:
+  struct PathCache;
+  control::ControlOutput finish(const InputVec& u, int dir, control::ControlStatus st,
+                                std::string reason);
+  bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
+                        WarmStart* guess);
+
+  MpcControllerOptions opt_;
+  std::unique_ptr<Ocp> ocp_;
+  std::unique_ptr<MpcSolver> solver_;
+  std::unique_ptr<control::RuleController> rule_;
+  std::unique_ptr<PathCache> path_;
+  OcpParameters params_;
+  SolveResult last_;
+  SolveResult good_;  ///< the last converged solution
+  double good_t_ = 0.0;
+  bool have_good_ = false;
+  bool have_warm_ = false;
+  int failures_ = 0;
+  bool rule_active_ = false;
+  int direction_ = 1;
+  InputVec u_applied_ = InputVec::Zero();  ///< demands of the last command (in the travel frame)
+};
+
+}  // namespace vcm::mpc

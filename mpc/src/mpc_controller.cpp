@@ -1,0 +1,404 @@
+#include "vcm/mpc/mpc_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+
+#include "vcm/core/error.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/core/yaml_config.hpp"
+
+namespace vcm::mpc {
+
+using control::ControlInput;
+using control::ControlOutput;
+using control::ControlStatus;
+
+namespace {
+
+ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
+  ControlOutput out;
+  out.command = DbwCommand::safe_stop(gear);
+  out.status = status;
+  out.reason = std::move(reason);
+  return out;
+}
+
+}  // namespace
+
+// The reference path with its cumulative lengths, and the progress along it.
+struct MpcController::PathCache {
+  const Path* path = nullptr;
+  size_t size = 0;
+  std::vector<double> cum;
+  double s = 0.0;  ///< arc length of the current reference [m]
+  bool have_s = false;
+
+  void bind(const Path& p) {
+    if (path == &p && size == p.points.size()) return;
+    path = &p;
+    size = p.points.size();
+    cum.assign(size, 0.0);
+    for (size_t i = 1; i < size; ++i) cum[i] = cum[i - 1] + (p.points[i] - p.points[i - 1]).norm();
+    have_s = false;
+  }
+  double length() const { return cum.empty() ? 0.0 : cum.back(); }
+  // Closest point to q on the segments overlapping [s_lo, s_hi]: arc length, point, tangent.
+  double project(const Eigen::Vector2d& q, double s_lo, double s_hi, Eigen::Vector2d* pt,
+                 double* heading) const {
+    const std::vector<Vec2>& P = path->points;
+    double best = std::numeric_limits<double>::infinity(), best_s = s_lo;
+    for (size_t i = 0; i + 1 < size; ++i) {
+      if (cum[i + 1] < s_lo || cum[i] > s_hi) continue;
+      const Eigen::Vector2d a = P[i], d = P[i + 1] - P[i];
+      const double len2 = d.squaredNorm();
+      if (len2 < 1e-12) continue;
+      const double len = std::sqrt(len2);
+      const double lo = std::clamp((s_lo - cum[i]) / len, 0.0, 1.0);
+      const double hi = std::clamp((s_hi - cum[i]) / len, 0.0, 1.0);
+      const double t = std::clamp((q - a).dot(d) / len2, lo, hi);
+      const Eigen::Vector2d c = a + t * d;
+      const double dist = (q - c).squaredNorm();
+      if (dist < best) {
+        best = dist;
+        best_s = cum[i] + t * len;
+        *pt = c;
+        *heading = std::atan2(d.y(), d.x());
+      }
+    }
+    if (!std::isfinite(best)) {  // degenerate: hold the nearest vertex
+      *pt = P.back();
+      *heading = 0.0;
+      return best_s;
+    }
+    return best_s;
+  }
+};
+
+void MpcControllerOptions::validate() const {
+  auto fail = [](const char* f, const char* w) {
+    throw std::invalid_argument(std::string("MpcControllerOptions.") + f + ": " + w);
+  };
+  if (backend != "ipopt" && backend != "nlopt") fail("backend", "must be ipopt or nlopt");
+  ocp.validate();
+  solver.validate();
+  track_model.validate();
+  if (!(std::isfinite(budget_fraction) && budget_fraction > 0.0 && budget_fraction <= 20.0)) {
+    fail("budget_fraction", "must be in (0, 20] (above 1 only for tests)");
+  }
+  if (max_failures < 1) fail("max_failures", "must be >= 1");
+  if (!(std::isfinite(very_small_speed_mps) && very_small_speed_mps >= 0.0)) {
+    fail("very_small_speed_mps", "must be >= 0");
+  }
+  if (!(std::isfinite(max_state_age_s) && max_state_age_s > 0.0)) {
+    fail("max_state_age_s", "must be > 0");
+  }
+  if (!(std::isfinite(min_clearance_m) && min_clearance_m >= 0.0 &&
+        min_clearance_m <= ocp.clearance_m)) {
+    fail("min_clearance_m", "must be in [0, ocp.clearance_m]");
+  }
+  if (!(slip_min < slip_max && slip_min >= -1.0 && slip_max < 0.95)) {
+    fail("slip_min/slip_max", "must satisfy -1 <= slip_min < slip_max < 0.95");
+  }
+  rule.validate();
+}
+
+MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(options)) {
+  opt_.validate();
+  ocp_ = std::make_unique<Ocp>(opt_.ocp, opt_.track_model);
+  solver_ = make_solver(opt_.backend, *ocp_, opt_.solver);
+  control::RuleControllerOptions ro = opt_.rule;
+  if (!ro.throttle_table) ro.throttle_table = opt_.throttle_table;
+  if (!ro.brake_table) ro.brake_table = opt_.brake_table;
+  rule_ = std::make_unique<control::RuleController>(ro);
+  path_ = std::make_unique<PathCache>();
+  params_.resize(ocp_->horizon());
+}
+
+MpcController::~MpcController() = default;
+
+void MpcController::reset() {
+  rule_->reset();
+  have_good_ = have_warm_ = false;
+  failures_ = 0;
+  rule_active_ = false;
+  u_applied_.setZero();
+  path_->have_s = false;
+  last_ = SolveResult{};
+}
+
+ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st,
+                                    std::string reason) {
+  u_applied_ = u.cwiseMax(0.0).cwiseMin(1.0);
+  ControlOutput out;
+  out.status = st;
+  out.reason = std::move(reason);
+  double bl = u_applied_(1), br = u_applied_(2);
+  if (dir < 0) std::swap(bl, br);  // the travel frame is the vehicle turned by pi
+  out.command.throttle = (*opt_.throttle_table)(u_applied_(0));
+  out.command.brake_l = (*opt_.brake_table)(bl);
+  out.command.brake_r = (*opt_.brake_table)(br);
+  out.command.gear = dir > 0 ? Gear::kForward : Gear::kReverse;
+  return out;
+}
+
+bool MpcController::build_parameters(const ControlInput& in, int dir, const WarmStart* warm,
+                                     WarmStart* guess) {
+  const VehicleState& st = in.state;
+  const int n = ocp_->horizon();
+  const double h = opt_.ocp.step_s;
+  OcpParameters& p = params_;
+  p.resize(n);
+  // The travel frame: reversing is forward driving of the vehicle turned by pi, tracks swapped.
+  const double sl = std::clamp(st.slip_l, opt_.slip_min, opt_.slip_max);
+  const double sr = std::clamp(st.slip_r, opt_.slip_min, opt_.slip_max);
+  const double ss = std::clamp(st.slip_s, -0.5, 0.5);
+  const double yaw = dir > 0 ? st.pose.yaw : wrap_angle(st.pose.yaw + kPi);
+  p.s0 << st.pose.x, st.pose.y, yaw, dir > 0 ? st.v_l : -st.v_r, dir > 0 ? st.v_r : -st.v_l;
+  p.slip_l = dir > 0 ? sl : sr;
+  p.slip_r = dir > 0 ? sr : sl;
+  p.slip_s = ss;
+  p.roll = std::clamp(st.roll, -0.7, 0.7);
+  p.pitch = std::clamp(st.pitch, -0.7, 0.7);
+  p.u_prev = u_applied_;
+  p.v_ref = std::min(std::abs(in.setpoints.speed_mps), opt_.ocp.max_speed_mps);
+  // The nominal trajectory: the warm start, or a rollout at the input that holds v_ref.
+  if (warm) {
+    *guess = *warm;
+    guess->primal.states[0] = p.s0;
+  } else {
+    const TrackModel& m = opt_.track_model;
+    InputVec u0((m.c1 * p.v_ref + m.c0) / m.k_u, 0.0, 0.0);
+    u0 = u0.cwiseMax(0.0).cwiseMin(1.0);
+    guess->primal.resize(n);
+    guess->lambda.clear();
+    guess->z_lower.clear();
+    guess->z_upper.clear();
+    // Ramp from the previous command within the rate limits.
+    InputVec prev = p.u_prev;
+    const InputVec lim(opt_.ocp.rate_throttle_per_s * h, opt_.ocp.rate_brake_per_s * h,
+                       opt_.ocp.rate_brake_per_s * h);
+    for (int k = 0; k < n; ++k) {
+      prev = prev + (u0 - prev).cwiseMax(-lim).cwiseMin(lim);
+      guess->primal.inputs[k] = prev;
+    }
+    ocp_->rollout(guess->primal.inputs, p, &guess->primal.states);
+  }
+  // Reference: project the nominal positions onto the path, monotone in arc length.
+  const Path& path = *in.path;
+  path_->bind(path);
+  const Eigen::Vector2d q0(st.pose.x, st.pose.y);
+  Eigen::Vector2d pt = q0;
+  double head = 0.0;
+  if (!path_->have_s) {
+    path_->s = path_->project(q0, 0.0, path_->length(), &pt, &head);
+    path_->have_s = true;
+  } else {
+    path_->s = path_->project(q0, path_->s - 2.0, path_->s + 15.0, &pt, &head);
+  }
+  double s_prev = path_->s;
+  double unwrap_ref = yaw;
+  const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
+  for (int k = 0; k < n; ++k) {
+    const StateVec& sn = guess->primal.states[k + 1];
+    const Eigen::Vector2d q(sn(0), sn(1));
+    const double s = path_->project(q, s_prev, s_prev + step_max, &pt, &head);
+    s_prev = s;
+    p.ref_point[k] = pt;
+    p.ref_normal[k] = Eigen::Vector2d(-std::sin(head), std::cos(head));
+    p.ref_heading[k] = unwrap_ref + wrap_angle(head - unwrap_ref);
+    unwrap_ref = p.ref_heading[k];
+    // Obstacles: the distance field linearised at the nominal position.
+    if (in.map && in.map->has_distance_field()) {
+      const double r = in.map->resolution();
+      const double d = in.map->distance(q);
+      const double gx = (in.map->distance(q + Eigen::Vector2d(r, 0)) -
+                         in.map->distance(q - Eigen::Vector2d(r, 0))) /
+                        (2 * r);
+      const double gy = (in.map->distance(q + Eigen::Vector2d(0, r)) -
+                         in.map->distance(q - Eigen::Vector2d(0, r))) /
+                        (2 * r);
+      Eigen::Vector2d g(gx, gy);
+      if (!g.allFinite() || !std::isfinite(d)) g.setZero();
+      if (g.norm() > 1.0) g.normalize();
+      p.obs_distance[k] = std::isfinite(d) ? std::min(d, 1e3) : 1e3;
+      p.obs_gradient[k] = g;
+      p.obs_point[k] = q;
+    }
+  }
+  return true;
+}
+
+ControlOutput MpcController::update(const ControlInput& in) {
+  const VehicleState& s = in.state;
+  // Inputs validation (the rule-based controller's checks).
+  std::string why;
+  if (!opt_.throttle_table || !opt_.brake_table) {
+    why = "calibration tables not loaded";
+  } else if (!s.valid) {
+    why = "state estimate not valid";
+  } else if (!(std::isfinite(s.pose.x) && std::isfinite(s.pose.y) && std::isfinite(s.pose.yaw) &&
+               std::isfinite(s.vx) && std::isfinite(s.wz) && std::isfinite(s.v_l) &&
+               std::isfinite(s.v_r) && std::isfinite(s.slip_l) && std::isfinite(s.slip_r) &&
+               std::isfinite(s.slip_s) && std::isfinite(s.roll) && std::isfinite(s.pitch))) {
+    why = "state estimate has non-finite values";
+  } else if (!(std::isfinite(in.t) && std::isfinite(in.dt) && in.dt > 0.0 && in.dt <= 1.0)) {
+    why = "control period not in (0, 1] s";
+  } else if (!std::isfinite(s.t) || in.t - s.t > opt_.max_state_age_s) {
+    why = "state estimate is stale";
+  } else if (!(std::isfinite(in.setpoints.speed_mps) && std::isfinite(in.setpoints.heading) &&
+               std::isfinite(in.setpoints.curvature))) {
+    why = "setpoints have non-finite values";
+  } else if (std::abs(in.setpoints.speed_mps) > 10.0 * opt_.ocp.max_speed_mps) {
+    why = "speed setpoint out of range";
+  }
+  if (!why.empty()) {
+    reset();
+    return safe(in.engaged_gear, ControlStatus::kSafeStop, why);
+  }
+  // Direction and gear, as the rule-based controller.
+  const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
+  const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;
+  if (std::abs(in.setpoints.speed_mps) < opt_.very_small_speed_mps) {
+    reset();
+    return safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear, ControlStatus::kStopped,
+                "speed setpoint very small");
+  }
+  if (dir != direction_ || in.engaged_gear != gear) {
+    direction_ = dir;
+    if (in.engaged_gear != gear) {
+      reset();
+      return safe(gear, ControlStatus::kOk, std::string("stopping to engage ") + to_string(gear));
+    }
+  }
+  if (!in.path || in.path->points.size() < 2) {
+    // No reference path: the MPC has nothing to track; the rule controller steers to the
+    // heading setpoint.
+    ControlOutput out = rule_->update(in);
+    if (out.status == ControlStatus::kOk) {
+      out.status = ControlStatus::kFallback;
+      out.reason = "mpc: no reference path: rule controller";
+    }
+    return out;
+  }
+  // Warm start: the previous solution shifted by the time since it was computed.
+  WarmStart warm, guess;
+  const bool use_warm = have_warm_ && have_good_;
+  if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
+  build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
+  const double budget = opt_.budget_fraction * in.dt;
+  last_ = solver_->solve(params_, &guess, budget);
+
+  if (converged(last_.status)) {
+    // Predicted clearance along the horizon (the soft constraint's slack beyond d_safe).
+    const double worst = opt_.ocp.clearance_m - last_.max_slack_m;
+    failures_ = 0;
+    good_ = last_;
+    good_t_ = in.t;
+    have_good_ = have_warm_ = true;
+    const bool was_rule = rule_active_;
+    rule_active_ = false;
+    if (worst < opt_.min_clearance_m) {
+      have_warm_ = false;
+      u_applied_ = InputVec(0.0, 1.0, 1.0);
+      char buf[120];
+      std::snprintf(buf, sizeof buf,
+                    "mpc: obstacle clearance cannot be kept (%.2f m predicted): braking", worst);
+      return safe(gear, ControlStatus::kSafeStop, buf);
+    }
+    return finish(last_.solution.inputs[0], dir, ControlStatus::kOk,
+                  was_rule ? "mpc: solved again, rule controller released" : "");
+  }
+  // Failure: the warm start is discarded; the shifted previous solution, then the rule.
+  ++failures_;
+  have_warm_ = false;
+  const std::string what = std::string("mpc: ") + to_string(last_.status);
+  const double age = in.t - good_t_;
+  const double horizon_s = opt_.ocp.step_s * ocp_->horizon();
+  if (have_good_ && failures_ < opt_.max_failures && age < horizon_s) {
+    const WarmStart shifted = shift_solution(good_, age, opt_.ocp.step_s);
+    return finish(shifted.primal.inputs[0], dir, ControlStatus::kFallback,
+                  what + ": shifted previous solution");
+  }
+  if (!rule_active_) rule_->reset();
+  rule_active_ = true;
+  ControlOutput out = rule_->update(in);
+  // Keep the rate limits meaningful when the MPC takes over again: the demands of this command.
+  double bl = opt_.brake_table->inverse(out.command.brake_l);
+  double br = opt_.brake_table->inverse(out.command.brake_r);
+  if (dir < 0) std::swap(bl, br);
+  u_applied_ = InputVec(opt_.throttle_table->inverse(out.command.throttle), bl, br);
+  const std::string tail =
+      failures_ >= opt_.max_failures
+          ? std::to_string(failures_) + " consecutive failures: rule controller"
+          : "no previous solution: rule controller";
+  out.reason = what + ": " + tail + (out.reason.empty() ? "" : " (" + out.reason + ")");
+  if (out.status == ControlStatus::kOk) out.status = ControlStatus::kFallback;
+  return out;
+}
+
+// ---- YAML ----
+
+MpcControllerOptions load_mpc_options(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  YamlMap m(root, path, "");
+  MpcControllerOptions o;
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  auto rel = [&](const YAML::Node& n, const char* key) {
+    std::filesystem::path p = yaml_string(n, path, key);
+    if (p.is_relative()) p = dir / p;
+    return p.lexically_normal().string();
+  };
+  m.get("backend", &o.backend);
+  m.get("horizon", &o.ocp.horizon);
+  m.get("step_s", &o.ocp.step_s);
+  m.get("w_cross_track", &o.ocp.w_cross_track);
+  m.get("w_heading", &o.ocp.w_heading);
+  m.get("w_speed", &o.ocp.w_speed);
+  m.get("w_throttle", &o.ocp.w_throttle);
+  m.get("w_brake", &o.ocp.w_brake);
+  m.get("w_dthrottle", &o.ocp.w_dthrottle);
+  m.get("w_dbrake", &o.ocp.w_dbrake);
+  m.get("w_terminal_cross_track", &o.ocp.w_terminal_cross_track);
+  m.get("w_terminal_heading", &o.ocp.w_terminal_heading);
+  m.get("w_terminal_speed", &o.ocp.w_terminal_speed);
+  m.get("w_obstacle", &o.ocp.w_obstacle);
+  m.get("clearance_m", &o.ocp.clearance_m);
+  m.get("max_speed_mps", &o.ocp.max_speed_mps);
+  m.get("speed_limit_decel_mps2", &o.ocp.speed_limit_decel_mps2);
+  m.get("rate_throttle_per_s", &o.ocp.rate_throttle_per_s);
+  m.get("rate_brake_per_s", &o.ocp.rate_brake_per_s);
+  m.get("max_iterations", &o.solver.max_iterations);
+  m.get("tolerance", &o.solver.tolerance);
+  m.get("acceptable_tolerance", &o.solver.acceptable_tolerance);
+  m.get("warm_start_multipliers", &o.solver.warm_start_multipliers);
+  m.get("budget_fraction", &o.budget_fraction);
+  m.get("max_failures", &o.max_failures);
+  m.get("very_small_speed_mps", &o.very_small_speed_mps);
+  m.get("max_state_age_s", &o.max_state_age_s);
+  m.get("min_clearance_m", &o.min_clearance_m);
+  m.get("slip_min", &o.slip_min);
+  m.get("slip_max", &o.slip_max);
+  if (YAML::Node n = m.take("calibration"); n.IsDefined()) {
+    const std::string f = rel(n, "calibration");
+    control::RuleControllerOptions tables;
+    control::load_calibration(f, &tables);
+    o.throttle_table = tables.throttle_table;
+    o.brake_table = tables.brake_table;
+    o.track_model = load_track_model(f);
+  }
+  if (YAML::Node n = m.take("rule"); n.IsDefined())
+    o.rule = control::load_rule_options(rel(n, "rule"));
+  m.finish();
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+  return o;
+}
+
+}  // namespace vcm::mpc

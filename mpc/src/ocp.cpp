@@ -1,0 +1,459 @@
+#include "vcm/mpc/ocp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "vcm/core/error.hpp"
+#include "vcm/core/yaml_config.hpp"
+
+namespace vcm::mpc {
+namespace {
+
+void require(bool ok, const char* type, const char* field, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string(type) + "." + field + ": " + what);
+}
+bool pos(double v) {
+  return std::isfinite(v) && v > 0.0;
+}
+bool nonneg(double v) {
+  return std::isfinite(v) && v >= 0.0;
+}
+
+// Index helpers of the z layout.
+inline int u_idx(int k) {
+  return Ocp::kBlock * k;
+}
+inline int s_idx(int k) {  // state k+1
+  return Ocp::kBlock * k + kNu;
+}
+inline int sl_idx(int k) {  // slack of state k+1
+  return Ocp::kBlock * k + kNu + kNx;
+}
+
+}  // namespace
+
+void TrackModel::validate() const {
+  const char* t = "TrackModel";
+  require(pos(k_u), t, "k_u", "must be finite and > 0");
+  require(pos(c1), t, "c1", "must be finite and > 0");
+  require(std::isfinite(c0), t, "c0", "must be finite");
+  require(pos(k_b), t, "k_b", "must be finite and > 0");
+  require(pos(k_d), t, "k_d", "must be finite and > 0");
+  require(pos(c_d), t, "c_d", "must be finite and > 0");
+  require(pos(v_eps), t, "v_eps", "must be finite and > 0");
+}
+
+TrackModel load_track_model(const std::string& file) {
+  const YAML::Node root = load_yaml_file(file);
+  if (!root.IsMap() || !root["track_model"]) {
+    throw ConfigError(file + ": no track_model section (regenerate with vcm identify)");
+  }
+  YamlMap m(root["track_model"], file, "track_model");
+  TrackModel tm;
+  auto req = [&](const char* key, double* out) {
+    if (!m.has(key)) throw ConfigError(file + ": track_model." + key + ": missing");
+    m.get(key, out);
+  };
+  req("k_u", &tm.k_u);
+  req("c1", &tm.c1);
+  req("c0", &tm.c0);
+  req("k_b", &tm.k_b);
+  req("k_d", &tm.k_d);
+  req("c_d", &tm.c_d);
+  req("v_eps", &tm.v_eps);
+  (void)m.take("fit");  // quality figures of the identification, for people
+  m.finish();
+  try {
+    tm.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(file + ": " + e.what());
+  }
+  return tm;
+}
+
+void OcpOptions::validate() const {
+  const char* t = "OcpOptions";
+  require(horizon >= 2 && horizon <= 200, t, "horizon", "must be in [2, 200]");
+  require(pos(step_s) && step_s <= 1.0, t, "step_s", "must be in (0, 1] s");
+  require(pos(track_gauge_m), t, "track_gauge_m", "must be > 0");
+  require(nonneg(w_cross_track), t, "w_cross_track", "must be >= 0");
+  require(nonneg(w_heading), t, "w_heading", "must be >= 0");
+  require(nonneg(w_speed), t, "w_speed", "must be >= 0");
+  require(nonneg(w_throttle), t, "w_throttle", "must be >= 0");
+  require(nonneg(w_brake), t, "w_brake", "must be >= 0");
+  require(nonneg(w_dthrottle), t, "w_dthrottle", "must be >= 0");
+  require(nonneg(w_dbrake), t, "w_dbrake", "must be >= 0");
+  require(nonneg(w_terminal_cross_track), t, "w_terminal_cross_track", "must be >= 0");
+  require(nonneg(w_terminal_heading), t, "w_terminal_heading", "must be >= 0");
+  require(nonneg(w_terminal_speed), t, "w_terminal_speed", "must be >= 0");
+  require(pos(w_obstacle), t, "w_obstacle", "must be > 0");
+  require(nonneg(clearance_m), t, "clearance_m", "must be >= 0");
+  require(pos(max_speed_mps), t, "max_speed_mps", "must be > 0");
+  require(pos(speed_limit_decel_mps2), t, "speed_limit_decel_mps2", "must be > 0");
+  require(pos(rate_throttle_per_s), t, "rate_throttle_per_s", "must be > 0");
+  require(pos(rate_brake_per_s), t, "rate_brake_per_s", "must be > 0");
+}
+
+void OcpParameters::resize(int n) {
+  ref_point.assign(n, Eigen::Vector2d::Zero());
+  ref_normal.assign(n, Eigen::Vector2d(0.0, 1.0));
+  ref_heading.assign(n, 0.0);
+  obs_distance.assign(n, 1e3);
+  obs_gradient.assign(n, Eigen::Vector2d::Zero());
+  obs_point.assign(n, Eigen::Vector2d::Zero());
+}
+
+std::string OcpParameters::check(int n) const {
+  const size_t un = static_cast<size_t>(n);
+  if (ref_point.size() != un || ref_normal.size() != un || ref_heading.size() != un ||
+      obs_distance.size() != un || obs_gradient.size() != un || obs_point.size() != un) {
+    return "stage arrays do not have the horizon's size";
+  }
+  if (!s0.allFinite() || !u_prev.allFinite()) return "initial state or previous input not finite";
+  for (double v : {slip_l, slip_r, slip_s, roll, pitch, v_ref}) {
+    if (!std::isfinite(v)) return "slips, attitude or speed reference not finite";
+  }
+  if (!(slip_l < 0.95 && slip_r < 0.95)) return "track slip >= 0.95";
+  if (!(std::abs(pitch) < 1.4)) return "|pitch| too large";
+  for (int k = 0; k < n; ++k) {
+    if (!ref_point[k].allFinite() || !ref_normal[k].allFinite() || !std::isfinite(ref_heading[k]) ||
+        !std::isfinite(obs_distance[k]) || !obs_gradient[k].allFinite() ||
+        !obs_point[k].allFinite()) {
+      return "reference or obstacle data not finite at stage " + std::to_string(k);
+    }
+  }
+  return {};
+}
+
+const char* to_string(CostTerm t) {
+  switch (t) {
+    case CostTerm::kCrossTrack:
+      return "cross_track";
+    case CostTerm::kHeading:
+      return "heading";
+    case CostTerm::kSpeed:
+      return "speed";
+    case CostTerm::kEffort:
+      return "effort";
+    case CostTerm::kSmoothness:
+      return "smoothness";
+    case CostTerm::kTerminal:
+      return "terminal";
+    case CostTerm::kObstacle:
+      return "obstacle";
+  }
+  return "?";
+}
+
+void Trajectory::resize(int n) {
+  states.assign(n + 1, StateVec::Zero());
+  inputs.assign(n, InputVec::Zero());
+  slacks.assign(n, 0.0);
+}
+
+Ocp::Ocp(OcpOptions options, TrackModel model) : opt_(options), model_(model) {
+  opt_.validate();
+  model_.validate();
+}
+
+double Ocp::forward_speed(const StateVec& s, const OcpParameters& p) const {
+  return 0.5 * ((1.0 - p.slip_l) * s(3) + (1.0 - p.slip_r) * s(4));
+}
+
+double Ocp::speed_limit(int k, const OcpParameters& p) const {
+  const double v0 = forward_speed(p.s0, p);
+  return std::max(opt_.max_speed_mps, v0 - (k + 1) * opt_.step_s * opt_.speed_limit_decel_mps2);
+}
+
+StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p, StateMat* a,
+                   InputMat* b) const {
+  const double h = opt_.step_s, al = 1.0 - p.slip_l, ar = 1.0 - p.slip_r, is = p.slip_s;
+  const double c = std::cos(p.roll) / std::cos(p.pitch), gb = opt_.track_gauge_m;
+  const TrackModel& m = model_;
+  const double cp = std::cos(s(2)), sp = std::sin(s(2));
+  const double cx = cp - is * sp, cy = sp + is * cp;
+  const double vx = 0.5 * (al * s(3) + ar * s(4));
+  const double v = 0.5 * (s(3) + s(4)), d = s(4) - s(3);
+  const double sg = std::tanh(v / m.v_eps), dsg = (1.0 - sg * sg) / m.v_eps;
+  const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
+  const double fv = m.k_u * u(0) - m.c1 * v - (m.c0 + m.k_b * bm) * sg;
+  const double fd = m.k_d * db * sg - m.c_d * d;
+  StateVec out;
+  out(0) = s(0) + h * vx * cx;
+  out(1) = s(1) + h * vx * cy;
+  out(2) = s(2) + h * c * (ar * s(4) - al * s(3)) / gb;
+  out(3) = s(3) + h * (fv - 0.5 * fd);
+  out(4) = s(4) + h * (fv + 0.5 * fd);
+  if (a) {
+    a->setIdentity();
+    (*a)(0, 2) += h * vx * (-cy);
+    (*a)(0, 3) += h * 0.5 * al * cx;
+    (*a)(0, 4) += h * 0.5 * ar * cx;
+    (*a)(1, 2) += h * vx * cx;
+    (*a)(1, 3) += h * 0.5 * al * cy;
+    (*a)(1, 4) += h * 0.5 * ar * cy;
+    (*a)(2, 3) += -h * c * al / gb;
+    (*a)(2, 4) += h * c * ar / gb;
+    // d fv/d V_L = d fv/d V_R = 0.5 dfv/dV; d fd/d V_L = 0.5 dfd/dV - (-c_d) ...
+    const double dfv_dv = -m.c1 - (m.c0 + m.k_b * bm) * dsg;
+    const double dfd_dv = m.k_d * db * dsg;
+    const double dfv_l = 0.5 * dfv_dv, dfv_r = 0.5 * dfv_dv;
+    const double dfd_l = 0.5 * dfd_dv + m.c_d, dfd_r = 0.5 * dfd_dv - m.c_d;
+    (*a)(3, 3) += h * (dfv_l - 0.5 * dfd_l);
+    (*a)(3, 4) += h * (dfv_r - 0.5 * dfd_r);
+    (*a)(4, 3) += h * (dfv_l + 0.5 * dfd_l);
+    (*a)(4, 4) += h * (dfv_r + 0.5 * dfd_r);
+  }
+  if (b) {
+    b->setZero();
+    const double dfv_t = m.k_u, dfv_b = -0.5 * m.k_b * sg;  // same for b_l and b_r
+    const double dfd_bl = m.k_d * sg, dfd_br = -m.k_d * sg;
+    (*b)(3, 0) = h * dfv_t;
+    (*b)(4, 0) = h * dfv_t;
+    (*b)(3, 1) = h * (dfv_b - 0.5 * dfd_bl);
+    (*b)(3, 2) = h * (dfv_b - 0.5 * dfd_br);
+    (*b)(4, 1) = h * (dfv_b + 0.5 * dfd_bl);
+    (*b)(4, 2) = h * (dfv_b + 0.5 * dfd_br);
+  }
+  return out;
+}
+
+Eigen::Matrix<double, kNx + kNu, kNx + kNu> Ocp::step_hessian(const StateVec& s, const InputVec& u,
+                                                              const OcpParameters& p,
+                                                              const StateVec& lam) const {
+  const double h = opt_.step_s, al = 1.0 - p.slip_l, ar = 1.0 - p.slip_r, is = p.slip_s;
+  const TrackModel& m = model_;
+  const double cp = std::cos(s(2)), sp = std::sin(s(2));
+  const double cx = cp - is * sp, cy = sp + is * cp;
+  const double vx = 0.5 * (al * s(3) + ar * s(4));
+  const double v = 0.5 * (s(3) + s(4));
+  const double sg = std::tanh(v / m.v_eps), dsg = (1.0 - sg * sg) / m.v_eps;
+  const double d2sg = -2.0 * sg * dsg / m.v_eps;
+  const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
+  Eigen::Matrix<double, kNx + kNu, kNx + kNu> hs = Eigen::Matrix<double, 8, 8>::Zero();
+  // Kinematics (rows x, y): x_dot = V_x cx(psi), y_dot = V_x cy(psi), cx' = -cy, cy' = cx.
+  hs(2, 2) = h * (lam(0) * (-vx * cx) + lam(1) * (-vx * cy));
+  hs(2, 3) = hs(3, 2) = h * 0.5 * al * (lam(0) * (-cy) + lam(1) * cx);
+  hs(2, 4) = hs(4, 2) = h * 0.5 * ar * (lam(0) * (-cy) + lam(1) * cx);
+  // Track model: V_L' = fv - fd/2, V_R' = fv + fd/2 -> weights on fv and fd.
+  const double wv = lam(3) + lam(4), wd = 0.5 * (lam(4) - lam(3));
+  const double q_vv = h * (wv * (-(m.c0 + m.k_b * bm) * d2sg) + wd * (m.k_d * db * d2sg));
+  const double q_vbl = h * (wv * (-0.5 * m.k_b * dsg) + wd * (m.k_d * dsg));
+  const double q_vbr = h * (wv * (-0.5 * m.k_b * dsg) - wd * (m.k_d * dsg));
+  for (int i = 3; i <= 4; ++i) {
+    for (int j = 3; j <= 4; ++j) hs(i, j) = 0.25 * q_vv;
+    hs(i, 6) = hs(6, i) = 0.5 * q_vbl;  // u index 1 (b_l) -> 5 + 1
+    hs(i, 7) = hs(7, i) = 0.5 * q_vbr;
+  }
+  return hs;
+}
+
+void Ocp::rollout(const std::vector<InputVec>& u, const OcpParameters& p,
+                  std::vector<StateVec>* states) const {
+  const int n = opt_.horizon;
+  states->resize(n + 1);
+  (*states)[0] = p.s0;
+  for (int k = 0; k < n; ++k) (*states)[k + 1] = step((*states)[k], u[k], p);
+}
+
+double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVec* g,
+                       StateMat* hs) const {
+  const bool term = k == opt_.horizon - 1;
+  const double wct = opt_.w_cross_track + (term ? opt_.w_terminal_cross_track : 0.0);
+  const double wh = opt_.w_heading + (term ? opt_.w_terminal_heading : 0.0);
+  const double wv = opt_.w_speed + (term ? opt_.w_terminal_speed : 0.0);
+  const Eigen::Vector2d& n = p.ref_normal[k];
+  const double e = n.x() * (s(0) - p.ref_point[k].x()) + n.y() * (s(1) - p.ref_point[k].y());
+  const double eh = s(2) - p.ref_heading[k];
+  const double al = 0.5 * (1.0 - p.slip_l), ar = 0.5 * (1.0 - p.slip_r);
+  const double ev = al * s(3) + ar * s(4) - p.v_ref;
+  if (g) {
+    (*g)(0) += 2.0 * wct * e * n.x();
+    (*g)(1) += 2.0 * wct * e * n.y();
+    (*g)(2) += 2.0 * wh * eh;
+    (*g)(3) += 2.0 * wv * ev * al;
+    (*g)(4) += 2.0 * wv * ev * ar;
+  }
+  if (hs) {
+    (*hs)(0, 0) += 2.0 * wct * n.x() * n.x();
+    (*hs)(0, 1) += 2.0 * wct * n.x() * n.y();
+    (*hs)(1, 0) += 2.0 * wct * n.x() * n.y();
+    (*hs)(1, 1) += 2.0 * wct * n.y() * n.y();
+    (*hs)(2, 2) += 2.0 * wh;
+    (*hs)(3, 3) += 2.0 * wv * al * al;
+    (*hs)(3, 4) += 2.0 * wv * al * ar;
+    (*hs)(4, 3) += 2.0 * wv * al * ar;
+    (*hs)(4, 4) += 2.0 * wv * ar * ar;
+  }
+  return wct * e * e + wh * eh * eh + wv * ev * ev;
+}
+
+InputVec Ocp::effort_hessian() const {
+  return InputVec(2.0 * opt_.w_throttle, 2.0 * opt_.w_brake, 2.0 * opt_.w_brake);
+}
+InputVec Ocp::smooth_hessian() const {
+  return InputVec(2.0 * opt_.w_dthrottle, 2.0 * opt_.w_dbrake, 2.0 * opt_.w_dbrake);
+}
+
+double Ocp::input_cost(const InputVec& u, const InputVec& ub, InputVec* gu, InputVec* gp) const {
+  const InputVec he = effort_hessian(), hm = smooth_hessian();
+  const InputVec du = u - ub;
+  if (gu) *gu += he.cwiseProduct(u) + hm.cwiseProduct(du);
+  if (gp) *gp -= hm.cwiseProduct(du);
+  return 0.5 * (u.cwiseProduct(he).dot(u) + du.cwiseProduct(hm).dot(du));
+}
+
+double Ocp::obstacle_violation(int k, const StateVec& s, const OcpParameters& p,
+                               Eigen::Vector2d* grad) const {
+  const Eigen::Vector2d& g = p.obs_gradient[k];
+  const double d = p.obs_distance[k] + g.dot(Eigen::Vector2d(s(0), s(1)) - p.obs_point[k]);
+  const double viol = opt_.clearance_m - d;
+  if (viol <= 0.0) {
+    if (grad) grad->setZero();
+    return 0.0;
+  }
+  if (grad) *grad = -g;
+  return viol;
+}
+
+double Ocp::cost_term(CostTerm t, const Eigen::VectorXd& z, const OcpParameters& p,
+                      Eigen::VectorXd* grad) const {
+  const int n = opt_.horizon;
+  if (grad) grad->setZero(num_vars());
+  double f = 0.0;
+  OcpOptions only = opt_;  // a copy with the other weights zeroed, for the state terms
+  auto zero_state_weights = [&only]() {
+    only.w_cross_track = only.w_heading = only.w_speed = 0.0;
+    only.w_terminal_cross_track = only.w_terminal_heading = only.w_terminal_speed = 0.0;
+  };
+  switch (t) {
+    case CostTerm::kCrossTrack:
+    case CostTerm::kHeading:
+    case CostTerm::kSpeed:
+    case CostTerm::kTerminal: {
+      zero_state_weights();
+      if (t == CostTerm::kCrossTrack) only.w_cross_track = opt_.w_cross_track;
+      if (t == CostTerm::kHeading) only.w_heading = opt_.w_heading;
+      if (t == CostTerm::kSpeed) only.w_speed = opt_.w_speed;
+      if (t == CostTerm::kTerminal) {
+        only.w_terminal_cross_track = opt_.w_terminal_cross_track;
+        only.w_terminal_heading = opt_.w_terminal_heading;
+        only.w_terminal_speed = opt_.w_terminal_speed;
+      }
+      const Ocp sub(only, model_);
+      for (int k = 0; k < n; ++k) {
+        const StateVec s = z.segment<kNx>(s_idx(k));
+        StateVec g = StateVec::Zero();
+        f += sub.state_cost(k, s, p, grad ? &g : nullptr, nullptr);
+        if (grad) grad->segment<kNx>(s_idx(k)) += g;
+      }
+      return f;
+    }
+    case CostTerm::kEffort:
+    case CostTerm::kSmoothness: {
+      const InputVec he = effort_hessian(), hm = smooth_hessian();
+      for (int k = 0; k < n; ++k) {
+        const InputVec u = z.segment<kNu>(u_idx(k));
+        const InputVec ub = k == 0 ? p.u_prev : InputVec(z.segment<kNu>(u_idx(k - 1)));
+        if (t == CostTerm::kEffort) {
+          f += 0.5 * u.cwiseProduct(he).dot(u);
+          if (grad) grad->segment<kNu>(u_idx(k)) += he.cwiseProduct(u);
+        } else {
+          const InputVec du = u - ub;
+          f += 0.5 * du.cwiseProduct(hm).dot(du);
+          if (grad) {
+            grad->segment<kNu>(u_idx(k)) += hm.cwiseProduct(du);
+            if (k > 0) grad->segment<kNu>(u_idx(k - 1)) -= hm.cwiseProduct(du);
+          }
+        }
+      }
+      return f;
+    }
+    case CostTerm::kObstacle: {
+      for (int k = 0; k < n; ++k) {
+        const double sl = z(sl_idx(k));
+        f += opt_.w_obstacle * sl * sl;
+        if (grad) (*grad)(sl_idx(k)) += 2.0 * opt_.w_obstacle * sl;
+      }
+      return f;
+    }
+  }
+  return f;
+}
+
+double Ocp::cost(const Eigen::VectorXd& z, const OcpParameters& p, Eigen::VectorXd* grad) const {
+  if (grad) grad->setZero(num_vars());
+  double f = 0.0;
+  Eigen::VectorXd g;
+  for (CostTerm t : kAllCostTerms) {
+    f += cost_term(t, z, p, grad ? &g : nullptr);
+    if (grad) *grad += g;
+  }
+  return f;
+}
+
+Eigen::VectorXd Ocp::constraints(const Eigen::VectorXd& z, const OcpParameters& p) const {
+  const int n = opt_.horizon;
+  Eigen::VectorXd c(num_constraints());
+  for (int k = 0; k < n; ++k) {
+    const StateVec sk = k == 0 ? p.s0 : StateVec(z.segment<kNx>(s_idx(k - 1)));
+    const InputVec uk = z.segment<kNu>(u_idx(k));
+    const InputVec ub = k == 0 ? p.u_prev : InputVec(z.segment<kNu>(u_idx(k - 1)));
+    const StateVec s1 = z.segment<kNx>(s_idx(k));
+    const int r = kConPerStage * k;
+    c.segment<kNx>(r) = s1 - step(sk, uk, p);
+    c.segment<kNu>(r + 5) = uk - ub;
+    c(r + 8) = forward_speed(s1, p);
+    c(r + 9) = p.obs_gradient[k].dot(Eigen::Vector2d(s1(0), s1(1))) + z(sl_idx(k));
+  }
+  return c;
+}
+
+void Ocp::constraint_bounds(const OcpParameters& p, Eigen::VectorXd* lo,
+                            Eigen::VectorXd* hi) const {
+  const int n = opt_.horizon;
+  lo->resize(num_constraints());
+  hi->resize(num_constraints());
+  const double rt = opt_.rate_throttle_per_s * opt_.step_s,
+               rb = opt_.rate_brake_per_s * opt_.step_s;
+  for (int k = 0; k < n; ++k) {
+    const int r = kConPerStage * k;
+    lo->segment<kNx>(r).setZero();
+    hi->segment<kNx>(r).setZero();
+    (*lo)(r + 5) = -rt;
+    (*hi)(r + 5) = rt;
+    (*lo)(r + 6) = (*lo)(r + 7) = -rb;
+    (*hi)(r + 6) = (*hi)(r + 7) = rb;
+    (*lo)(r + 8) = -kInf;
+    (*hi)(r + 8) = speed_limit(k, p);
+    (*lo)(r + 9) = opt_.clearance_m - p.obs_distance[k] + p.obs_gradient[k].dot(p.obs_point[k]);
+    (*hi)(r + 9) = kInf;
+  }
+}
+
+Eigen::VectorXd Ocp::pack(const Trajectory& t) const {
+  const int n = opt_.horizon;
+  Eigen::VectorXd z(num_vars());
+  for (int k = 0; k < n; ++k) {
+    z.segment<kNu>(u_idx(k)) = t.inputs[k];
+    z.segment<kNx>(s_idx(k)) = t.states[k + 1];
+    z(sl_idx(k)) = t.slacks[k];
+  }
+  return z;
+}
+
+Trajectory Ocp::unpack(const Eigen::VectorXd& z, const OcpParameters& p) const {
+  const int n = opt_.horizon;
+  Trajectory t;
+  t.resize(n);
+  t.states[0] = p.s0;
+  for (int k = 0; k < n; ++k) {
+    t.inputs[k] = z.segment<kNu>(u_idx(k));
+    t.states[k + 1] = z.segment<kNx>(s_idx(k));
+    t.slacks[k] = z(sl_idx(k));
+  }
+  return t;
+}
+
+}  // namespace vcm::mpc

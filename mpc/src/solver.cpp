@@ -1,0 +1,169 @@
+#include "vcm/mpc/solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "backends.hpp"
+#include "vcm/core/error.hpp"
+
+namespace vcm::mpc {
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kSolved:
+      return "solved";
+    case SolveStatus::kAcceptable:
+      return "acceptable";
+    case SolveStatus::kMaxIterations:
+      return "max_iterations";
+    case SolveStatus::kTimeout:
+      return "timeout";
+    case SolveStatus::kInfeasible:
+      return "infeasible";
+    case SolveStatus::kNumericalError:
+      return "numerical_error";
+    case SolveStatus::kInvalidInput:
+      return "invalid_input";
+  }
+  return "?";
+}
+
+void SolverOptions::validate() const {
+  auto fail = [](const char* f, const char* w) {
+    throw std::invalid_argument(std::string("SolverOptions.") + f + ": " + w);
+  };
+  if (max_iterations < 1) fail("max_iterations", "must be >= 1");
+  if (!(std::isfinite(tolerance) && tolerance > 0.0)) fail("tolerance", "must be > 0");
+  if (!(std::isfinite(acceptable_tolerance) && acceptable_tolerance >= tolerance)) {
+    fail("acceptable_tolerance", "must be >= tolerance");
+  }
+  if (!(std::isfinite(time_budget_s) && time_budget_s > 0.0 && time_budget_s <= 10.0)) {
+    fail("time_budget_s", "must be in (0, 10] s");
+  }
+  if (print_level < 0 || print_level > 12) fail("print_level", "must be in [0, 12]");
+}
+
+std::string SolveResult::brief() const {
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%s after %d iterations in %.2f ms, cost %.4g%s%s",
+                to_string(status), iterations, solve_time_ms, cost, message.empty() ? "" : ": ",
+                message.c_str());
+  return buf;
+}
+
+namespace {
+
+template <typename V>
+V lerp_at(const std::vector<V>& v, double idx) {
+  const int n = static_cast<int>(v.size());
+  if (idx <= 0.0) return v.front();
+  if (idx >= n - 1) return v.back();
+  const int i = static_cast<int>(std::floor(idx));
+  const double f = idx - i;
+  return (1.0 - f) * v[i] + f * v[i + 1];
+}
+
+std::vector<double> shift_blocks(const std::vector<double>& m, int per, double shift) {
+  if (m.empty()) return {};
+  const int n = static_cast<int>(m.size()) / per;
+  std::vector<double> out(m.size());
+  for (int k = 0; k < n; ++k) {
+    const double idx = std::min<double>(k + shift, n - 1);
+    const int i = static_cast<int>(std::floor(idx));
+    const double f = idx - i;
+    for (int j = 0; j < per; ++j) {
+      const double a = m[i * per + j], b = i + 1 < n ? m[(i + 1) * per + j] : a;
+      out[k * per + j] = (1.0 - f) * a + f * b;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+WarmStart shift_solution(const SolveResult& r, double shift_s, double step_s) {
+  WarmStart w;
+  const double sh = shift_s / step_s;
+  const Trajectory& t = r.solution;
+  const int n = static_cast<int>(t.inputs.size());
+  w.primal.resize(n);
+  for (int k = 0; k <= n; ++k) w.primal.states[k] = lerp_at(t.states, k + sh);
+  for (int k = 0; k < n; ++k) {
+    w.primal.inputs[k] = lerp_at(t.inputs, k + sh);
+    w.primal.slacks[k] = lerp_at(t.slacks, k + sh);
+  }
+  w.lambda = shift_blocks(r.lambda, Ocp::kConPerStage, sh);
+  w.z_lower = shift_blocks(r.z_lower, Ocp::kBlock, sh);
+  w.z_upper = shift_blocks(r.z_upper, Ocp::kBlock, sh);
+  return w;
+}
+
+WarmStart cold_start(const Ocp& ocp, const OcpParameters& p) {
+  WarmStart w;
+  const int n = ocp.horizon();
+  w.primal.resize(n);
+  const InputVec u0 = p.u_prev.cwiseMax(0.0).cwiseMin(1.0);
+  for (int k = 0; k < n; ++k) w.primal.inputs[k] = u0;
+  ocp.rollout(w.primal.inputs, p, &w.primal.states);
+  for (int k = 0; k < n; ++k) {
+    w.primal.slacks[k] = ocp.obstacle_violation(k, w.primal.states[k + 1], p, nullptr);
+  }
+  return w;
+}
+
+MpcSolver::MpcSolver(const Ocp& ocp, SolverOptions opt) : ocp_(ocp), opt_(opt) {
+  opt_.validate();
+}
+
+SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, double budget_s) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const double budget = budget_s > 0.0 ? budget_s : opt_.time_budget_s;
+  SolveResult r;
+  const std::string why = p.check(ocp_.horizon());
+  const int n = ocp_.horizon();
+  const bool usable_warm = warm && static_cast<int>(warm->primal.inputs.size()) == n &&
+                           static_cast<int>(warm->primal.states.size()) == n + 1 &&
+                           static_cast<int>(warm->primal.slacks.size()) == n;
+  if (!why.empty()) {
+    r.status = SolveStatus::kInvalidInput;
+    r.message = why;
+  } else {
+    WarmStart start = usable_warm ? *warm : cold_start(ocp_, p);
+    start.primal.states[0] = p.s0;
+    for (auto& u : start.primal.inputs) u = u.cwiseMax(0.0).cwiseMin(1.0);
+    for (auto& s : start.primal.slacks) s = std::max(s, 0.0);
+    try {
+      r = do_solve(p, start, usable_warm, budget);
+    } catch (const std::exception& e) {
+      r = SolveResult{};
+      r.status = SolveStatus::kNumericalError;
+      r.message = std::string(name()) + ": " + e.what();
+    }
+  }
+  r.solve_time_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  if (r.solve_time_ms > 1e3 * budget && r.status != SolveStatus::kInvalidInput) {
+    r.status = SolveStatus::kTimeout;
+    if (r.message.empty()) r.message = "over the time budget";
+  }
+  if (!r.solution.slacks.empty()) {
+    r.max_slack_m = *std::max_element(r.solution.slacks.begin(), r.solution.slacks.end());
+  }
+  return r;
+}
+
+std::vector<std::string> solver_names() {
+  return {"ipopt", "nlopt"};
+}
+
+std::unique_ptr<MpcSolver> make_solver(const std::string& name, const Ocp& ocp,
+                                       const SolverOptions& options) {
+  if (name == "ipopt") return make_ipopt_solver(ocp, options);
+  if (name == "nlopt") return make_nlopt_solver(ocp, options);
+  throw std::invalid_argument("mpc solver '" + name + "': unknown (expected ipopt or nlopt)");
+}
+
+}  // namespace vcm::mpc

@@ -1,0 +1,313 @@
+// SlipEkf: the prediction against the seed model, corrections, gating, slip hold, noslip,
+// covariance conditioning and the options' validation.
+#include "vcm/estimation/slip_ekf.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+
+#include "vcm/core/kinematic_model.hpp"
+#include "vcm/core/units.hpp"
+
+namespace vcm::estimation {
+namespace {
+
+SlipEkfOptions quiet_options() {
+  // No process noise: the covariance propagation is then exactly F P F'.
+  SlipEkfOptions o;
+  o.position_noise = o.position_noise_per_speed = 0.0;
+  o.slip_mean_walk = o.slip_mean_walk_per_accel = o.slip_mean_walk_per_slip = 0.0;
+  o.slip_diff_walk = o.side_slip_walk = o.gyro_noise_density = o.gyro_bias_walk = 0.0;
+  o.attitude_walk = 0.0;
+  return o;
+}
+
+EkfState moving_state(const SlipEkf& f) {
+  EkfState s = f.initial_state(0.0, 10.0, -5.0, 0.3, 0.7, 0.05, 0.04, -0.03);
+  s.x[kSlipL] = 0.08;
+  s.x[kSlipR] = 0.12;
+  s.x[kSlipS] = 0.02;
+  s.x[kGyroBias] = 0.004;
+  return s;
+}
+
+EkfInput moving_input() {
+  EkfInput u;
+  u.v_l = 3.9;
+  u.v_r = 4.4;
+  u.gyro = 0.2;
+  u.speed_sigma = 0.02;
+  return u;
+}
+
+TEST(SlipEkf, PredictionIsTheSeedModelWithTheGyroDrivingYaw) {
+  SlipEkfOptions o;
+  o.project_on_slope = false;
+  const SlipEkf f(o);
+  EkfState s = moving_state(f);
+  const EkfInput u = moving_input();
+  const StateVec x0 = s.x;
+  const double dt = 0.01;
+  f.predict(s, u, dt);
+
+  const SkidSteerKinematics kin(o.track_gauge_m);
+  KinematicInput ki{u.v_l, u.v_r, x0[kSlipL], x0[kSlipR], x0[kSlipS], x0[kRoll], x0[kPitch]};
+  const PoseVec p = kin.step(PoseVec(x0[kX], x0[kY], x0[kYaw]), ki, dt);
+  EXPECT_NEAR(s.x[kX], p[0], 1e-12);
+  EXPECT_NEAR(s.x[kY], p[1], 1e-12);
+  // psi_dot = (w_g - b_g) cos(phi)/cos(theta): the seed's attitude equation, w_z from the gyro.
+  const double yaw =
+      x0[kYaw] + dt * (u.gyro - x0[kGyroBias]) * std::cos(x0[kRoll]) / std::cos(x0[kPitch]);
+  EXPECT_NEAR(s.x[kYaw], yaw, 1e-12);
+  // Random walks keep their means.
+  for (int i : {kSlipL, kSlipR, kSlipS, kGyroBias, kRoll, kPitch}) EXPECT_EQ(s.x[i], x0[i]);
+  EXPECT_DOUBLE_EQ(s.t, dt);
+}
+
+TEST(SlipEkf, SlopeProjectionScalesTheHorizontalMotionByCosPitch) {
+  const SlipEkf flat([] {
+    SlipEkfOptions o;
+    o.project_on_slope = false;
+    return o;
+  }());
+  const SlipEkf proj{SlipEkfOptions{}};
+  EkfState a = moving_state(flat), b = moving_state(proj);
+  a.x[kPitch] = b.x[kPitch] = 0.2;
+  const double x0 = a.x[kX], y0 = a.x[kY];
+  flat.predict(a, moving_input(), 0.01);
+  proj.predict(b, moving_input(), 0.01);
+  EXPECT_NEAR(b.x[kX] - x0, std::cos(0.2) * (a.x[kX] - x0), 1e-12);
+  EXPECT_NEAR(b.x[kY] - y0, std::cos(0.2) * (a.x[kY] - y0), 1e-12);
+}
+
+TEST(SlipEkf, CovariancePropagatesWithTheJacobianOfTheStep) {
+  const SlipEkf f(quiet_options());
+  EkfState s = moving_state(f);
+  s.P = StateCov::Identity() * 1e-2;
+  const EkfInput u = moving_input();
+  const double dt = 0.01;
+  // Numerical Jacobian of one step.
+  StateCov F;
+  for (int j = 0; j < kStateDim; ++j) {
+    const double h = 1e-6;
+    EkfState p = s, m = s;
+    p.x[j] += h;
+    m.x[j] -= h;
+    f.predict(p, u, dt);
+    f.predict(m, u, dt);
+    StateVec d = (p.x - m.x) / (2 * h);
+    d[kYaw] = wrap_angle(p.x[kYaw] - m.x[kYaw]) / (2 * h);
+    F.col(j) = d;
+  }
+  const StateCov expected = F * s.P * F.transpose();
+  f.predict(s, u, dt);
+  EXPECT_LT((s.P - expected).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(SlipEkf, PositionUpdateMovesTowardTheFixAndShrinksTheCovariance) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = moving_state(f);  // position sigma 0.3, uncorrelated
+  const double px = s.P(kX, kX);
+  const double r = 0.5 * 0.5;
+  const UpdateInfo info = f.update_position(s, moving_input(), 11.0, -5.0, 0.5);
+  ASSERT_EQ(info.result, UpdateResult::kAccepted);
+  // Scalar Kalman update: gain P/(P+R).
+  EXPECT_NEAR(s.x[kX], 10.0 + px / (px + r) * 1.0, 1e-12);
+  EXPECT_NEAR(s.x[kY], -5.0, 1e-12);
+  EXPECT_NEAR(s.P(kX, kX), px * r / (px + r), 1e-12);
+  EXPECT_NEAR(s.P(kY, kY), px * r / (px + r), 1e-12);
+  EXPECT_NEAR(info.nis, 1.0 / (px + r), 1e-12);
+  // Nothing else moved or lost certainty.
+  EXPECT_DOUBLE_EQ(s.x[kYaw], 0.7);
+  EXPECT_NEAR(s.P(kYaw, kYaw), 0.05 * 0.05, 1e-15);
+}
+
+TEST(SlipEkf, VelocityUpdateCorrectsTheMeanSlip) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  EkfInput u;
+  u.v_l = u.v_r = 4.0;
+  // Ground speed 3.6 m/s east: slip 0.1 on both tracks; the filter starts at 0.
+  const double p0 = s.P(kSlipL, kSlipL);
+  const UpdateInfo info = f.update_velocity(s, u, 3.6, 0.0, 0.05);
+  ASSERT_EQ(info.result, UpdateResult::kAccepted);
+  EXPECT_GT(s.x[kSlipL], 0.05);
+  EXPECT_LE(s.x[kSlipL], 0.1 + 1e-9);
+  EXPECT_NEAR(s.x[kSlipL], s.x[kSlipR], 1e-12);
+  EXPECT_LT(s.P(kSlipL, kSlipL), p0);
+}
+
+TEST(SlipEkf, OutlierIsRejectedByTheGateAndAcceptedWhenForced) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = moving_state(f);
+  const EkfState before = s;
+  const UpdateInfo info = f.update_position(s, moving_input(), 60.0, -5.0, 0.5);
+  EXPECT_EQ(info.result, UpdateResult::kGated);
+  EXPECT_GT(info.nis, f.gate(2));
+  EXPECT_EQ(s.x, before.x);
+  EXPECT_EQ(s.P, before.P);
+  // A fix just inside the gate is applied.
+  const double d = std::sqrt(0.95 * f.gate(2) * (0.09 + 0.25));
+  EXPECT_EQ(f.update_position(s, moving_input(), 10.0 + d, -5.0, 0.5).result,
+            UpdateResult::kAccepted);
+  EkfState t = before;
+  EXPECT_EQ(f.update_position(t, moving_input(), 60.0, -5.0, 0.5, true).result,
+            UpdateResult::kAccepted);
+  EXPECT_NEAR(t.x[kX], 10.0 + 0.09 / (0.09 + 0.25) * 50.0, 1e-9);
+}
+
+TEST(SlipEkf, GateThresholdsAreChiSquareQuantiles) {
+  EXPECT_NEAR(chi2_quantile(0.95, 1), 3.841458820694124, 1e-9);
+  EXPECT_NEAR(chi2_quantile(0.99, 1), 6.634896601021214, 1e-9);
+  EXPECT_NEAR(chi2_quantile(0.95, 2), 5.991464547107979, 1e-9);
+  EXPECT_THROW(chi2_quantile(1.0, 1), std::invalid_argument);
+  EXPECT_THROW(chi2_quantile(0.9, 3), std::invalid_argument);
+}
+
+TEST(SlipEkf, SlipsAreHeldAtStandstill) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = moving_state(f);
+  EkfInput u;  // both tracks stopped
+  u.gyro = 0.004;
+  const double il = s.x[kSlipL], ir = s.x[kSlipR], is = s.x[kSlipS];
+  const double pl = s.P(kSlipL, kSlipL), pr = s.P(kSlipR, kSlipR), ps = s.P(kSlipS, kSlipS);
+  for (int k = 0; k < 200; ++k) {
+    f.predict(s, u, 0.01);
+    f.update_yaw_rate(s, u, 0.0);
+    f.update_position(s, u, 10.0, -5.0, 0.3);
+    f.update_velocity(s, u, 0.0, 0.0, 0.05);
+  }
+  EXPECT_EQ(s.x[kSlipL], il);
+  EXPECT_EQ(s.x[kSlipR], ir);
+  EXPECT_EQ(s.x[kSlipS], is);
+  // No process noise on them either (the corrections may only shrink the correlations).
+  EXPECT_LE(s.P(kSlipL, kSlipL), pl + 1e-15);
+  EXPECT_LE(s.P(kSlipR, kSlipR), pr + 1e-15);
+  EXPECT_LE(s.P(kSlipS, kSlipS), ps + 1e-15);
+  // The stationary yaw-rate constraint measured the gyro bias (the gyro read 0 with b = 0.004).
+  EXPECT_LT(std::abs(s.x[kGyroBias]), 0.001);
+}
+
+TEST(SlipEkf, OnlyTheStationaryTracksSlipIsHeld) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = moving_state(f);
+  EkfInput u;
+  u.v_l = 0.0;  // pivot on the left track
+  u.v_r = 2.0;
+  u.gyro = 0.0;
+  const double il = s.x[kSlipL], ir = s.x[kSlipR];
+  f.predict(s, u, 0.1);
+  EXPECT_EQ(f.update_velocity(s, u, 0.5, 0.5, 0.05).result, UpdateResult::kAccepted);
+  EXPECT_EQ(s.x[kSlipL], il);
+  EXPECT_NE(s.x[kSlipR], ir);
+}
+
+TEST(SlipEkf, YawRateConstraintCorrectsTheSlipDifferenceNotTheMean) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  EkfInput u;
+  u.v_l = 3.0;
+  u.v_r = 4.0;
+  // Model yaw rate with zero slips: (4 - 3)/2.5 = 0.4 rad/s; the gyro says 0.2.
+  const StateVec x0 = s.x;
+  EXPECT_EQ(f.update_yaw_rate(s, u, 0.2, true).result, UpdateResult::kAccepted);
+  const double d = s.x[kSlipR] - s.x[kSlipL];
+  EXPECT_GT(d, 0.02);  // the outer (right) track slips more
+  EXPECT_NEAR(s.x[kSlipL] + s.x[kSlipR], 0.0, 1e-12);
+  for (int i : {kX, kY, kYaw, kSlipS, kRoll, kPitch}) EXPECT_EQ(s.x[i], x0[i]);
+}
+
+TEST(SlipEkf, NoslipKeepsTheSlipsAtZero) {
+  SlipEkfOptions o;
+  o.estimate_slips = false;
+  const SlipEkf f(o);
+  EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  EkfInput u;
+  u.v_l = 3.0;
+  u.v_r = 4.0;
+  u.gyro = 0.25;
+  for (int k = 0; k < 100; ++k) {
+    f.predict(s, u, 0.01);
+    f.update_yaw_rate(s, u, 0.25);
+    f.update_velocity(s, u, 3.0, 0.4, 0.05, true);
+    f.update_position(s, u, s.x[kX] + 0.1, s.x[kY], 0.3);
+    ASSERT_TRUE(f.condition(s));
+  }
+  for (int i : {kSlipL, kSlipR, kSlipS}) {
+    EXPECT_EQ(s.x[i], 0.0);
+    EXPECT_EQ(s.P.row(i).norm(), 0.0);
+  }
+  // In motion, noslip does not apply the track-model yaw-rate constraint.
+  EXPECT_EQ(f.update_yaw_rate(s, u, 0.25).result, UpdateResult::kSkipped);
+}
+
+TEST(SlipEkf, SlipsAreClampedToTheirPhysicalRange) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  s.P(kSlipL, kSlipL) = s.P(kSlipR, kSlipR) = 100.0;
+  EkfInput u;
+  u.v_l = u.v_r = 4.0;
+  f.update_velocity(s, u, -30.0, 0.0, 0.05, true);  // would need i = 8.5
+  EXPECT_LE(s.x[kSlipL], f.options().slip_max);
+  EXPECT_LE(s.x[kSlipR], f.options().slip_max);
+}
+
+TEST(SlipEkf, ConditionRepairsANonPositiveDefiniteCovariance) {
+  const SlipEkf f{SlipEkfOptions{}};
+  EkfState s = moving_state(f);
+  s.P(kX, kY) = s.P(kY, kX) = 1.0;  // |corr| > 1
+  s.P(kYaw, kX) = 0.3;              // asymmetric
+  ASSERT_TRUE(f.condition(s));
+  EXPECT_EQ(s.P, s.P.transpose());
+  Eigen::SelfAdjointEigenSolver<StateCov> es(s.P);
+  EXPECT_GE(es.eigenvalues().minCoeff(), SlipEkf::kMinVariance * 0.5);
+  s.P(0, 0) = NAN;
+  EXPECT_FALSE(f.condition(s));
+}
+
+TEST(SlipEkf, GnssSigmaFromTheFixKindAndHdop) {
+  const SlipEkf f{SlipEkfOptions{}};
+  GnssFix g;
+  g.kind = FixKind::kDgps;
+  g.sigma_m = 0.3;
+  EXPECT_DOUBLE_EQ(*f.gnss_sigma(g), 0.3);  // the receiver's own estimate
+  g.sigma_m = 0.0;
+  g.hdop = 2.0;
+  EXPECT_DOUBLE_EQ(*f.gnss_sigma(g), 1.0);  // DGPS 0.5 m x HDOP 2
+  g.kind = FixKind::kRtkFixed;
+  g.hdop = 0.1;
+  EXPECT_DOUBLE_EQ(*f.gnss_sigma(g), f.options().gnss_sigma_floor_m);
+  g.kind = FixKind::kNone;
+  EXPECT_FALSE(f.gnss_sigma(g).has_value());
+}
+
+TEST(SlipEkfOptions, ValidateNamesTheBadField) {
+  auto message = [](auto mutate) {
+    SlipEkfOptions o;
+    mutate(o);
+    try {
+      o.validate();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message([](SlipEkfOptions& o) { o.track_gauge_m = 0.0; }).find("track_gauge_m"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) { o.slip_max = 2.0; }).find("slip_max"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) { o.gate_probability = 1.0; }).find("gate_probability"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) { o.initial_yaw = NAN; }).find("initial_yaw"),
+            std::string::npos);
+  EXPECT_EQ(message([](SlipEkfOptions&) {}), "");
+  SlipEkfOptions bad;
+  bad.counts_per_rev = -1.0;
+  EXPECT_THROW(SlipEkf{bad}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace vcm::estimation

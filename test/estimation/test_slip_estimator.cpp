@@ -1,0 +1,325 @@
+// SlipEstimator: initialisation, delayed and out-of-order messages, refused inputs, time-outs
+// and statuses, slip convergence on a synthetic track, noslip, reset.
+#include "vcm/estimation/slip_estimator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <stdexcept>
+#include <vector>
+
+#include "vcm/core/units.hpp"
+
+namespace vcm::estimation {
+namespace {
+
+// Sensor messages of a vehicle that follows the seed model exactly: constant track speeds and
+// slips, so the truth is known. Encoders 50 Hz (cumulative counts), IMU 100 Hz, GNSS 10 Hz.
+struct Synth {
+  double b = 2.5, r = 0.3, cpr = 4096;
+  double v_l = 4.0, v_r = 4.0, slip_l = 0.1, slip_r = 0.1;
+  double bias = 0.003;
+  double gnss_noise = 0.0;  // deterministic +- pattern amplitude [m]
+  Pose2 pose{10.0, 20.0, 0.3};
+  double t = 0.0, ang_l = 0.0, ang_r = 0.0;
+  int k = 0;  // 1 ms ticks
+
+  double vx() const { return 0.5 * (v_l * (1 - slip_l) + v_r * (1 - slip_r)); }
+  double wz() const { return (v_r * (1 - slip_r) - v_l * (1 - slip_l)) / b; }
+
+  struct Batch {
+    std::vector<EncoderReading> enc;
+    std::vector<ImuReading> imu;
+    std::vector<GnssFix> gnss;  // stamped with their time of validity
+  };
+  // Samples at the current instant, then advances by 1 ms.
+  void sample(Batch* out) {
+    if (k % 20 == 0) {
+      const double per_rad = cpr / (2 * kPi);
+      out->enc.push_back({t, static_cast<int64_t>(std::floor(ang_l * per_rad)),
+                          static_cast<int64_t>(std::floor(ang_r * per_rad))});
+    }
+    if (k % 10 == 0) out->imu.push_back({t, wz() + bias, 0.0, 0.0});
+    if (k % 100 == 0) {
+      GnssFix f;
+      f.t = t;
+      f.kind = FixKind::kDgps;
+      const double s = (k / 100) % 2 == 0 ? 1.0 : -1.0;
+      f.x = pose.x + s * gnss_noise;
+      f.y = pose.y - s * gnss_noise;
+      f.sigma_m = 0.3;
+      f.hdop = 0.9;
+      f.speed_mps = vx();
+      f.course = pose.yaw;
+      f.has_velocity = f.speed_mps > 0.5;
+      out->gnss.push_back(f);
+    }
+    const double dt = 0.001;
+    pose.x += dt * vx() * std::cos(pose.yaw);
+    pose.y += dt * vx() * std::sin(pose.yaw);
+    pose.yaw = wrap_angle(pose.yaw + dt * wz());
+    ang_l += dt * v_l / r;
+    ang_r += dt * v_r / r;
+    t = (++k) * dt;
+  }
+  // Everything sampled in [t, t + duration).
+  Batch run(double duration) {
+    Batch b;
+    const int n = static_cast<int>(std::lround(duration * 1000));
+    for (int i = 0; i < n; ++i) sample(&b);
+    return b;
+  }
+};
+
+SlipEstimatorOptions options(bool slips = true) {
+  SlipEstimatorOptions o;
+  o.ekf.initial_yaw = 0.3;
+  o.ekf.estimate_slips = slips;
+  return o;
+}
+
+// Feeds a synthetic run in 50 ms control steps. GNSS fixes are delivered `latency` after their
+// time of validity; `mutate` may change each fix as it is delivered.
+void drive(SlipEstimator& est, Synth& s, double duration, double latency = 0.1,
+           std::function<void(GnssFix&)> mutate = {}) {
+  std::vector<GnssFix> pending;
+  const int steps = static_cast<int>(std::lround(duration / 0.05));
+  for (int i = 0; i < steps; ++i) {
+    const Synth::Batch b = s.run(0.05);
+    const double t = s.t;
+    for (const auto& m : b.enc) est.add(m);
+    for (const auto& m : b.imu) est.add(m);
+    pending.insert(pending.end(), b.gnss.begin(), b.gnss.end());
+    for (auto it = pending.begin(); it != pending.end();) {
+      if (it->t + latency <= t + 1e-9) {
+        GnssFix f = *it;
+        if (mutate) mutate(f);
+        est.add(f);
+        it = pending.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    est.update(t);
+  }
+}
+
+TEST(SlipEstimator, WaitsForTheFirstFixThenTracksTheTruth) {
+  SlipEstimator est(options());
+  Synth s;
+  est.update(0.0);
+  EXPECT_EQ(est.status(), EstimatorStatus::kUninitialised);
+  EXPECT_FALSE(est.estimate().valid);
+  EXPECT_NE(est.status_reason().find("GNSS"), std::string::npos);
+  drive(est, s, 20.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk) << est.status_reason();
+  EXPECT_TRUE(est.status_reason().empty());
+  const VehicleState e = est.estimate();
+  EXPECT_TRUE(e.valid);
+  EXPECT_NEAR(e.pose.x, s.pose.x, 0.05);
+  EXPECT_NEAR(e.pose.y, s.pose.y, 0.05);
+  EXPECT_NEAR(wrap_angle(e.pose.yaw - s.pose.yaw), 0.0, 0.005);
+  // Slips from the GNSS speed (mean) and the gyro against the track speeds (difference).
+  EXPECT_NEAR(e.slip_l, 0.1, 0.01);
+  EXPECT_NEAR(e.slip_r, 0.1, 0.01);
+  EXPECT_NEAR(e.vx, s.vx(), 0.03);
+  EXPECT_NEAR(est.filter_state().x[kGyroBias], s.bias, 0.001);
+  EXPECT_EQ(est.name(), "slip");
+}
+
+TEST(SlipEstimator, EstimatesDifferentSlipsInATurn) {
+  SlipEstimator est(options());
+  Synth s;
+  s.v_l = 3.5;
+  s.v_r = 4.5;
+  s.slip_l = 0.02;
+  s.slip_r = 0.12;
+  drive(est, s, 30.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  EXPECT_NEAR(est.estimate().slip_l, 0.02, 0.01);
+  EXPECT_NEAR(est.estimate().slip_r, 0.12, 0.01);
+  EXPECT_NEAR(std::hypot(est.estimate().pose.x - s.pose.x, est.estimate().pose.y - s.pose.y), 0.0,
+              0.05);
+}
+
+TEST(SlipEstimator, DelayedFixGivesTheSameEstimateAsAnOnTimeOne) {
+  Synth a, b, c;
+  for (Synth* s : {&a, &b, &c}) s->gnss_noise = 0.2;
+  SlipEstimator on_time(options()), delayed(options()), naive(options());
+  drive(on_time, a, 10.0, 0.0);
+  drive(delayed, b, 10.0, 0.1);
+  // A filter that took each fix as valid at its arrival: what the history is there to avoid.
+  drive(naive, c, 10.0, 0.1, [](GnssFix& f) { f.t += 0.1; });
+  // Bring all to the same time with the same last fix applied.
+  const double t = a.t + 0.2;
+  for (SlipEstimator* e : {&on_time, &delayed, &naive}) e->update(t);
+  const EkfState& x1 = on_time.filter_state();
+  const EkfState& x2 = delayed.filter_state();
+  EXPECT_LT((x1.x - x2.x).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((x1.P - x2.P).cwiseAbs().maxCoeff(), 1e-12);
+  const double naive_err =
+      std::hypot(naive.filter_state().x[kX] - x1.x[kX], naive.filter_state().x[kY] - x1.x[kY]);
+  EXPECT_GT(naive_err, 0.05);  // the test can tell a mishandled delay
+  EXPECT_GT(delayed.diagnostics().replays, 90u);
+}
+
+TEST(SlipEstimator, ArrivalOrderDoesNotMatter) {
+  Synth s;
+  s.v_r = 4.3;
+  const Synth::Batch b = s.run(3.0);
+  std::vector<std::function<void(SlipEstimator&)>> msgs;
+  for (const auto& m : b.enc) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  for (const auto& m : b.imu) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  for (const auto& m : b.gnss) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  SlipEstimator in_order(options()), reversed(options());
+  for (auto& f : msgs) f(in_order);
+  std::reverse(msgs.begin(), msgs.end());
+  for (auto& f : msgs) f(reversed);
+  in_order.update(3.0);
+  reversed.update(3.0);
+  EXPECT_LT((in_order.filter_state().x - reversed.filter_state().x).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(SlipEstimator, NonFiniteInputsAreRefusedWithAReason) {
+  Synth a, b;
+  SlipEstimator clean(options()), dirty(options());
+  drive(clean, a, 2.0);
+  drive(dirty, b, 2.0);
+  dirty.add(ImuReading{b.t - 0.01, NAN, 0.0, 0.0});
+  GnssFix f;
+  f.t = b.t - 0.02;
+  f.kind = FixKind::kDgps;
+  f.x = INFINITY;
+  dirty.add(f);
+  dirty.add(EncoderReading{NAN, 0, 0});
+  const EstimatorDiagnostics d = dirty.diagnostics();
+  EXPECT_EQ(d.refused_nonfinite, 3u);
+  EXPECT_NE(d.last_refusal.find("encoder"), std::string::npos);
+  clean.update(b.t);
+  dirty.update(b.t);
+  EXPECT_EQ(clean.filter_state().x, dirty.filter_state().x);
+  EXPECT_EQ(dirty.status(), EstimatorStatus::kOk);
+  // A fix without a solution is refused too.
+  GnssFix none;
+  none.t = b.t;
+  dirty.add(none);
+  EXPECT_EQ(dirty.diagnostics().refused_implausible, 1u);
+  EXPECT_THROW(dirty.update(NAN), std::invalid_argument);
+  EXPECT_THROW(dirty.update(b.t - 1.0), std::invalid_argument);
+}
+
+TEST(SlipEstimator, GnssOutageDegradesAndRecovers) {
+  SlipEstimator est(options());
+  Synth s;
+  drive(est, s, 5.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  drive(est, s, 0.8, 0.1, [](GnssFix& f) { f.t = -1.0; });  // refused: older than the history
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk);
+  drive(est, s, 0.5, 0.1, [](GnssFix& f) { f.t = -1.0; });
+  EXPECT_EQ(est.status(), EstimatorStatus::kDegraded);
+  EXPECT_NE(est.status_reason().find("GNSS stale"), std::string::npos);
+  EXPECT_TRUE(est.estimate().valid);  // dead reckoning is still usable
+  EXPECT_GT(est.diagnostics().refused_too_old, 0u);
+  drive(est, s, 1.0);
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk);
+}
+
+TEST(SlipEstimator, StaleEncodersOrImuLoseTheEstimate) {
+  SlipEstimator est(options());
+  Synth s;
+  drive(est, s, 3.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  // Only GNSS and IMU for 0.5 s.
+  Synth::Batch b = s.run(0.5);
+  for (const auto& m : b.imu) est.add(m);
+  for (const auto& m : b.gnss) est.add(m);
+  est.update(s.t);
+  EXPECT_EQ(est.status(), EstimatorStatus::kLost);
+  EXPECT_NE(est.status_reason().find("encoders stale"), std::string::npos);
+  EXPECT_FALSE(est.estimate().valid);
+  // Encoders back, IMU silent.
+  b = s.run(0.5);
+  for (const auto& m : b.enc) est.add(m);
+  for (const auto& m : b.gnss) est.add(m);
+  est.update(s.t);
+  EXPECT_EQ(est.status(), EstimatorStatus::kLost);
+  EXPECT_NE(est.status_reason().find("IMU stale"), std::string::npos);
+  drive(est, s, 1.0);
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk) << est.status_reason();
+}
+
+TEST(SlipEstimator, SlipNotUpdatedAtStandstill) {
+  SlipEstimator est(options());
+  Synth s;
+  drive(est, s, 10.0);
+  const double il = est.filter_state().x[kSlipL], ir = est.filter_state().x[kSlipR];
+  s.v_l = s.v_r = 0.0;
+  drive(est, s, 5.0);
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk);
+  // The last moving interval ends within the first 20 ms; after it nothing changes the slips.
+  EXPECT_NEAR(est.filter_state().x[kSlipL], il, 0.01);
+  const double il2 = est.filter_state().x[kSlipL], ir2 = est.filter_state().x[kSlipR];
+  drive(est, s, 5.0);
+  EXPECT_EQ(est.filter_state().x[kSlipL], il2);
+  EXPECT_EQ(est.filter_state().x[kSlipR], ir2);
+  (void)ir;
+  // Undefined slips are reported as 0, the seed's (and the plant's) convention.
+  EXPECT_EQ(est.estimate().slip_l, 0.0);
+  EXPECT_EQ(est.estimate().slip_r, 0.0);
+}
+
+TEST(SlipEstimator, NoslipKeepsSlipsAtZeroAndDriftsOnSlip) {
+  SlipEstimator est(options(false));
+  Synth s;  // 10 % slip on both tracks
+  drive(est, s, 10.0);
+  EXPECT_EQ(est.name(), "noslip");
+  EXPECT_EQ(est.estimate().slip_l, 0.0);
+  EXPECT_EQ(est.estimate().slip_r, 0.0);
+  EXPECT_EQ(est.filter_state().x[kSlipL], 0.0);
+  // Its speed is the track speed: 10 % too fast.
+  EXPECT_NEAR(est.estimate().vx, 4.0, 0.03);  // within one count per interval
+}
+
+TEST(SlipEstimator, ResetStartsOver) {
+  SlipEstimator est(options());
+  Synth s;
+  drive(est, s, 2.0);
+  est.add(ImuReading{s.t, NAN, 0, 0});
+  ASSERT_TRUE(est.initialised());
+  est.reset();
+  EXPECT_FALSE(est.initialised());
+  EXPECT_EQ(est.status(), EstimatorStatus::kUninitialised);
+  EXPECT_EQ(est.diagnostics().refused_nonfinite, 0u);
+  Synth s2;
+  drive(est, s2, 2.0);
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk);
+}
+
+TEST(SlipEstimator, InitialisesYawFromTheCourseWithoutAPrior) {
+  SlipEstimatorOptions o = options();
+  o.ekf.initial_yaw.reset();
+  SlipEstimator est(o);
+  Synth s;
+  drive(est, s, 5.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  EXPECT_NEAR(wrap_angle(est.estimate().pose.yaw - s.pose.yaw), 0.0, 0.01);
+}
+
+TEST(SlipEstimatorOptions, ValidateNamesTheBadField) {
+  SlipEstimatorOptions o;
+  o.gnss_timeout_s = 0.0;
+  try {
+    o.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("gnss_timeout_s"), std::string::npos);
+  }
+  o = SlipEstimatorOptions{};
+  o.ekf.sprocket_radius_m = NAN;
+  EXPECT_THROW(SlipEstimator{o}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace vcm::estimation

@@ -1,0 +1,155 @@
+// MpcController: options from config/controllers/mpc.yaml, the fallback chain (shifted previous
+// solution, then the rule controller after K failures, released when the MPC solves again),
+// obstacle safety, gear handling, for both backends.
+#include <gtest/gtest.h>
+
+#include "vcm/core/error.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/mpc/mpc_controller.hpp"
+
+namespace vcm::mpc {
+namespace {
+
+using control::ControlInput;
+using control::ControlOutput;
+using control::ControlStatus;
+
+const Path& straight() {
+  static const Path p = [] {
+    Path path;
+    path.points = {{-50.0, 0.0}, {300.0, 0.0}};
+    return path;
+  }();
+  return p;
+}
+
+ControlInput input(double t, double y, double yaw, double v) {
+  ControlInput in;
+  in.t = t;
+  in.dt = 0.05;
+  in.state.t = t;
+  in.state.valid = true;
+  in.state.pose = Pose2{0.0, y, yaw};
+  in.state.vx = v;
+  in.state.v_l = in.state.v_r = v;
+  in.setpoints.speed_mps = 4.0;
+  in.engaged_gear = Gear::kForward;
+  in.path = &straight();
+  return in;
+}
+
+MpcControllerOptions shipped(const std::string& backend) {
+  MpcControllerOptions o =
+      load_mpc_options(std::string(VCM_SOURCE_DIR) + "/config/controllers/mpc.yaml");
+  o.backend = backend;
+  o.budget_fraction = 20.0;  // machine-independent unless a test sets a budget
+  return o;
+}
+
+class MpcControllerTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MpcControllerTest, SolvesAndSteersTowardsThePath) {
+  MpcController c(shipped(GetParam()));
+  // 1 m left of the path: the right track is braked more than the left.
+  const ControlOutput out = c.update(input(0.0, 1.0, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason << " " << c.last_result().brief();
+  EXPECT_GT(out.command.brake_r, out.command.brake_l);
+  EXPECT_EQ(out.command.gear, Gear::kForward);
+  EXPECT_TRUE(converged(c.last_result().status));
+}
+
+TEST_P(MpcControllerTest, FailuresFallBackToTheShiftedSolutionThenToTheRuleController) {
+  MpcControllerOptions o = shipped(GetParam());
+  o.max_failures = 3;
+  MpcController c(o);
+  ControlOutput out = c.update(input(0.0, 0.5, 0.0, 3.0));
+  ASSERT_EQ(out.status, ControlStatus::kOk) << out.reason;
+  // An impossible budget makes every solve time out.
+  MpcControllerOptions tight = o;
+  tight.budget_fraction = 1e-6;  // 50 ns: every solve times out
+  MpcController f(tight);
+  // First step: no previous solution, so the rule controller drives at once.
+  out = f.update(input(0.0, 0.5, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kFallback);
+  EXPECT_NE(out.reason.find("no previous solution: rule controller"), std::string::npos)
+      << out.reason;
+  EXPECT_TRUE(f.rule_active());
+  // With a previous solution, failures use it until K of them.
+  MpcController g(o);
+  ASSERT_EQ(g.update(input(0.0, 0.5, 0.0, 3.0)).status, ControlStatus::kOk);
+  // The budget is a fraction of the control period: dt = 1e-9 s gives 20 ns, a timeout.
+  for (int k = 1; k <= 4; ++k) {
+    ControlInput in = input(0.05 * k, 0.5, 0.0, 3.0);
+    in.dt = 1e-9;
+    out = g.update(in);
+    EXPECT_EQ(out.status, ControlStatus::kFallback) << k;
+    EXPECT_EQ(g.failures(), k);
+    if (k < 3) {
+      EXPECT_NE(out.reason.find("shifted previous solution"), std::string::npos) << out.reason;
+      EXPECT_FALSE(g.rule_active());
+    } else {
+      EXPECT_NE(out.reason.find("consecutive failures: rule controller"), std::string::npos)
+          << out.reason;
+      EXPECT_TRUE(g.rule_active());
+    }
+    EXPECT_TRUE(out.command.valid());
+  }
+  // The MPC solves again: released, counted as ok.
+  out = g.update(input(0.3, 0.5, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+  EXPECT_FALSE(g.rule_active());
+  EXPECT_EQ(g.failures(), 0);
+}
+
+TEST_P(MpcControllerTest, ObstacleThatCannotBeClearedGivesTheSafeCommand) {
+  MpcController c(shipped(GetParam()));
+  // A wall across the path 3 m ahead, the vehicle at speed: the clearance cannot be kept.
+  GridMap map(200, 80, 0.5, Vec2(-20.0, -20.0));
+  map.fill_polygon({{3.0, -20.0}, {4.0, -20.0}, {4.0, 20.0}, {3.0, 20.0}});
+  map.compute_distance_field();
+  ControlInput in = input(0.0, 0.0, 0.0, 4.0);
+  in.map = &map;
+  ControlOutput out;
+  EXPECT_NO_THROW(out = c.update(in));
+  EXPECT_EQ(out.status, ControlStatus::kSafeStop) << out.reason;
+  EXPECT_EQ(out.command.throttle, 0.0);
+  EXPECT_EQ(out.command.brake_l, 1.0);
+  EXPECT_EQ(out.command.brake_r, 1.0);
+  EXPECT_NE(out.reason.find("obstacle"), std::string::npos);
+}
+
+TEST_P(MpcControllerTest, ReverseSetpointStopsToEngageReverseThenDrivesBackwards) {
+  MpcController c(shipped(GetParam()));
+  ControlInput in = input(0.0, 0.0, kPi, 0.0);  // facing west, path runs east
+  in.setpoints.speed_mps = -2.0;
+  ControlOutput out = c.update(in);
+  EXPECT_EQ(out.command.gear, Gear::kReverse);
+  EXPECT_EQ(out.command.brake_l, 1.0);
+  in.engaged_gear = Gear::kReverse;
+  in.t = in.state.t = 0.05;
+  out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+  EXPECT_EQ(out.command.gear, Gear::kReverse);
+  EXPECT_GT(out.command.throttle, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
+
+TEST(MpcOptions, YamlIsStrictAndBadValuesNameTheField) {
+  EXPECT_NO_THROW(load_mpc_options(std::string(VCM_SOURCE_DIR) + "/config/controllers/mpc.yaml"));
+  MpcControllerOptions o;
+  o.max_failures = 0;
+  try {
+    o.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("max_failures"), std::string::npos);
+  }
+  o = MpcControllerOptions{};
+  o.backend = "cplex";
+  EXPECT_THROW(MpcController{o}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace vcm::mpc

@@ -1,0 +1,214 @@
+// The OCP alone: each cost term's value and gradient, the dynamics' Jacobians and the Hessian of
+// the Lagrangian against central finite differences.
+#include <gtest/gtest.h>
+
+#include "mpc_fixtures.hpp"
+#include "vcm/core/error.hpp"
+
+namespace vcm::mpc {
+namespace {
+
+using testing::fixture_options;
+using testing::shipped_model;
+using testing::straight_params;
+using testing::test_trajectory;
+
+// Relative-or-absolute closeness: |a - b| <= tol * max(1, |b|).
+::testing::AssertionResult close(double a, double b, double tol) {
+  if (std::abs(a - b) <= tol * std::max(1.0, std::abs(b))) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << a << " vs " << b << " (tol " << tol << ")";
+}
+
+class OcpTest : public ::testing::Test {
+ protected:
+  OcpTest() : ocp(fixture_options(12), shipped_model()) {
+    p = straight_params(ocp, 0.8, 0.2, 3.0, 4.0);
+    testing::add_disc_obstacle(&p, 6.0, 2.0, 1.0);
+    z = ocp.pack(test_trajectory(ocp, p));
+  }
+  Ocp ocp;
+  OcpParameters p;
+  Eigen::VectorXd z;
+};
+
+TEST_F(OcpTest, EveryCostTermGradientMatchesFiniteDifferences) {
+  for (CostTerm t : kAllCostTerms) {
+    SCOPED_TRACE(to_string(t));
+    Eigen::VectorXd g;
+    const double f = ocp.cost_term(t, z, p, &g);
+    EXPECT_GT(f, 0.0) << "the fixture must exercise the term";
+    const double eps = 1e-6;
+    for (int i = 0; i < z.size(); ++i) {
+      Eigen::VectorXd zp = z, zm = z;
+      zp(i) += eps;
+      zm(i) -= eps;
+      const double fd =
+          (ocp.cost_term(t, zp, p, nullptr) - ocp.cost_term(t, zm, p, nullptr)) / (2 * eps);
+      ASSERT_TRUE(close(g(i), fd, 1e-6)) << "variable " << i;
+    }
+  }
+}
+
+TEST_F(OcpTest, CostTermValuesByHand) {
+  // One state, known numbers: cross-track = w (n.(p - r))^2 summed; here only the stage-0 state
+  // differs from the reference by construction.
+  OcpOptions o = fixture_options(2);
+  const Ocp small(o, shipped_model());
+  OcpParameters q = straight_params(small, 0.0, 0.0, 2.0, 3.0);
+  Trajectory t;
+  t.resize(2);
+  t.states[1] << 1.0, 0.5, 0.1, 2.0, 2.0;  // y = 0.5 off, yaw 0.1 off
+  t.states[2] << 2.0, -0.2, -0.05, 3.0, 3.0;
+  t.inputs[0] << 0.5, 0.1, 0.0;
+  t.inputs[1] << 0.6, 0.0, 0.2;
+  t.slacks = {0.3, 0.0};
+  const Eigen::VectorXd zz = small.pack(t);
+  const double vx1 = 0.5 * (0.94 * 2.0 + 0.96 * 2.0), vx2 = 0.5 * (0.94 * 3 + 0.96 * 3);
+  EXPECT_NEAR(small.cost_term(CostTerm::kCrossTrack, zz, q, nullptr),
+              o.w_cross_track * (0.25 + 0.04), 1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kHeading, zz, q, nullptr), o.w_heading * (0.01 + 0.0025),
+              1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kSpeed, zz, q, nullptr),
+              o.w_speed * ((vx1 - 3) * (vx1 - 3) + (vx2 - 3) * (vx2 - 3)), 1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kTerminal, zz, q, nullptr),
+              o.w_terminal_cross_track * 0.04 + o.w_terminal_heading * 0.0025 +
+                  o.w_terminal_speed * (vx2 - 3) * (vx2 - 3),
+              1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kEffort, zz, q, nullptr),
+              o.w_throttle * (0.25 + 0.36) + o.w_brake * (0.01 + 0.04), 1e-12);
+  // Smoothness against u_prev = (0.3, 0, 0).
+  EXPECT_NEAR(small.cost_term(CostTerm::kSmoothness, zz, q, nullptr),
+              o.w_dthrottle * (0.04 + 0.01) + o.w_dbrake * (0.01 + 0.01 + 0.04), 1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kObstacle, zz, q, nullptr), o.w_obstacle * 0.09, 1e-12);
+}
+
+TEST_F(OcpTest, DynamicsJacobiansMatchFiniteDifferences) {
+  const Trajectory t = test_trajectory(ocp, p);
+  for (int k : {0, 3, 7}) {
+    const StateVec s = t.states[k];
+    const InputVec u = t.inputs[k];
+    StateMat a;
+    InputMat b;
+    ocp.step(s, u, p, &a, &b);
+    const double eps = 1e-6;
+    for (int j = 0; j < kNx; ++j) {
+      StateVec sp = s, sm = s;
+      sp(j) += eps;
+      sm(j) -= eps;
+      const StateVec fd = (ocp.step(sp, u, p) - ocp.step(sm, u, p)) / (2 * eps);
+      for (int i = 0; i < kNx; ++i) ASSERT_TRUE(close(a(i, j), fd(i), 1e-7)) << i << "," << j;
+    }
+    for (int j = 0; j < kNu; ++j) {
+      InputVec up = u, um = u;
+      up(j) += eps;
+      um(j) -= eps;
+      const StateVec fd = (ocp.step(s, up, p) - ocp.step(s, um, p)) / (2 * eps);
+      for (int i = 0; i < kNx; ++i) ASSERT_TRUE(close(b(i, j), fd(i), 1e-7)) << i << "," << j;
+    }
+  }
+}
+
+TEST_F(OcpTest, DynamicsHessianMatchesFiniteDifferencesOfTheJacobian) {
+  const Trajectory t = test_trajectory(ocp, p);
+  // Near standstill too, where tanh(V/v_eps) bends most.
+  for (double vscale : {1.0, 0.1}) {
+    StateVec s = t.states[4];
+    s(3) *= vscale;
+    s(4) *= vscale * 1.3;
+    const InputVec u = t.inputs[4];
+    const StateVec lam(0.7, -1.3, 0.4, 2.1, -0.9);
+    const Eigen::Matrix<double, 8, 8> h = ocp.step_hessian(s, u, p, lam);
+    EXPECT_LT((h - h.transpose()).norm(), 1e-14);
+    const double eps = 1e-6;
+    auto grad = [&](const StateVec& ss, const InputVec& uu) {
+      StateMat a;
+      InputMat b;
+      ocp.step(ss, uu, p, &a, &b);
+      Eigen::Matrix<double, 8, 1> g;
+      g.head<5>() = a.transpose() * lam;
+      g.tail<3>() = b.transpose() * lam;
+      return g;
+    };
+    for (int j = 0; j < 8; ++j) {
+      StateVec sp = s, sm = s;
+      InputVec up = u, um = u;
+      if (j < 5) {
+        sp(j) += eps;
+        sm(j) -= eps;
+      } else {
+        up(j - 5) += eps;
+        um(j - 5) -= eps;
+      }
+      const Eigen::Matrix<double, 8, 1> fd = (grad(sp, up) - grad(sm, um)) / (2 * eps);
+      for (int i = 0; i < 8; ++i) {
+        ASSERT_TRUE(close(h(i, j), fd(i), 1e-6)) << "v x" << vscale << " " << i << "," << j;
+      }
+    }
+  }
+}
+
+TEST_F(OcpTest, StateCostHessianMatchesFiniteDifferences) {
+  const Trajectory t = test_trajectory(ocp, p);
+  for (int k : {2, ocp.horizon() - 1}) {  // an inner stage and the terminal one
+    const StateVec s = t.states[k + 1];
+    StateMat h = StateMat::Zero();
+    StateVec g0 = StateVec::Zero();
+    ocp.state_cost(k, s, p, &g0, &h);
+    const double eps = 1e-6;
+    for (int j = 0; j < kNx; ++j) {
+      StateVec sp = s, sm = s, gp = StateVec::Zero(), gm = StateVec::Zero();
+      sp(j) += eps;
+      sm(j) -= eps;
+      ocp.state_cost(k, sp, p, &gp, nullptr);
+      ocp.state_cost(k, sm, p, &gm, nullptr);
+      const StateVec fd = (gp - gm) / (2 * eps);
+      for (int i = 0; i < kNx; ++i) ASSERT_TRUE(close(h(i, j), fd(i), 1e-6)) << i << "," << j;
+    }
+  }
+}
+
+TEST_F(OcpTest, ConstraintsAreZeroOnARollout) {
+  Trajectory t = test_trajectory(ocp, p);
+  ocp.rollout(t.inputs, p, &t.states);
+  const Eigen::VectorXd c = ocp.constraints(ocp.pack(t), p);
+  for (int k = 0; k < ocp.horizon(); ++k) {
+    EXPECT_LT(c.segment<kNx>(Ocp::kConPerStage * k).norm(), 1e-12) << k;
+  }
+}
+
+TEST_F(OcpTest, ModelTurnsCounterClockwiseWhenBrakingTheLeftTrack) {
+  // REP-103: braking the left track (open differential) speeds the right one up: yaw grows.
+  StateVec s;
+  s << 0, 0, 0, 4, 4;
+  StateVec s1 = s;
+  for (int k = 0; k < 20; ++k) s1 = ocp.step(s1, InputVec(0.4, 0.6, 0.0), p);
+  EXPECT_GT(s1(4) - s1(3), 0.1);
+  EXPECT_GT(s1(2), 0.05);
+  // Throttle alone accelerates, brakes decelerate.
+  StateVec a = s, b = s;
+  for (int k = 0; k < 10; ++k) {
+    a = ocp.step(a, InputVec(1.0, 0, 0), p);
+    b = ocp.step(b, InputVec(0.0, 0.8, 0.8), p);
+  }
+  EXPECT_GT(a(3), 4.5);
+  EXPECT_LT(b(3), 1.5);
+}
+
+TEST(OcpOptions, BadFieldsAreNamed) {
+  OcpOptions o;
+  o.horizon = 1;
+  try {
+    o.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("horizon"), std::string::npos);
+  }
+  TrackModel m;
+  m.k_b = -1;
+  EXPECT_THROW(m.validate(), std::invalid_argument);
+  EXPECT_THROW(load_track_model(std::string(VCM_SOURCE_DIR) + "/config/controllers/rule.yaml"),
+               ConfigError);
+}
+
+}  // namespace
+}  // namespace vcm::mpc

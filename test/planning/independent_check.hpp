@@ -1,0 +1,101 @@
+// An independent exact path checker for the planning tests. It does NOT use the planner's
+// GridCollisionChecker: for every blocked cell near a segment it decides by a separating-axis test
+// (segment vs closed square: bounding boxes overlap and the square's corners are not all strictly
+// on one side of the line) or, for a robot radius, by the exact segment-to-square distance.
+// Touching a blocked square counts as a collision; the outside of the map is blocked.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "vcm/core/grid_map.hpp"
+#include "vcm/core/types.hpp"
+
+namespace vcm::test {
+
+inline bool cell_blocked(const GridMap& m, int c, int r) {
+  return !m.in_bounds(c, r) || m.occupied(c, r, 50, true);
+}
+
+// Segment (ax, ay)-(bx, by) against the closed square [x0, x1] x [y0, y1] (cell units).
+inline bool segment_meets_square(double ax, double ay, double bx, double by, double x0, double y0,
+                                 double x1, double y1) {
+  if (std::max(ax, bx) < x0 || std::min(ax, bx) > x1 || std::max(ay, by) < y0 ||
+      std::min(ay, by) > y1) {
+    return false;
+  }
+  const double cx[4] = {x0, x1, x1, x0}, cy[4] = {y0, y0, y1, y1};
+  int pos = 0, neg = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double s = (bx - ax) * (cy[k] - ay) - (by - ay) * (cx[k] - ax);
+    if (s > 0) ++pos;
+    if (s < 0) ++neg;
+  }
+  return !(pos == 4 || neg == 4);
+}
+
+inline double point_seg_dist(double px, double py, double ax, double ay, double bx, double by) {
+  const double vx = bx - ax, vy = by - ay;
+  const double l2 = vx * vx + vy * vy;
+  const double t = l2 > 0 ? std::clamp(((px - ax) * vx + (py - ay) * vy) / l2, 0.0, 1.0) : 0.0;
+  return std::hypot(ax + t * vx - px, ay + t * vy - py);
+}
+
+inline double seg_square_dist(double ax, double ay, double bx, double by, double x0, double y0,
+                              double x1, double y1) {
+  if (segment_meets_square(ax, ay, bx, by, x0, y0, x1, y1)) return 0.0;
+  auto pt_sq = [&](double px, double py) {
+    return std::hypot(std::max({x0 - px, 0.0, px - x1}), std::max({y0 - py, 0.0, py - y1}));
+  };
+  double d = std::min(pt_sq(ax, ay), pt_sq(bx, by));
+  const double cx[4] = {x0, x1, x1, x0}, cy[4] = {y0, y0, y1, y1};
+  for (int k = 0; k < 4; ++k) d = std::min(d, point_seg_dist(cx[k], cy[k], ax, ay, bx, by));
+  return d;
+}
+
+/// Empty string when the segment a -> b (map frame, metres) is free for a disc of `radius`;
+/// otherwise a description of the first blocked cell it meets.
+inline std::string segment_violation(const GridMap& m, const Vec2& a, const Vec2& b,
+                                     double radius = 0.0) {
+  const double res = m.resolution();
+  const double ax = (a.x() - m.origin().x()) / res, ay = (a.y() - m.origin().y()) / res;
+  const double bx = (b.x() - m.origin().x()) / res, by = (b.y() - m.origin().y()) / res;
+  const double rc = radius / res;
+  // Outside of the map.
+  for (double x : {ax, bx}) {
+    if (x < rc || x > m.width() - rc) return "leaves the map in x";
+  }
+  for (double y : {ay, by}) {
+    if (y < rc || y > m.height() - rc) return "leaves the map in y";
+  }
+  const int c0 = static_cast<int>(std::floor(std::min(ax, bx) - rc)) - 1;
+  const int c1 = static_cast<int>(std::floor(std::max(ax, bx) + rc)) + 1;
+  const int r0 = static_cast<int>(std::floor(std::min(ay, by) - rc)) - 1;
+  const int r1 = static_cast<int>(std::floor(std::max(ay, by) + rc)) + 1;
+  for (int r = std::max(0, r0); r <= std::min(m.height() - 1, r1); ++r) {
+    for (int c = std::max(0, c0); c <= std::min(m.width() - 1, c1); ++c) {
+      if (!cell_blocked(m, c, r)) continue;
+      const bool hit = rc <= 0.0 ? segment_meets_square(ax, ay, bx, by, c, r, c + 1.0, r + 1.0)
+                                 : seg_square_dist(ax, ay, bx, by, c, r, c + 1.0, r + 1.0) < rc;
+      if (hit) return "meets blocked cell (" + std::to_string(c) + ", " + std::to_string(r) + ")";
+    }
+  }
+  return "";
+}
+
+/// Empty when every segment of the path is free and it runs from `start` to `goal` (within
+/// 1e-9 m); otherwise what is wrong.
+inline std::string path_violation(const GridMap& m, const Path& p, const Vec2& start,
+                                  const Vec2& goal, double radius = 0.0) {
+  if (p.points.size() < 2) return "fewer than 2 points";
+  if ((p.points.front() - start).norm() > 1e-9) return "does not begin at the start";
+  if ((p.points.back() - goal).norm() > 1e-9) return "does not end at the goal";
+  for (size_t i = 0; i + 1 < p.points.size(); ++i) {
+    const std::string v = segment_violation(m, p.points[i], p.points[i + 1], radius);
+    if (!v.empty()) return "segment " + std::to_string(i) + " " + v;
+  }
+  return "";
+}
+
+}  // namespace vcm::test

@@ -217,8 +217,8 @@ TrackModelFit identify_track_model(const IdentifyResult& tab, const IdentifyOpti
   for (size_t k = 1; k + 1 < n; ++k) {
     if (du[k - 1] != du[k + 1] || dbl[k - 1] != dbl[k + 1] || dbr[k - 1] != dbr[k + 1]) continue;
     const double v = 0.5 * (vl[k] + vr[k]), d = vr[k] - vl[k];
-    const double av = (0.5 * (vl[k + 1] + vr[k + 1]) - 0.5 * (vl[k - 1] + vr[k - 1])) /
-                      (2.0 * m.sample_s);
+    const double av =
+        (0.5 * (vl[k + 1] + vr[k + 1]) - 0.5 * (vl[k - 1] + vr[k - 1])) / (2.0 * m.sample_s);
     const double ad = ((vr[k + 1] - vl[k + 1]) - (vr[k - 1] - vl[k - 1])) / (2.0 * m.sample_s);
     const double sg = std::tanh(v / m.v_eps);
     xm.emplace_back(du[k], -v, -sg, -0.5 * (dbl[k] + dbr[k]) * sg);

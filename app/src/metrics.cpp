@@ -24,9 +24,9 @@ std::optional<double> percentile(std::vector<double> v, double p) {
 }
 
 const std::vector<std::string>& summary_timing_keys() {
-  static const std::vector<std::string> keys = {"ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max",
-                                                "wall_time_s", "perception_ms_p50",
-                                                "perception_ms_p99"};
+  static const std::vector<std::string> keys = {"ctrl_ms_p50",       "ctrl_ms_p99",
+                                                "ctrl_ms_max",       "wall_time_s",
+                                                "perception_ms_p50", "perception_ms_p99"};
   return keys;
 }
 

@@ -58,8 +58,8 @@ void require_one_of(const std::string& flag, const std::string& v,
 // The sensors see about 40 m ahead, far more than the stopping distance at 20 km/h, and the path
 // is rechecked against every new snapshot, so an obstacle that appears is planned around.
 std::shared_ptr<const GridMap> unknown_as_free(const GridMap& g) {
-  auto m = std::make_shared<GridMap>(g.width(), g.height(), g.resolution(), g.origin(),
-                                     GridMap::kFree);
+  auto m =
+      std::make_shared<GridMap>(g.width(), g.height(), g.resolution(), g.origin(), GridMap::kFree);
   const std::vector<int8_t>& c = g.cells();
   for (int r = 0; r < g.height(); ++r) {
     for (int col = 0; col < g.width(); ++col) {
@@ -154,8 +154,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   int prec_n = 0, rec_n = 0;
   if (perceived) {
     if (!dev.laser || !dev.stereo) throw std::logic_error("perceived map without the sensors");
-    pipe = std::make_unique<perception::Pipeline>(perception::PipelineOptions{},
-                                                  sc.world.size_m);
+    pipe = std::make_unique<perception::Pipeline>(perception::PipelineOptions{}, sc.world.size_m);
     obstacles.map = unknown_as_free(*pipe->latest());
   }
   const sim::Footprint footprint = simulator.plant().footprint();

@@ -32,34 +32,15 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
 
-// The keys of summary.json in the contract's order (the columns of results.csv).
+// The keys of summary.json in its order (the columns of results.csv), from summary_to_json
+// itself so that the two cannot drift apart.
 const std::vector<std::string>& summary_keys() {
-  static const std::vector<std::string> k = {"scenario",
-                                             "controller",
-                                             "solver",
-                                             "estimator",
-                                             "seed",
-                                             "completed",
-                                             "reason",
-                                             "sim_time_s",
-                                             "distance_m",
-                                             "waypoints_reached",
-                                             "waypoints_total",
-                                             "cross_track_rms_m",
-                                             "cross_track_max_m",
-                                             "heading_rms_deg",
-                                             "speed_rms_mps",
-                                             "collisions",
-                                             "min_clearance_m",
-                                             "est_position_rms_m",
-                                             "est_heading_rms_deg",
-                                             "est_slip_rms",
-                                             "ctrl_ms_p50",
-                                             "ctrl_ms_p99",
-                                             "ctrl_ms_max",
-                                             "fallbacks",
-                                             "exceptions",
-                                             "wall_time_s"};
+  static const std::vector<std::string> k = [] {
+    std::vector<std::string> keys;
+    const Json j = Json::parse(summary_to_json(Summary{}));
+    for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
+    return keys;
+  }();
   return k;
 }
 
@@ -564,7 +545,8 @@ std::string write_report(const std::string& dir) {
   const std::string script = scripts_dir() + "/trial_report.py";
   if (!fs::exists(script)) return "not written: " + script + " not found";
   // Debian's python3 (with python3-matplotlib), not whatever python3 comes first on PATH.
-  const std::string py = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string py =
+      std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::string cmd = py + " '" + script + "' '" + dir + "' > '" + dir + "/report.log' 2>&1";
   const int st = std::system(cmd.c_str());
   if (st != 0) {

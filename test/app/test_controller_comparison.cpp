@@ -64,8 +64,8 @@ TEST(ControllerComparison, RuleBeatsPidOnEveryScenario) {
         all[ctrl].heading += *s.heading_rms_deg;
         ++all[ctrl].runs;
         if (seed == 1) {
-          std::printf("%-24s %-5s %9.3f %9.2f %9.3f %6s\n", sc.name.c_str(), ctrl,
-                      xt, *s.heading_rms_deg, s.speed_rms_mps.value_or(0.0),
+          std::printf("%-24s %-5s %9.3f %9.2f %9.3f %6s\n", sc.name.c_str(), ctrl, xt,
+                      *s.heading_rms_deg, s.speed_rms_mps.value_or(0.0),
                       s.completed ? "yes" : "no");
         }
       }

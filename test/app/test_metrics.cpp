@@ -35,37 +35,14 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
   s.estimator = "truth";
   s.cross_track_rms_m = 0.5;
   const auto j = nlohmann::ordered_json::parse(summary_to_json(s));
-  const std::vector<std::string> keys = {"scenario",
-                                         "controller",
-                                         "solver",
-                                         "estimator",
-                                         "seed",
-                                         "completed",
-                                         "reason",
-                                         "sim_time_s",
-                                         "distance_m",
-                                         "waypoints_reached",
-                                         "waypoints_total",
-                                         "cross_track_rms_m",
-                                         "cross_track_max_m",
-                                         "heading_rms_deg",
-                                         "speed_rms_mps",
-                                         "collisions",
-                                         "min_clearance_m",
-                                         "est_position_rms_m",
-                                         "est_heading_rms_deg",
-                                         "est_slip_rms",
-                                         "ctrl_ms_p50",
-                                         "ctrl_ms_p99",
-                                         "ctrl_ms_max",
-                                         "fallbacks",
-                                         "exceptions",
-                                         "wall_time_s",
-                                         // issue 7, after the contract's keys (null: not perceived)
-                                         "perception_precision",
-                                         "perception_recall",
-                                         "perception_ms_p50",
-                                         "perception_ms_p99"};
+  const std::vector<std::string> keys = {
+      "scenario", "controller", "solver", "estimator", "seed", "completed", "reason", "sim_time_s",
+      "distance_m", "waypoints_reached", "waypoints_total", "cross_track_rms_m",
+      "cross_track_max_m", "heading_rms_deg", "speed_rms_mps", "collisions", "min_clearance_m",
+      "est_position_rms_m", "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99",
+      "ctrl_ms_max", "fallbacks", "exceptions", "wall_time_s",
+      // issue 7, after the contract's keys (null: not perceived)
+      "perception_precision", "perception_recall", "perception_ms_p50", "perception_ms_p99"};
   ASSERT_EQ(j.size(), keys.size());
   size_t i = 0;
   for (auto it = j.begin(); it != j.end(); ++it, ++i) EXPECT_EQ(it.key(), keys[i]);

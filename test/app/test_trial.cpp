@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "vcm/app/metrics.hpp"
 #include "vcm/core/error.hpp"
 
 namespace vcm::app {
@@ -25,19 +26,28 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-// results.csv without the timing columns (ctrl_ms_p50, ctrl_ms_p99, ctrl_ms_max, wall_time_s).
+// results.csv without the timing columns (summary_timing_keys(), found by the header's names).
 std::string results_without_timings(const fs::path& dir) {
   std::istringstream in(slurp(dir / "results.csv"));
   std::string line, out;
+  std::set<size_t> drop;
+  bool header = true;
   while (std::getline(in, line)) {
     std::vector<std::string> cells;
     std::string cell;
     std::istringstream ls(line);
     while (std::getline(ls, cell, ',')) cells.push_back(cell);
-    // Columns 20..22 and 25 (0-based) are the timings in the contract's order.
+    if (header) {
+      for (size_t i = 0; i < cells.size(); ++i) {
+        for (const std::string& k : summary_timing_keys()) {
+          if (cells[i] == k) drop.insert(i);
+        }
+      }
+      EXPECT_EQ(drop.size(), summary_timing_keys().size());
+      header = false;
+    }
     for (size_t i = 0; i < cells.size(); ++i) {
-      if (i == 20 || i == 21 || i == 22 || i == 25) continue;
-      out += cells[i] + ",";
+      if (!drop.count(i)) out += cells[i] + ",";
     }
     out += "\n";
   }

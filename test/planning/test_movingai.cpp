@@ -118,10 +118,13 @@ TEST(MovingAi, ScenSubsetSolvedWithIndependentlyValidPaths) {
       const std::string v = vcm::test::path_violation(m, r.path, p.start(), p.goal());
       ASSERT_TRUE(v.empty()) << "line " << p.line << ": " << v;
       EXPECT_NEAR(r.length_m, r.path.length(), 1e-9);
-      // Lower bounds: the straight line, and any-angle paths are at most ~8 % shorter than the
-      // 8-connected optimum. Upper bound: the shortcut grid path never exceeds that optimum.
+      // Lower bounds: the straight line; and any-angle paths beat the 8-connected optimum by at
+      // most 1 - 1/1.0824 = 7.6 % in the open, more where one-cell corridors zig-zag (a staircase
+      // corridor: sqrt(2) instead of 2 per step; the bench measured 0.81 on maze512-1-0), so 0.7
+      // catches a wrong scale or a path through walls without rejecting legal any-angle paths.
+      // Upper bound: the shortcut grid path never exceeds that optimum.
       EXPECT_GE(r.length_m, (p.goal() - p.start()).norm() - 1e-9) << "line " << p.line;
-      EXPECT_GE(r.length_m, 0.90 * p.optimal_length) << "line " << p.line;
+      EXPECT_GE(r.length_m, 0.70 * p.optimal_length) << "line " << p.line;
       EXPECT_LE(r.length_m, p.optimal_length * (1 + 1e-4) + 1e-3) << "line " << p.line;
     }
   }

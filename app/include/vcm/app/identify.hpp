@@ -35,18 +35,18 @@ struct IdentifyOptions {
 ///   dD/dt = k_d (b_l - b_r) sigma(V) - c_d D
 /// (an open differential: braking the left track speeds the right one up and turns CCW).
 struct TrackModelFit {
-  double k_u = 0.0;   ///< drive gain [m/s^2 per unit demand]
-  double c1 = 0.0;    ///< linear drag [1/s]
-  double c0 = 0.0;    ///< constant resistance [m/s^2]
-  double k_b = 0.0;   ///< brake deceleration per unit mean brake demand [m/s^2]
-  double k_d = 0.0;   ///< differential gain [m/s^2 per unit of b_l - b_r]
-  double c_d = 0.0;   ///< decay of the speed difference [1/s]
-  double v_eps = 0.5; ///< smoothing speed of the sign function [m/s]
-  double sample_s = 0.05;         ///< sampling of the record [s]
-  double duration_s = 0.0;        ///< length of the record [s]
-  double rms_mean_mps2 = 0.0;     ///< rms residual of dV/dt [m/s^2]
-  double rms_diff_mps2 = 0.0;     ///< rms residual of dD/dt [m/s^2]
-  double rms_pred_1s_mps = 0.0;   ///< rms error of 1 s open-loop predictions of V_L, V_R [m/s]
+  double k_u = 0.0;              ///< drive gain [m/s^2 per unit demand]
+  double c1 = 0.0;               ///< linear drag [1/s]
+  double c0 = 0.0;               ///< constant resistance [m/s^2]
+  double k_b = 0.0;              ///< brake deceleration per unit mean brake demand [m/s^2]
+  double k_d = 0.0;              ///< differential gain [m/s^2 per unit of b_l - b_r]
+  double c_d = 0.0;              ///< decay of the speed difference [1/s]
+  double v_eps = 0.5;            ///< smoothing speed of the sign function [m/s]
+  double sample_s = 0.05;        ///< sampling of the record [s]
+  double duration_s = 0.0;       ///< length of the record [s]
+  double rms_mean_mps2 = 0.0;    ///< rms residual of dV/dt [m/s^2]
+  double rms_diff_mps2 = 0.0;    ///< rms residual of dD/dt [m/s^2]
+  double rms_pred_1s_mps = 0.0;  ///< rms error of 1 s open-loop predictions of V_L, V_R [m/s]
 };
 
 struct IdentifyResult {

@@ -162,6 +162,53 @@ def timing_histogram(runs, labels, colour_of):
     return png(fig)
 
 
+def bench_section(d, img):
+    """Google Benchmark JSON files in DIR/bench/ (vcm trial --bench-json): a table and a plot."""
+    bdir = os.path.join(d, "bench")
+    if not os.path.isdir(bdir):
+        return []
+    out = ["<h2>Solver and component timings (Google Benchmark)</h2>"]
+    for name in sorted(os.listdir(bdir)):
+        if not name.endswith(".json"):
+            continue
+        with open(os.path.join(bdir, name)) as f:
+            data = json.load(f)
+        ctx = data.get("context", {})
+        rows = [b for b in data.get("benchmarks", [])
+                if b.get("run_type", "iteration") == "iteration" or b.get("aggregate_name") == "median"]
+        if not rows:
+            continue
+        out.append(f"<h3>{html.escape(name)}</h3><p>{html.escape(str(ctx.get('date', '')))}, "
+                   f"{ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz</p>")
+        out.append("<table><tr><th>benchmark</th><th>real time</th><th>CPU time</th><th>unit</th>"
+                   "<th>iterations</th><th>counters</th></tr>")
+        names, times = [], []
+        for b in rows:
+            counters = {k: v for k, v in b.items() if k not in (
+                "name", "run_name", "run_type", "repetitions", "repetition_index", "threads",
+                "iterations", "real_time", "cpu_time", "time_unit", "family_index",
+                "per_family_instance_index", "aggregate_name", "aggregate_unit", "label",
+                "error_occurred", "error_message")}
+            ctr = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                            for k, v in counters.items())
+            out.append(f"<tr><td>{html.escape(b['name'])}</td><td>{b.get('real_time', 0):.4g}</td>"
+                       f"<td>{b.get('cpu_time', 0):.4g}</td><td>{b.get('time_unit', '')}</td>"
+                       f"<td>{b.get('iterations', '')}</td><td>{html.escape(ctr)}</td></tr>")
+            scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}.get(b.get("time_unit", "ns"), 1e-6)
+            names.append(b["name"])
+            times.append(b.get("real_time", 0) * scale)
+        out.append("</table>")
+        fig, ax = plt.subplots(figsize=(7, 0.3 * len(names) + 1.2))
+        ax.barh(range(len(names)), times, color="#1f77b4")
+        ax.set_yticks(range(len(names)))
+        ax.set_yticklabels(names, fontsize=7)
+        ax.set_xscale("log")
+        ax.set_xlabel("real time [ms]")
+        ax.invert_yaxis()
+        out.append(img(png(fig), "timings " + name))
+    return out
+
+
 def fmt(v, digits=3):
     if v is None:
         return "n/a"
@@ -265,6 +312,8 @@ def main(d):
     src = timing_histogram(runs, labels, colour_of)
     if src:
         parts.append("<h2>Solve times</h2>" + img(src, "control step times"))
+
+    parts += bench_section(d, img)
 
     failed = [r for r in rows if r["completed"] != "true"]
     parts.append(f"<h2>Runs that did not complete ({len(failed)})</h2>")

@@ -143,6 +143,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   trial->add_flag("--quiet", quiet, "No progress");
   trial->add_flag("--no-report", no_report, "Write results.csv and stats.json only");
+  trial->add_option("--bench-json", trial_opt.bench_json,
+                    "Google Benchmark JSON files to show in the report");
   std::vector<std::string> merge_dirs;
   std::string merge_out;
   CLI::App* merge = trial->add_subcommand("merge", "Merge trial folders (shards) into one");

@@ -384,6 +384,11 @@ TrialSummary run_trial(const TrialOptions& o) {
     }
   }
   write_text(out / "trial.json", plan_json(mine, expand_controllers(o.controllers)).dump(1) + "\n");
+  for (const std::string& b : o.bench_json) {
+    if (!fs::exists(b)) throw ConfigError("--bench-json " + b + ": no such file");
+    fs::create_directories(out / "bench");
+    fs::copy_file(b, out / "bench" / fs::path(b).filename(), fs::copy_options::overwrite_existing);
+  }
   TrialSummary sum;
   sum.total = static_cast<int>(mine.size());
   execute(mine, o, out, &sum);

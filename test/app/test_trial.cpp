@@ -190,6 +190,15 @@ TEST_F(Trial, ReportRendersInHeadlessChromiumWithEveryImage) {
   TrialOptions o = options("report");
   o.report = true;
   o.seed_last = 1;
+  // A solver-timing file as bench_mpc --benchmark_format=json writes it.
+  write("bench.json",
+        R"({"context": {"date": "2026-12-13", "num_cpus": 2, "mhz_per_cpu": 2096},
+            "benchmarks": [
+              {"name": "BM_Solve/ipopt/20", "run_type": "iteration", "iterations": 100,
+               "real_time": 6.1, "cpu_time": 6.0, "time_unit": "ms", "p99_ms": 13.0},
+              {"name": "BM_Solve/nlopt/20", "run_type": "iteration", "iterations": 100,
+               "real_time": 5.2, "cpu_time": 5.1, "time_unit": "ms", "p99_ms": 12.0}]})");
+  o.bench_json = {(dir_ / "bench.json").string()};
   const TrialSummary s = run_trial(o);
   ASSERT_EQ(s.report, o.out_dir + "/report.html") << s.report;
   const fs::path dom = dir_ / "dom.html";
@@ -211,8 +220,9 @@ TEST_F(Trial, ReportRendersInHeadlessChromiumWithEveryImage) {
     if (p == std::string::npos) return -1;
     return std::atoi(tag.c_str() + p + name.size() + 2);
   };
-  // Two trajectory plots, the box plots and the timing histogram at least.
-  EXPECT_GE(attr("data-total"), 8) << tag;
+  // Two trajectory plots, the box plots, the timing histogram and the benchmark plot at least.
+  EXPECT_GE(attr("data-total"), 9) << tag;
+  EXPECT_NE(html.find("BM_Solve/ipopt/20"), std::string::npos);
   EXPECT_EQ(attr("data-loaded"), attr("data-total")) << tag;
 }
 

@@ -27,6 +27,9 @@ struct TrialOptions {
   std::string vcm_binary;  ///< the program that runs one mission; empty: this executable
   bool progress = false;   ///< progress on stderr
   bool report = true;      ///< write report.html
+  /// Google Benchmark JSON files (e.g. bench_mpc --benchmark_format=json) copied into DIR/bench/
+  /// and shown in the report.
+  std::vector<std::string> bench_json;
   /// Throws ConfigError naming the bad option.
   void validate() const;
 };

@@ -25,14 +25,6 @@ double sat(double v) {
   return std::clamp(v, -1.0, 1.0);
 }
 
-ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
-  ControlOutput out;
-  out.command = DbwCommand::safe_stop(gear);
-  out.status = status;
-  out.reason = std::move(reason);
-  return out;
-}
-
 }  // namespace
 
 void RuleControllerOptions::validate() const {
@@ -199,7 +191,7 @@ ControlOutput RuleController::update(const ControlInput& in) {
   // until reset() (a bad sample or a stop must not release it).
   if (auto why = validate_input(in)) {
     reset_integrators();
-    return safe(in.engaged_gear, ControlStatus::kSafeStop, *why);
+    return ControlOutput::safe(in.engaged_gear, ControlStatus::kSafeStop, *why);
   }
   const VehicleState& s = in.state;
   // Speed direction and setpoint truncation.
@@ -208,18 +200,18 @@ ControlOutput RuleController::update(const ControlInput& in) {
   const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;
   if (std::abs(sp) < opt_.very_small_speed_mps) {
     reset_integrators();
-    return safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear, ControlStatus::kStopped,
-                "speed setpoint very small");
+    return ControlOutput::safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear,
+                               ControlStatus::kStopped, "speed setpoint very small");
   }
   if (exception_latched_) {
-    return safe(in.engaged_gear, ControlStatus::kException,
-                "EXCEPTION persisted: braking to a stop");
+    return ControlOutput::safe(in.engaged_gear, ControlStatus::kException,
+                               "EXCEPTION persisted: braking to a stop");
   }
   if (in.engaged_gear != gear) {
     // Gear changes only at standstill: stop first, the drive-by-wire shifts when stopped.
     reset_integrators();
-    return safe(gear, ControlStatus::kStopped,
-                std::string("stopping to engage ") + to_string(gear));
+    return ControlOutput::safe(gear, ControlStatus::kStopped,
+                               std::string("stopping to engage ") + to_string(gear));
   }
   ControlOutput out;
   // Speed controller, along the direction of travel.
@@ -238,8 +230,8 @@ ControlOutput RuleController::update(const ControlInput& in) {
     exception_since_.reset();
   }
   if (exception_latched_) {
-    return safe(in.engaged_gear, ControlStatus::kException,
-                "EXCEPTION persisted: braking to a stop");
+    return ControlOutput::safe(in.engaged_gear, ControlStatus::kException,
+                               "EXCEPTION persisted: braking to a stop");
   }
   const double w_des = in.setpoints.curvature * std::abs(s.vx);
   const double oc = orientation_control(e, w_des - s.wz, std::abs(s.vx), in.dt);

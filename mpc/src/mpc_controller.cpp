@@ -17,18 +17,6 @@ using control::ControlInput;
 using control::ControlOutput;
 using control::ControlStatus;
 
-namespace {
-
-ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
-  ControlOutput out;
-  out.command = DbwCommand::safe_stop(gear);
-  out.status = status;
-  out.reason = std::move(reason);
-  return out;
-}
-
-}  // namespace
-
 // The reference path with its cumulative lengths, and the progress along it.
 struct MpcController::PathCache {
   const Path* path = nullptr;
@@ -257,21 +245,22 @@ ControlOutput MpcController::update(const ControlInput& in) {
   }
   if (!why.empty()) {
     reset();
-    return safe(in.engaged_gear, ControlStatus::kSafeStop, why);
+    return ControlOutput::safe(in.engaged_gear, ControlStatus::kSafeStop, why);
   }
   // Direction and gear, as the rule-based controller.
   const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
   const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;
   if (std::abs(in.setpoints.speed_mps) < opt_.very_small_speed_mps) {
     reset();
-    return safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear, ControlStatus::kStopped,
-                "speed setpoint very small");
+    return ControlOutput::safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear,
+                               ControlStatus::kStopped, "speed setpoint very small");
   }
   if (dir != direction_ || in.engaged_gear != gear) {
     direction_ = dir;
     if (in.engaged_gear != gear) {
       reset();
-      return safe(gear, ControlStatus::kOk, std::string("stopping to engage ") + to_string(gear));
+      return ControlOutput::safe(gear, ControlStatus::kStopped,
+                                 std::string("stopping to engage ") + to_string(gear));
     }
   }
   if (!in.path || in.path->points.size() < 2) {
@@ -307,7 +296,7 @@ ControlOutput MpcController::update(const ControlInput& in) {
       char buf[120];
       std::snprintf(buf, sizeof buf,
                     "mpc: obstacle clearance cannot be kept (%.2f m predicted): braking", worst);
-      return safe(gear, ControlStatus::kSafeStop, buf);
+      return ControlOutput::safe(gear, ControlStatus::kSafeStop, buf);
     }
     return finish(last_.solution.inputs[0], dir, ControlStatus::kOk,
                   was_rule ? "mpc: solved again, rule controller released" : "");

@@ -123,6 +123,7 @@ TEST_P(MpcControllerTest, ReverseSetpointStopsToEngageReverseThenDrivesBackwards
   ControlInput in = input(0.0, 0.0, kPi, 0.0);  // facing west, path runs east
   in.setpoints.speed_mps = -2.0;
   ControlOutput out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kStopped) << out.reason;
   EXPECT_EQ(out.command.gear, Gear::kReverse);
   EXPECT_EQ(out.command.brake_l, 1.0);
   in.engaged_gear = Gear::kReverse;

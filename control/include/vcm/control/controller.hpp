@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "vcm/core/grid_map.hpp"
 #include "vcm/core/types.hpp"
@@ -40,6 +41,15 @@ struct ControlOutput {
   DbwCommand command = DbwCommand::safe_stop();
   ControlStatus status = ControlStatus::kOk;
   std::string reason;  ///< why, when status is not kOk
+
+  /// The safe command (idle throttle, full brakes, `gear`) with a status and its reason.
+  static ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
+    ControlOutput out;
+    out.command = DbwCommand::safe_stop(gear);
+    out.status = status;
+    out.reason = std::move(reason);
+    return out;
+  }
 };
 
 class Controller {

@@ -38,6 +38,15 @@ warm_start_multipliers: true   # Ipopt: warm start with the shifted multipliers
 budget_fraction: 0.5           # wall-time budget per solve, fraction of the control period
 max_failures: 3                # K: consecutive failures before the rule controller takes over
 
+# -- Offset-free tracking and the stall watchdog --
+disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off
+disturbance_max_mps2: 3.0      # bound on |d_V| [m/s^2]
+max_cross_track_m: 3.0         # off the path beyond it (or beyond the yaw error below): the rule
+max_heading_error_deg: 30.0    #   controller drives until both are back below half
+stall_speed_mps: 0.2           # |V_x| below it while driving counts as not moving
+stall_time_s: 4.0              # not moving this long: the rule controller drives ...
+stall_handover_s: 5.0          # ... for this long [s]
+
 # -- Input validation --
 very_small_speed_mps: 0.1      # |setpoint| below it: full brake, reset
 max_state_age_s: 0.5           # an older estimate is stale: safe command

@@ -21,13 +21,18 @@ using control::ControlStatus;
 struct MpcController::PathCache {
   const Path* path = nullptr;
   size_t size = 0;
+  std::vector<Vec2> points;  ///< what the cache was built from
   std::vector<double> cum;
   double s = 0.0;  ///< arc length of the current reference [m]
   bool have_s = false;
+  double cross_track = 0.0, heading_error = 0.0;  ///< of the current pose [m], [rad]
 
+  // Rebuilds when the path changed: another object, or new points in the same one (the
+  // navigator replans into one Path; the next leg often has as many points as the last).
   void bind(const Path& p) {
-    if (path == &p && size == p.points.size()) return;
+    if (path == &p && points == p.points) return;
     path = &p;
+    points = p.points;
     size = p.points.size();
     cum.assign(size, 0.0);
     for (size_t i = 1; i < size; ++i) cum[i] = cum[i - 1] + (p.points[i] - p.points[i - 1]).norm();
@@ -91,6 +96,26 @@ void MpcControllerOptions::validate() const {
   if (!(slip_min < slip_max && slip_min >= -1.0 && slip_max < 0.95)) {
     fail("slip_min/slip_max", "must satisfy -1 <= slip_min < slip_max < 0.95");
   }
+  if (!(std::isfinite(disturbance_tau_s) && disturbance_tau_s >= 0.0)) {
+    fail("disturbance_tau_s", "must be >= 0 (0: no observer)");
+  }
+  if (!(std::isfinite(disturbance_max_mps2) && disturbance_max_mps2 >= 0.0)) {
+    fail("disturbance_max_mps2", "must be >= 0");
+  }
+  if (!(std::isfinite(max_cross_track_m) && max_cross_track_m > 0.0)) {
+    fail("max_cross_track_m", "must be > 0");
+  }
+  if (!(std::isfinite(max_heading_error_rad) && max_heading_error_rad > 0.0 &&
+        max_heading_error_rad <= kPi)) {
+    fail("max_heading_error_rad", "must be in (0, pi]");
+  }
+  if (!(std::isfinite(stall_speed_mps) && stall_speed_mps > 0.0)) {
+    fail("stall_speed_mps", "must be > 0");
+  }
+  if (!(std::isfinite(stall_time_s) && stall_time_s > 0.0)) fail("stall_time_s", "must be > 0");
+  if (!(std::isfinite(stall_handover_s) && stall_handover_s > 0.0)) {
+    fail("stall_handover_s", "must be > 0");
+  }
   rule.validate();
 }
 
@@ -109,6 +134,12 @@ MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(opti
 MpcController::~MpcController() = default;
 
 void MpcController::reset() {
+  restart();
+  dist_ = 0.0;
+  stall_until_ = -1.0;
+}
+
+void MpcController::restart() {
   rule_->reset();
   have_good_ = have_warm_ = false;
   failures_ = 0;
@@ -116,6 +147,45 @@ void MpcController::reset() {
   u_applied_.setZero();
   path_->have_s = false;
   last_ = SolveResult{};
+  have_prev_ = false;
+  stall_s_ = 0.0;
+  off_path_ = false;
+}
+
+void MpcController::observe_disturbance(const ControlInput& in, int dir) {
+  const VehicleState& st = in.state;
+  StateVec s;
+  s << st.pose.x, st.pose.y, dir > 0 ? st.pose.yaw : wrap_angle(st.pose.yaw + kPi),
+      dir > 0 ? st.v_l : -st.v_r, dir > 0 ? st.v_r : -st.v_l;
+  const double dt = in.t - t_prev_;
+  // Near standstill the model's resistance term (tanh(V / v_eps)) does not hold the plant's
+  // static resistance: the observer is held there (the stall watchdog covers a stall).
+  const double v_then = 0.5 * (s_prev_(3) + s_prev_(4));
+  if (have_prev_ && opt_.disturbance_tau_s > 0.0 && dt > 0.0 && dt <= 0.5 &&
+      std::abs(v_then) >= ocp_->model().v_eps) {
+    // Residual of the measured mean track-speed change against the model under the last
+    // command. (The differential D is not observed: on mud one spinning track makes its
+    // residual swing between the bounds, and the slips already carry the yaw mismatch.)
+    const double f = ocp_->track_model_rates(s_prev_, u_applied_)(0);
+    const double r = (0.5 * (s(3) + s(4)) - v_then) / dt - f;
+    dist_ += std::min(1.0, dt / opt_.disturbance_tau_s) * (r - dist_);
+    dist_ = std::clamp(dist_, -opt_.disturbance_max_mps2, opt_.disturbance_max_mps2);
+  }
+  s_prev_ = s;
+  t_prev_ = in.t;
+  have_prev_ = true;
+}
+
+ControlOutput MpcController::run_rule(const ControlInput& in, int dir, std::string reason) {
+  ControlOutput out = rule_->update(in);
+  // Keep the rate limits and the observer meaningful: the demands of this command.
+  double bl = opt_.brake_table->inverse(out.command.brake_l);
+  double br = opt_.brake_table->inverse(out.command.brake_r);
+  if (dir < 0) std::swap(bl, br);
+  u_applied_ = InputVec(opt_.throttle_table->inverse(out.command.throttle), bl, br);
+  out.reason = reason + (out.reason.empty() ? "" : " (" + out.reason + ")");
+  if (out.status == ControlStatus::kOk) out.status = ControlStatus::kFallback;
+  return out;
 }
 
 ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st,
@@ -187,6 +257,8 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   } else {
     path_->s = path_->project(q0, path_->s - 2.0, path_->s + 15.0, &pt, &head);
   }
+  path_->cross_track = Eigen::Vector2d(-std::sin(head), std::cos(head)).dot(q0 - pt);
+  path_->heading_error = wrap_angle(yaw - head);
   double s_prev = path_->s;
   double unwrap_ref = yaw;
   const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
@@ -244,40 +316,65 @@ ControlOutput MpcController::update(const ControlInput& in) {
     why = "speed setpoint out of range";
   }
   if (!why.empty()) {
-    reset();
+    restart();
     return ControlOutput::safe(in.engaged_gear, ControlStatus::kSafeStop, why);
   }
   // Direction and gear, as the rule-based controller.
   const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
   const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;
   if (std::abs(in.setpoints.speed_mps) < opt_.very_small_speed_mps) {
-    reset();
+    restart();
     return ControlOutput::safe(in.engaged_gear == Gear::kNeutral ? gear : in.engaged_gear,
                                ControlStatus::kStopped, "speed setpoint very small");
   }
   if (dir != direction_ || in.engaged_gear != gear) {
     direction_ = dir;
     if (in.engaged_gear != gear) {
-      reset();
+      restart();
       return ControlOutput::safe(gear, ControlStatus::kStopped,
                                  std::string("stopping to engage ") + to_string(gear));
     }
   }
+  observe_disturbance(in, dir);
   if (!in.path || in.path->points.size() < 2) {
     // No reference path: the MPC has nothing to track; the rule controller steers to the
     // heading setpoint.
-    ControlOutput out = rule_->update(in);
-    if (out.status == ControlStatus::kOk) {
-      out.status = ControlStatus::kFallback;
-      out.reason = "mpc: no reference path: rule controller";
-    }
-    return out;
+    return run_rule(in, dir, "mpc: no reference path: rule controller");
+  }
+  // Stall watchdog: solving but not moving.
+  if (in.t < stall_until_) return run_rule(in, dir, "mpc: stalled: rule controller");
+  const bool driving = std::abs(in.setpoints.speed_mps) >= 2.0 * opt_.stall_speed_mps;
+  stall_s_ = driving && std::abs(s.vx) < opt_.stall_speed_mps ? stall_s_ + in.dt : 0.0;
+  if (stall_s_ >= opt_.stall_time_s) {
+    stall_s_ = 0.0;
+    stall_until_ = in.t + opt_.stall_handover_s;
+    have_warm_ = false;
+    rule_->reset();
+    char buf[120];
+    std::snprintf(buf, sizeof buf, "mpc: stalled (|V_x| < %.2f m/s for %.1f s): rule controller",
+                  opt_.stall_speed_mps, opt_.stall_time_s);
+    return run_rule(in, dir, buf);
   }
   // Warm start: the previous solution shifted by the time since it was computed.
   WarmStart warm, guess;
   const bool use_warm = have_warm_ && have_good_;
   if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
+  params_.dist_v = dist_;
+  // Far off the path the tracking problem has poor local minima (standing still while turned
+  // away): the rule controller brings the vehicle back.
+  {
+    const double ct = std::abs(path_->cross_track), he = std::abs(path_->heading_error);
+    const double f = off_path_ ? 0.5 : 1.0;  // hysteresis
+    off_path_ = ct > f * opt_.max_cross_track_m || he > f * opt_.max_heading_error_rad;
+    if (off_path_) {
+      have_warm_ = false;
+      char buf[120];
+      std::snprintf(buf, sizeof buf, "mpc: off the path (%.1f m, %.0f deg): rule controller", ct,
+                    rad_to_deg(he));
+      return run_rule(in, dir, buf);
+    }
+  }
   const double budget = opt_.budget_fraction * in.dt;
   last_ = solver_->solve(params_, &guess, budget);
 
@@ -314,19 +411,11 @@ ControlOutput MpcController::update(const ControlInput& in) {
   }
   if (!rule_active_) rule_->reset();
   rule_active_ = true;
-  ControlOutput out = rule_->update(in);
-  // Keep the rate limits meaningful when the MPC takes over again: the demands of this command.
-  double bl = opt_.brake_table->inverse(out.command.brake_l);
-  double br = opt_.brake_table->inverse(out.command.brake_r);
-  if (dir < 0) std::swap(bl, br);
-  u_applied_ = InputVec(opt_.throttle_table->inverse(out.command.throttle), bl, br);
   const std::string tail =
       failures_ >= opt_.max_failures
           ? std::to_string(failures_) + " consecutive failures: rule controller"
           : "no previous solution: rule controller";
-  out.reason = what + ": " + tail + (out.reason.empty() ? "" : " (" + out.reason + ")");
-  if (out.status == ControlStatus::kOk) out.status = ControlStatus::kFallback;
-  return out;
+  return run_rule(in, dir, what + ": " + tail);
 }
 
 // ---- YAML ----
@@ -371,6 +460,15 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("min_clearance_m", &o.min_clearance_m);
   m.get("slip_min", &o.slip_min);
   m.get("slip_max", &o.slip_max);
+  m.get("disturbance_tau_s", &o.disturbance_tau_s);
+  m.get("disturbance_max_mps2", &o.disturbance_max_mps2);
+  m.get("max_cross_track_m", &o.max_cross_track_m);
+  if (YAML::Node n = m.take("max_heading_error_deg"); n.IsDefined()) {
+    o.max_heading_error_rad = deg_to_rad(yaml_double(n, path, "max_heading_error_deg"));
+  }
+  m.get("stall_speed_mps", &o.stall_speed_mps);
+  m.get("stall_time_s", &o.stall_time_s);
+  m.get("stall_handover_s", &o.stall_handover_s);
   if (YAML::Node n = m.take("calibration"); n.IsDefined()) {
     const std::string f = rel(n, "calibration");
     control::RuleControllerOptions tables;

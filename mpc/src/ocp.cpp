@@ -111,8 +111,8 @@ std::string OcpParameters::check(int n) const {
     return "stage arrays do not have the horizon's size";
   }
   if (!s0.allFinite() || !u_prev.allFinite()) return "initial state or previous input not finite";
-  for (double v : {slip_l, slip_r, slip_s, roll, pitch, v_ref}) {
-    if (!std::isfinite(v)) return "slips, attitude or speed reference not finite";
+  for (double v : {slip_l, slip_r, slip_s, roll, pitch, v_ref, dist_v}) {
+    if (!std::isfinite(v)) return "slips, attitude, disturbance or speed reference not finite";
   }
   if (!(slip_l < 0.95 && slip_r < 0.95)) return "track slip >= 0.95";
   if (!(std::abs(pitch) < 1.4)) return "|pitch| too large";
@@ -166,6 +166,14 @@ double Ocp::speed_limit(int k, const OcpParameters& p) const {
   return std::max(opt_.max_speed_mps, v0 - (k + 1) * opt_.step_s * opt_.speed_limit_decel_mps2);
 }
 
+Eigen::Vector2d Ocp::track_model_rates(const StateVec& s, const InputVec& u) const {
+  const TrackModel& m = model_;
+  const double v = 0.5 * (s(3) + s(4)), d = s(4) - s(3);
+  const double sg = std::tanh(v / m.v_eps);
+  const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
+  return {m.k_u * u(0) - m.c1 * v - (m.c0 + m.k_b * bm) * sg, m.k_d * db * sg - m.c_d * d};
+}
+
 StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p, StateMat* a,
                    InputMat* b) const {
   const double h = opt_.step_s, al = 1.0 - p.slip_l, ar = 1.0 - p.slip_r, is = p.slip_s;
@@ -174,11 +182,11 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
   const double cp = std::cos(s(2)), sp = std::sin(s(2));
   const double cx = cp - is * sp, cy = sp + is * cp;
   const double vx = 0.5 * (al * s(3) + ar * s(4));
-  const double v = 0.5 * (s(3) + s(4)), d = s(4) - s(3);
+  const double v = 0.5 * (s(3) + s(4));
   const double sg = std::tanh(v / m.v_eps), dsg = (1.0 - sg * sg) / m.v_eps;
   const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
-  const double fv = m.k_u * u(0) - m.c1 * v - (m.c0 + m.k_b * bm) * sg;
-  const double fd = m.k_d * db * sg - m.c_d * d;
+  const Eigen::Vector2d f = track_model_rates(s, u);
+  const double fv = f(0) + p.dist_v, fd = f(1);
   StateVec out;
   out(0) = s(0) + h * vx * cx;
   out(1) = s(1) + h * vx * cy;

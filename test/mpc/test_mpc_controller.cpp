@@ -134,6 +134,87 @@ TEST_P(MpcControllerTest, ReverseSetpointStopsToEngageReverseThenDrivesBackwards
   EXPECT_GT(out.command.throttle, 0.0);
 }
 
+TEST_P(MpcControllerTest, DisturbanceObserverRaisesThrottleWhenTheModelOverpredicts) {
+  // The tracks stay at 3 m/s with a setpoint of 3.2 m/s: the identified model overpredicts the
+  // acceleration (as on mud), so d_V turns negative and the throttle demand ends higher than
+  // without the observer.
+  auto run = [&](double tau, double* dist) {
+    MpcControllerOptions o = shipped(GetParam());
+    o.disturbance_tau_s = tau;
+    MpcController c(o);
+    ControlOutput out;
+    for (int i = 0; i < 40; ++i) {
+      ControlInput in = input(0.05 * i, 0.0, 0.0, 3.0);
+      in.setpoints.speed_mps = 3.2;
+      out = c.update(in);
+    }
+    EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+    *dist = c.disturbance();
+    return out.command.throttle;
+  };
+  double d_on = 0.0, d_off = 0.0;
+  const double thr_on = run(1.0, &d_on), thr_off = run(0.0, &d_off);
+  EXPECT_EQ(d_off, 0.0);
+  EXPECT_LT(d_on, -0.2);
+  EXPECT_GT(thr_on, thr_off + 0.05);
+}
+
+TEST_P(MpcControllerTest, ObserverIsHeldAtStandstill) {
+  MpcController c(shipped(GetParam()));
+  for (int i = 0; i < 20; ++i) c.update(input(0.05 * i, 0.0, 0.0, 0.0));
+  EXPECT_EQ(c.disturbance(), 0.0);
+}
+
+TEST_P(MpcControllerTest, StallWatchdogHandsOverToTheRuleControllerForAWhile) {
+  MpcControllerOptions o = shipped(GetParam());
+  o.stall_time_s = 0.5;
+  o.stall_handover_s = 1.0;
+  MpcController c(o);
+  // Not moving although the setpoint is 4 m/s.
+  ControlOutput out;
+  int first_stall = -1;
+  for (int i = 0; i < 12 && first_stall < 0; ++i) {
+    out = c.update(input(0.05 * i, 0.0, 0.0, 0.0));
+    if (out.reason.find("stalled") != std::string::npos) first_stall = i;
+  }
+  ASSERT_GE(first_stall, 9) << "not before stall_time_s: " << out.reason;
+  EXPECT_EQ(out.status, ControlStatus::kFallback);
+  // The hand-over lasts stall_handover_s, whatever the state does meanwhile.
+  const double t0 = 0.05 * first_stall;
+  out = c.update(input(t0 + 0.9, 0.0, 0.0, 3.0));
+  EXPECT_NE(out.reason.find("stalled"), std::string::npos) << out.reason;
+  out = c.update(input(t0 + 1.05, 0.0, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+}
+
+TEST_P(MpcControllerTest, FarOffThePathTheRuleControllerBringsItBackWithHysteresis) {
+  MpcController c(shipped(GetParam()));  // max_cross_track_m 3, max_heading_error 60 deg
+  ControlOutput out = c.update(input(0.0, 4.0, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kFallback);
+  EXPECT_NE(out.reason.find("off the path (4.0 m"), std::string::npos) << out.reason;
+  out = c.update(input(0.05, 2.0, 0.0, 3.0));  // below 3 m but above half of it
+  EXPECT_NE(out.reason.find("off the path"), std::string::npos) << out.reason;
+  out = c.update(input(0.10, 1.0, 0.0, 3.0));
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+  // Turned 90 degrees away on the path.
+  out = c.update(input(0.15, 0.0, kPi / 2, 3.0));
+  EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;
+}
+
+TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
+  // The navigator replans into one Path; the next leg can have as many points as the last.
+  MpcController c(shipped(GetParam()));
+  Path path;
+  path.points = {{-50.0, 0.0}, {300.0, 0.0}};  // eastbound
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.path = &path;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  path.points = {{0.0, -100.0}, {0.0, 250.0}};  // northbound through the vehicle, same length
+  in.t = in.state.t = 0.05;
+  const ControlOutput out = c.update(in);
+  EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
 

@@ -16,6 +16,19 @@
 // distance field) drops below min_clearance_m within the horizon gives the safe command
 // (kSafeStop, "mpc: obstacle clearance cannot be kept").
 //
+// Offset-free tracking: the disturbance d_V of the track-speed model (what the identified model
+// misses on this soil and slope: mud, a climb) is estimated each step from the residual of the
+// measured mean track speed against the model's prediction under the last command, low-pass
+// filtered (disturbance_tau_s), bounded, held near standstill, and passed to the OCP.
+//
+// Off the path (|cross-track| above max_cross_track_m or |heading error| above
+// max_heading_error_rad, back below half of both): the rule-based controller drives (kFallback,
+// "mpc: off the path ..."); far from the path the tracking problem has poor local minima.
+//
+// Stall watchdog: if the MPC keeps solving but the vehicle has not moved (|V_x| below
+// stall_speed_mps for stall_time_s with a speed setpoint of at least 2 stall_speed_mps), the
+// rule-based controller drives for stall_handover_s (kFallback, "mpc: stalled ...").
+//
 // Units SI; yaw CCW positive (REP-103). Frames: world ENU. The constructor throws
 // std::invalid_argument on bad options; update() never throws.
 #pragma once
@@ -45,6 +58,13 @@ struct MpcControllerOptions {
   double max_state_age_s = 0.5;            ///< older estimates are stale
   double min_clearance_m = 1.0;            ///< predicted clearance below it: safe command
   double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
+  double disturbance_tau_s = 1.0;          ///< observer time constant [s]; 0: no observer
+  double disturbance_max_mps2 = 3.0;       ///< |d_V| bound [m/s^2]
+  double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
+  double max_heading_error_rad = 1.0472;   ///< ... or beyond this yaw error (60 deg) [rad]
+  double stall_speed_mps = 0.2;            ///< the watchdog's "not moving" [m/s]
+  double stall_time_s = 4.0;               ///< not moving this long while driving: rule
+  double stall_handover_s = 5.0;           ///< how long the rule controller then drives [s]
   /// Identified calibration tables (demand -> command); empty: refuse to drive (safe command).
   std::optional<CalibrationTable> throttle_table;
   std::optional<CalibrationTable> brake_table;
@@ -75,6 +95,8 @@ class MpcController final : public control::Controller {
   int failures() const { return failures_; }
   /// True while the rule-based controller drives.
   bool rule_active() const { return rule_active_; }
+  /// The estimated disturbance d_V [m/s^2].
+  double disturbance() const { return dist_; }
   /// The parameters of the last solve (for tests and logs).
   const OcpParameters& last_parameters() const { return params_; }
 
@@ -84,6 +106,9 @@ class MpcController final : public control::Controller {
                                 std::string reason);
   bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
                         WarmStart* guess);
+  void restart();  ///< reset() but keeps what the observer learnt of the terrain
+  void observe_disturbance(const control::ControlInput& in, int dir);
+  control::ControlOutput run_rule(const control::ControlInput& in, int dir, std::string reason);
 
   MpcControllerOptions opt_;
   std::unique_ptr<Ocp> ocp_;
@@ -100,6 +125,13 @@ class MpcController final : public control::Controller {
   bool rule_active_ = false;
   int direction_ = 1;
   InputVec u_applied_ = InputVec::Zero();  ///< demands of the last command (in the travel frame)
+  double dist_ = 0.0;                      ///< d_V
+  StateVec s_prev_ = StateVec::Zero();     ///< travel-frame state of the last step
+  double t_prev_ = 0.0;
+  bool have_prev_ = false;
+  double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving
+  double stall_until_ = -1.0;  ///< the watchdog's hand-over ends at this time
+  bool off_path_ = false;
 };
 
 }  // namespace vcm::mpc

@@ -12,10 +12,11 @@
 //     x_dot = V_x (cos psi - i_s sin psi),  y_dot = V_x (sin psi + i_s cos psi)
 //     psi_dot = c (a_R V_R - a_L V_L)/b,  c = cos(roll)/cos(pitch)
 //   track-speed model (TrackModel, identified by `vcm identify`), V = (V_L+V_R)/2, D = V_R - V_L
-//     V_dot = k_u u_t - c1 V - (c0 + k_b (b_l + b_r)/2) tanh(V/v_eps)
+//     V_dot = k_u u_t - c1 V - (c0 + k_b (b_l + b_r)/2) tanh(V/v_eps) + d_V
 //     D_dot = k_d (b_l - b_r) tanh(V/v_eps) - c_d D
-// The slips i_L, i_R, i_s and the attitude (roll, pitch) are parameters: the estimator's current
-// values, held over the horizon.
+// The slips i_L, i_R, i_s, the attitude (roll, pitch) and the disturbance d_V (what the
+// identified model misses on this soil and slope: offset-free MPC, estimated by the controller)
+// are parameters: current values, held over the horizon.
 //
 // Cost (each a named term, testable alone; k = 1..N on states, k = 0..N-1 on inputs):
 //   cross_track  w_ct  sum (n_k . (p_k - r_k))^2     lateral offset to the reference segment
@@ -103,6 +104,7 @@ struct OcpParameters {
   InputVec u_prev = InputVec::Zero();  ///< previous demands (the rate limits start from them)
   double slip_l = 0.0, slip_r = 0.0, slip_s = 0.0;
   double roll = 0.0, pitch = 0.0;             ///< [rad]
+  double dist_v = 0.0;                        ///< d_V [m/s^2], additive on V_dot
   double v_ref = 0.0;                         ///< [m/s] along body x
   std::vector<Eigen::Vector2d> ref_point;     ///< r_k
   std::vector<Eigen::Vector2d> ref_normal;    ///< n_k, unit, left of the path
@@ -158,6 +160,8 @@ class Ocp {
   Eigen::Matrix<double, kNx + kNu, kNx + kNu> step_hessian(const StateVec& s, const InputVec& u,
                                                            const OcpParameters& p,
                                                            const StateVec& lambda) const;
+  /// (V_dot, D_dot) of the identified track-speed model alone, without d_V.
+  Eigen::Vector2d track_model_rates(const StateVec& s, const InputVec& u) const;
   /// Body forward speed V_x = (a_L V_L + a_R V_R)/2 of a state.
   double forward_speed(const StateVec& s, const OcpParameters& p) const;
   /// Speed limit of state k+1 (k = 0..N-1).

@@ -41,6 +41,7 @@ max_failures: 3                # K: consecutive failures before the rule control
 # -- Offset-free tracking and the stall watchdog --
 disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off
 disturbance_max_mps2: 3.0      # bound on |d_V| [m/s^2]
+max_model_slip: 0.4            # a track slipping more (spinning on mud): the rule controller drives
 max_cross_track_m: 3.0         # off the path beyond it (or beyond the yaw error below): the rule
 max_heading_error_deg: 30.0    #   controller drives until both are back below half
 stall_speed_mps: 0.2           # |V_x| below it while driving counts as not moving

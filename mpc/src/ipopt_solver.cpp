@@ -42,6 +42,9 @@ class MpcTnlp : public Ipopt::TNLP {
   const WarmStart* start = nullptr;
   bool use_multipliers = false;
   Clock::time_point deadline;
+  double acceptable_tolerance = 1e-4;
+  Clock::time_point last_iterate;    ///< when the previous iterate (or the solve) began
+  Clock::duration iteration_time{};  ///< the longest iteration of this solve so far
   // Outputs.
   SolveResult result;
   int iterations = 0;
@@ -219,11 +222,18 @@ class MpcTnlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number inf_du,
+                             Number mu, Number, Number, Number, Number, Index,
+                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations = iter;
-    if (Clock::now() > deadline) {
+    // Stop when the next iteration, as long as the longest so far, would overrun the budget:
+    // the budget bounds the solve time, not only the start of the last iteration. (Ipopt calls
+    // this before its convergence test: an iterate that may pass it is let through.)
+    const Clock::time_point now = Clock::now();
+    iteration_time = std::max(iteration_time, now - last_iterate);
+    last_iterate = now;
+    const bool may_pass = std::max({inf_pr, inf_du, mu}) <= acceptable_tolerance;
+    if (now > deadline || (!may_pass && now + iteration_time > deadline)) {
       timed_out = true;
       return false;
     }
@@ -380,6 +390,9 @@ class IpoptSolver final : public MpcSolver {
     t.result = SolveResult{};
     t.iterations = 0;
     t.timed_out = false;
+    t.acceptable_tolerance = opt_.acceptable_tolerance;
+    t.last_iterate = Clock::now();
+    t.iteration_time = Clock::duration::zero();
     auto opt = app_->Options();
     opt->SetStringValue("warm_start_init_point", mult ? "yes" : "no");
     opt->SetNumericValue("mu_init", mult ? 1e-4 : 0.1);

@@ -26,6 +26,7 @@ struct MpcController::PathCache {
   double s = 0.0;  ///< arc length of the current reference [m]
   bool have_s = false;
   double cross_track = 0.0, heading_error = 0.0;  ///< of the current pose [m], [rad]
+  bool past_end = false;                          ///< the pose is beyond the last point
 
   // Rebuilds when the path changed: another object, or new points in the same one (the
   // navigator replans into one Path; the next leg often has as many points as the last).
@@ -101,6 +102,9 @@ void MpcControllerOptions::validate() const {
   }
   if (!(std::isfinite(disturbance_max_mps2) && disturbance_max_mps2 >= 0.0)) {
     fail("disturbance_max_mps2", "must be >= 0");
+  }
+  if (!(std::isfinite(max_model_slip) && max_model_slip > 0.0 && max_model_slip <= slip_max)) {
+    fail("max_model_slip", "must be in (0, slip_max]");
   }
   if (!(std::isfinite(max_cross_track_m) && max_cross_track_m > 0.0)) {
     fail("max_cross_track_m", "must be > 0");
@@ -259,6 +263,9 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   }
   path_->cross_track = Eigen::Vector2d(-std::sin(head), std::cos(head)).dot(q0 - pt);
   path_->heading_error = wrap_angle(yaw - head);
+  // Beyond the path's end (a waypoint passed wide): the tangent's extension is no reference.
+  path_->past_end = path_->s >= path_->length() - 1e-6 &&
+                    Eigen::Vector2d(std::cos(head), std::sin(head)).dot(q0 - pt) > 0.5;
   double s_prev = path_->s;
   double unwrap_ref = yaw;
   const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
@@ -341,6 +348,15 @@ ControlOutput MpcController::update(const ControlInput& in) {
     // heading setpoint.
     return run_rule(in, dir, "mpc: no reference path: rule controller");
   }
+  // A spinning track (slip beyond max_model_slip): the OCP holds the slips over the horizon
+  // while the track speeds evolve, which then predicts turns that do not happen.
+  if (const double sl = std::max(s.slip_l, s.slip_r); sl > opt_.max_model_slip) {
+    have_warm_ = false;
+    char buf[100];
+    std::snprintf(buf, sizeof buf, "mpc: track slip %.2f beyond the model's range: rule controller",
+                  sl);
+    return run_rule(in, dir, buf);
+  }
   // Stall watchdog: solving but not moving.
   if (in.t < stall_until_) return run_rule(in, dir, "mpc: stalled: rule controller");
   const bool driving = std::abs(in.setpoints.speed_mps) >= 2.0 * opt_.stall_speed_mps;
@@ -363,6 +379,10 @@ ControlOutput MpcController::update(const ControlInput& in) {
   params_.dist_v = dist_;
   // Far off the path the tracking problem has poor local minima (standing still while turned
   // away): the rule controller brings the vehicle back.
+  if (path_->past_end) {
+    have_warm_ = false;
+    return run_rule(in, dir, "mpc: past the end of the reference path: rule controller");
+  }
   {
     const double ct = std::abs(path_->cross_track), he = std::abs(path_->heading_error);
     const double f = off_path_ ? 0.5 : 1.0;  // hysteresis
@@ -462,6 +482,7 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("slip_max", &o.slip_max);
   m.get("disturbance_tau_s", &o.disturbance_tau_s);
   m.get("disturbance_max_mps2", &o.disturbance_max_mps2);
+  m.get("max_model_slip", &o.max_model_slip);
   m.get("max_cross_track_m", &o.max_cross_track_m);
   if (YAML::Node n = m.take("max_heading_error_deg"); n.IsDefined()) {
     o.max_heading_error_rad = deg_to_rad(yaml_double(n, path, "max_heading_error_deg"));

@@ -201,6 +201,31 @@ TEST_P(MpcControllerTest, FarOffThePathTheRuleControllerBringsItBackWithHysteres
   EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;
 }
 
+TEST_P(MpcControllerTest, ASpinningTrackHandsOverToTheRuleController) {
+  MpcController c(shipped(GetParam()));  // max_model_slip 0.4
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.state.slip_r = 0.6;
+  ControlOutput out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kFallback);
+  EXPECT_NE(out.reason.find("track slip 0.60 beyond the model's range"), std::string::npos)
+      << out.reason;
+  in.t = in.state.t = 0.05;
+  in.state.slip_r = 0.3;
+  out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+}
+
+TEST_P(MpcControllerTest, PastTheEndOfThePathTheRuleControllerSteers) {
+  MpcController c(shipped(GetParam()));
+  Path path;
+  path.points = {{-50.0, 0.0}, {-2.0, 0.0}};  // ends 2 m behind the vehicle
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.path = &path;
+  const ControlOutput out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kFallback);
+  EXPECT_NE(out.reason.find("past the end of the reference path"), std::string::npos) << out.reason;
+}
+
 TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
   // The navigator replans into one Path; the next leg can have as many points as the last.
   MpcController c(shipped(GetParam()));

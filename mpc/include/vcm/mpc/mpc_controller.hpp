@@ -25,6 +25,13 @@
 // max_heading_error_rad, back below half of both): the rule-based controller drives (kFallback,
 // "mpc: off the path ..."); far from the path the tracking problem has poor local minima.
 //
+// Past the end of the reference path (a waypoint passed wide, so guidance keeps the leg): the
+// rule-based controller steers to guidance's heading setpoint.
+//
+// A track slipping beyond max_model_slip (spinning on mud): the rule-based controller drives;
+// the OCP holds the slips over the horizon while the track speeds change, and a spinning track
+// makes it predict turns that do not happen.
+//
 // Stall watchdog: if the MPC keeps solving but the vehicle has not moved (|V_x| below
 // stall_speed_mps for stall_time_s with a speed setpoint of at least 2 stall_speed_mps), the
 // rule-based controller drives for stall_handover_s (kFallback, "mpc: stalled ...").
@@ -60,6 +67,7 @@ struct MpcControllerOptions {
   double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
   double disturbance_tau_s = 1.0;          ///< observer time constant [s]; 0: no observer
   double disturbance_max_mps2 = 3.0;       ///< |d_V| bound [m/s^2]
+  double max_model_slip = 0.4;             ///< a track slipping more: rule controller
   double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
   double max_heading_error_rad = 1.0472;   ///< ... or beyond this yaw error (60 deg) [rad]
   double stall_speed_mps = 0.2;            ///< the watchdog's "not moving" [m/s]

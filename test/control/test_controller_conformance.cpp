@@ -20,28 +20,32 @@ namespace vcm::control {
 namespace {
 
 struct ControllerCase {
-  std::string name;
+  std::string label;  ///< the test case's name
+  std::string name;   ///< Controller::name()
   std::function<std::unique_ptr<Controller>()> make;
 };
 
+std::unique_ptr<Controller> make_mpc(const std::string& backend) {
+  mpc::MpcControllerOptions o;  // identity tables, the shipped track model
+  o.backend = backend;
+  o.throttle_table = CalibrationTable();
+  o.brake_table = CalibrationTable();
+  o.budget_fraction = 20.0;  // 1 s: a loaded machine must not make the runs differ
+  return std::make_unique<mpc::MpcController>(std::move(o));
+}
+
 const std::vector<ControllerCase>& controllers() {
   static const std::vector<ControllerCase> kControllers = {
-      {"pid", [] { return std::make_unique<PidController>(); }},
-      {"rule",
+      {"pid", "pid", [] { return std::make_unique<PidController>(); }},
+      {"rule", "rule",
        [] {
          RuleControllerOptions o;  // identity calibration tables on [0, 1]
          o.throttle_table = CalibrationTable();
          o.brake_table = CalibrationTable();
          return std::make_unique<RuleController>(std::move(o));
        }},
-      {"mpc",
-       [] {
-         mpc::MpcControllerOptions o;  // Ipopt, identity tables, the shipped track model
-         o.throttle_table = CalibrationTable();
-         o.brake_table = CalibrationTable();
-         o.budget_fraction = 20.0;  // 1 s: a loaded machine must not make the runs differ
-         return std::make_unique<mpc::MpcController>(std::move(o));
-       }},
+      {"mpc_ipopt", "mpc", [] { return make_mpc("ipopt"); }},
+      {"mpc_nlopt", "mpc", [] { return make_mpc("nlopt"); }},
   };
   return kControllers;
 }
@@ -229,7 +233,7 @@ TEST_P(ControllerConformance, Deterministic) {
 
 INSTANTIATE_TEST_SUITE_P(Controllers, ControllerConformance, ::testing::ValuesIn(controllers()),
                          [](const ::testing::TestParamInfo<ControllerCase>& info) {
-                           return info.param.name;
+                           return info.param.label;
                          });
 
 }  // namespace

@@ -261,7 +261,11 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   } else {
     path_->s = path_->project(q0, path_->s - 2.0, path_->s + 15.0, &pt, &head);
   }
-  path_->cross_track = Eigen::Vector2d(-std::sin(head), std::cos(head)).dot(q0 - pt);
+  // The distance to the path (signed: left positive), not the normal component: past a vertex
+  // the projection is clamped there and the normal component stays near zero.
+  const Eigen::Vector2d off = q0 - pt;
+  path_->cross_track =
+      std::copysign(off.norm(), Eigen::Vector2d(-std::sin(head), std::cos(head)).dot(off));
   path_->heading_error = wrap_angle(yaw - head);
   // Beyond the path's end (a waypoint passed wide): the tangent's extension is no reference.
   path_->past_end = path_->s >= path_->length() - 1e-6 &&

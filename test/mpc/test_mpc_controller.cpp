@@ -226,6 +226,22 @@ TEST_P(MpcControllerTest, PastTheEndOfThePathTheRuleControllerSteers) {
   EXPECT_NE(out.reason.find("past the end of the reference path"), std::string::npos) << out.reason;
 }
 
+TEST_P(MpcControllerTest, OvershootingAVertexCountsAsOffThePath) {
+  // A corner at the origin (east, then north), the vehicle 4 m past it on the first leg's
+  // extension: the normal offset to both legs' closest points is small, the distance is not.
+  MpcController c(shipped(GetParam()));
+  Path path;
+  path.points = {{-50.0, 0.0}, {0.0, 0.0}, {0.0, 50.0}};
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.state.pose.x = -5.0;
+  in.path = &path;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  in.t = in.state.t = 0.05;
+  in.state.pose.x = 4.0;
+  const ControlOutput out = c.update(in);
+  EXPECT_NE(out.reason.find("off the path (4.0 m"), std::string::npos) << out.reason;
+}
+
 TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
   // The navigator replans into one Path; the next leg can have as many points as the last.
   MpcController c(shipped(GetParam()));

@@ -27,11 +27,17 @@ GridSearchResult grid_astar(const GridCollisionChecker& checker, const Vec2& sta
   const int w = map.width(), h = map.height();
   int sc, sr, gc, gr;
   if (!map.world_to_cell(start, &sc, &sr) || !map.world_to_cell(goal, &gc, &gr)) return res;
-  if (!checker.point_free(start) || !checker.point_free(goal)) return res;
+  // With a rectangle the search is a relaxation: moves are the rectangle driving along them,
+  // the turns between them are not checked (the planner's validators check them).
+  const bool rect = checker.rectangle();
+  if (!rect && (!checker.point_free(start) || !checker.point_free(goal))) return res;
   const bool point_robot = checker.robot_radius() <= 0.0;
+  auto piece_free = [&](const Vec2& a, const Vec2& b) {
+    return (rect && (a - b).norm() < 1e-9) || checker.segment_free(a, b);
+  };
   if (point_robot ? checker.blocked(sc, sr) || checker.blocked(gc, gr)
-                  : !checker.segment_free(start, map.cell_center(sc, sr)) ||
-                        !checker.segment_free(map.cell_center(gc, gr), goal)) {
+                  : !piece_free(start, map.cell_center(sc, sr)) ||
+                        !piece_free(map.cell_center(gc, gr), goal)) {
     return res;
   }
   const size_t n = static_cast<size_t>(w) * h;

@@ -31,6 +31,11 @@ class GridAStarPlanner final : public PathPlanner {
     using Clock = std::chrono::steady_clock;
     const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                              std::chrono::duration<double>(options.time_limit_s));
+    if (checker.rectangle()) {
+      throw std::invalid_argument(
+          "planner astar does not support the rectangle footprint (its lattice search ignores "
+          "the turns); use an OMPL planner");
+    }
     PlanResult r;
     const GridSearchResult g = grid_astar(checker, {start.x, start.y}, {goal.x, goal.y},
                                           [&] { return Clock::now() > deadline; });
@@ -42,7 +47,10 @@ class GridAStarPlanner final : public PathPlanner {
     }
     if (!g.found) {
       r.status = PlanStatus::kNoPath;
-      r.message = checker.robot_radius() > 0.0
+      r.message = checker.rectangle()
+                      ? "no path on the lattice of cell centres for this rectangle (moves "
+                        "checked, turns not)"
+                  : checker.robot_radius() > 0.0
                       ? "no path on the lattice of cell centres for this robot radius"
                       : "no path exists (8-connected grid search, no corner cutting)";
       return r;
@@ -145,21 +153,30 @@ PlanResult PathPlanner::solve(const GridCollisionChecker& checker, const Pose2& 
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };
   PlanResult r;
-  if (!checker.point_free({start.x, start.y})) {
+  if (!checker.pose_free(start)) {
     r.status = PlanStatus::kInvalidStart;
     r.message = "start (" + std::to_string(start.x) + ", " + std::to_string(start.y) +
                 ") is outside the map or in collision";
-  } else if (!checker.point_free({goal.x, goal.y})) {
+  } else if (!checker.pose_free(goal)) {
     r.status = PlanStatus::kInvalidGoal;
     r.message = "goal (" + std::to_string(goal.x) + ", " + std::to_string(goal.y) +
                 ") is outside the map or in collision";
   } else {
     r = do_solve(checker, start, goal, options);
     if (r.has_path()) {
-      const int bad = checker.first_blocked_segment(r.path);
+      const int bad = checker.rectangle() ? checker.first_blocked_pose_segment(r.poses)
+                                          : checker.first_blocked_segment(r.path);
       if (bad >= 0) {
+        std::string where;
+        const size_t i = static_cast<size_t>(bad);
+        if (i + 1 < r.poses.size()) {
+          const Pose2 &a = r.poses[i], &b = r.poses[i + 1];
+          where = " (" + std::to_string(a.x) + ", " + std::to_string(a.y) + ", yaw " +
+                  std::to_string(a.yaw) + ") -> (" + std::to_string(b.x) + ", " +
+                  std::to_string(b.y) + ", yaw " + std::to_string(b.yaw) + ")";
+        }
         throw std::logic_error("planner " + name() + " returned a path whose segment " +
-                               std::to_string(bad) + " is blocked (a bug)");
+                               std::to_string(bad) + where + " is blocked (a bug)");
       }
     }
   }

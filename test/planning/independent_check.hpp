@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "vcm/core/grid_map.hpp"
 #include "vcm/core/types.hpp"
@@ -93,6 +94,111 @@ inline std::string path_violation(const GridMap& m, const Path& p, const Vec2& s
   if ((p.points.back() - goal).norm() > 1e-9) return "does not end at the goal";
   for (size_t i = 0; i + 1 < p.points.size(); ++i) {
     const std::string v = segment_violation(m, p.points[i], p.points[i + 1], radius);
+    if (!v.empty()) return "segment " + std::to_string(i) + " " + v;
+  }
+  return "";
+}
+
+/// Empty when the rectangle with centre `c`, heading `yaw`, half length `hl` along the heading
+/// and half width `hw` (map frame, metres) stays inside the map and touches no blocked square;
+/// otherwise what it meets. Separating-axis test (the square's two axes and the rectangle's two)
+/// against every blocked cell of its bounding box; touching counts.
+inline std::string box_violation(const GridMap& m, const Vec2& c, double yaw, double hl,
+                                 double hw) {
+  const double res = m.resolution();
+  const double cx = (c.x() - m.origin().x()) / res, cy = (c.y() - m.origin().y()) / res;
+  const double ux = std::cos(yaw), uy = std::sin(yaw), l = hl / res, w = hw / res;
+  double px[4], py[4];
+  const double sl[4] = {1, 1, -1, -1}, sw[4] = {1, -1, -1, 1};
+  for (int k = 0; k < 4; ++k) {
+    px[k] = cx + sl[k] * l * ux - sw[k] * w * uy;
+    py[k] = cy + sl[k] * l * uy + sw[k] * w * ux;
+    if (px[k] < 0 || px[k] > m.width() || py[k] < 0 || py[k] > m.height()) {
+      return "leaves the map";
+    }
+  }
+  const int c0 = static_cast<int>(std::floor(*std::min_element(px, px + 4))) - 1;
+  const int c1 = static_cast<int>(std::floor(*std::max_element(px, px + 4))) + 1;
+  const int r0 = static_cast<int>(std::floor(*std::min_element(py, py + 4))) - 1;
+  const int r1 = static_cast<int>(std::floor(*std::max_element(py, py + 4))) + 1;
+  const double axes[4][2] = {{1, 0}, {0, 1}, {ux, uy}, {-uy, ux}};
+  for (int r = std::max(0, r0); r <= std::min(m.height() - 1, r1); ++r) {
+    for (int col = std::max(0, c0); col <= std::min(m.width() - 1, c1); ++col) {
+      if (!cell_blocked(m, col, r)) continue;
+      const double qx[4] = {double(col), col + 1.0, col + 1.0, double(col)};
+      const double qy[4] = {double(r), double(r), r + 1.0, r + 1.0};
+      bool separated = false;
+      for (const auto& a : axes) {
+        double amin = 1e300, amax = -1e300, bmin = 1e300, bmax = -1e300;
+        for (int k = 0; k < 4; ++k) {
+          const double pa = px[k] * a[0] + py[k] * a[1];
+          const double pb = qx[k] * a[0] + qy[k] * a[1];
+          amin = std::min(amin, pa);
+          amax = std::max(amax, pa);
+          bmin = std::min(bmin, pb);
+          bmax = std::max(bmax, pb);
+        }
+        if (amax < bmin || bmax < amin) {
+          separated = true;
+          break;
+        }
+      }
+      if (!separated) {
+        return "meets blocked cell (" + std::to_string(col) + ", " + std::to_string(r) + ")";
+      }
+    }
+  }
+  return "";
+}
+
+/// Empty when a length x width rectangle driving straight from a to b (heading along a -> b)
+/// touches nothing blocked: the swept region is one rectangle.
+inline std::string sweep_violation(const GridMap& m, const Vec2& a, const Vec2& b, double length,
+                                   double width) {
+  const Vec2 d = b - a;
+  return box_violation(m, 0.5 * (a + b), std::atan2(d.y(), d.x()), 0.5 * d.norm() + 0.5 * length,
+                       0.5 * width);
+}
+
+/// Empty when the rectangle turning on the spot at p from yaw0 to yaw1 (the shorter way) is free
+/// at every yaw of a fine sampling (0.002 rad): a necessary condition (sampling can miss a graze).
+inline std::string turn_violation(const GridMap& m, const Vec2& p, double yaw0, double yaw1,
+                                  double length, double width) {
+  const double d = std::remainder(yaw1 - yaw0, 2.0 * M_PI);
+  const int n = std::max(1, static_cast<int>(std::ceil(std::abs(d) / 0.002)));
+  for (int k = 0; k <= n; ++k) {
+    const std::string v = box_violation(m, p, yaw0 + d * k / n, 0.5 * length, 0.5 * width);
+    if (!v.empty()) return "turn at yaw " + std::to_string(yaw0 + d * k / n) + " " + v;
+  }
+  return "";
+}
+
+/// Empty when the drive-and-turn motion through the poses (GridCollisionChecker::
+/// first_blocked_pose_segment) passes the checks above and runs from `start` to `goal`.
+inline std::string pose_path_violation(const GridMap& m, const std::vector<Pose2>& poses,
+                                       const Pose2& start, const Pose2& goal, double length,
+                                       double width) {
+  if (poses.size() < 2) return "fewer than 2 poses";
+  if (std::hypot(poses.front().x - start.x, poses.front().y - start.y) > 1e-9 ||
+      std::abs(std::remainder(poses.front().yaw - start.yaw, 2 * M_PI)) > 1e-9) {
+    return "does not begin at the start pose";
+  }
+  if (std::hypot(poses.back().x - goal.x, poses.back().y - goal.y) > 1e-9 ||
+      std::abs(std::remainder(poses.back().yaw - goal.yaw, 2 * M_PI)) > 1e-9) {
+    return "does not end at the goal pose";
+  }
+  for (size_t i = 0; i + 1 < poses.size(); ++i) {
+    const Vec2 a(poses[i].x, poses[i].y), b(poses[i + 1].x, poses[i + 1].y);
+    const Vec2 d = b - a;
+    std::string v;
+    if (d.norm() > 0) {
+      const double h = std::atan2(d.y(), d.x());
+      v = turn_violation(m, a, poses[i].yaw, h, length, width);
+      if (v.empty()) v = sweep_violation(m, a, b, length, width);
+      if (v.empty()) v = turn_violation(m, b, h, poses[i + 1].yaw, length, width);
+    } else {
+      v = turn_violation(m, a, poses[i].yaw, poses[i + 1].yaw, length, width);
+    }
     if (!v.empty()) return "segment " + std::to_string(i) + " " + v;
   }
   return "";

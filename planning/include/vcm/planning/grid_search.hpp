@@ -7,7 +7,10 @@
 // (for a point robot: the target cell is free and, for a diagonal, both side cells are free: the
 // MovingAI rule). For a point robot the search is complete: no path on the grid means that no
 // path exists at all (free space is the union of free cells, and two cells connect only through
-// a shared edge). For R > 0 it is complete on the lattice of cell centres only.
+// a shared edge). For R > 0 it is complete on the lattice of cell centres only. With the
+// rectangle footprint a move is the rectangle driving along it and turns are not checked: a
+// relaxation (its no-path answer holds on the lattice; a found path may need turns that do not
+// fit).
 //
 // Units: metres, map frame.
 #pragma once

@@ -3,7 +3,8 @@
 // OMPL's benchmark log format (readable by ompl_benchmark_statistics.py). Each run also records
 // the vcm properties `vcm_valid BOOLEAN` (the path passes GridCollisionChecker::path_free),
 // `vcm_length REAL` [m], `vcm_time_ms REAL` (wall time of the run), `vcm_from_grid BOOLEAN` (the
-// grid path won).
+// grid path won), `vcm_ompl_solved BOOLEAN` (the named OMPL planner found a valid exact path of
+// its own, returned or not) and `vcm_ompl_length REAL` [m].
 #pragma once
 
 #include <string>
@@ -31,6 +32,13 @@ struct BenchmarkRun {
   double time_ms = 0.0;  ///< wall time of the run, measured around solve()
   double length_m = 0.0;
   double optimal_length = 0.0;
+  Path path;  ///< the returned path (empty when not solved)
+  /// The named OMPL planner's own exact solution (after simplification), whether or not it was
+  /// the one returned: found within its share of the budget, passed path_free, its length, path.
+  bool ompl_solved = false;
+  bool ompl_valid = false;
+  double ompl_length_m = 0.0;
+  Path ompl_path;
 };
 
 struct OmplBenchmarkOptions {

@@ -9,17 +9,20 @@
 // What the planners do (docs/PLANNING.md):
 // - State space: SE2 (x, y, yaw; the yaw does not enter distances, the tracked vehicle turns on
 //   the spot) or, with min_turning_radius_m > 0, Reeds-Shepp curves (Dubins without reverse).
-// - Validity: GridCollisionChecker (disc of the robot radius, exact; see collision.hpp). Motions
-//   are validated exactly by walking the grid cells along each segment, never by sampling; curved
-//   motions as chords 1/4 cell long with the radius grown by the chord's sagitta.
+// - Validity: GridCollisionChecker (disc of the robot radius, or the oriented rectangle; exact;
+//   see collision.hpp). Motions are validated exactly by walking the grid cells along each
+//   segment, never by sampling; curved motions as chords 1/4 cell long with the radius grown by
+//   the chord's sagitta. With the rectangle (SE2 only) a motion is: turn on the spot to the
+//   segment's heading, drive, turn to the next state's yaw; `poses` then describe checked turns.
 // - Grid guidance (default): an 8-connected A* on the grid (no corner cutting) runs first. No
 //   grid path (point robot) proves that no path exists -> kNoPath. Otherwise its shortcut path
-//   biases the OMPL sampler (a fraction of the samples near it) and is a candidate solution: the
-//   shorter valid one of the OMPL path and the grid path is returned (`source` says which).
+//   guides the OMPL samplers (a fraction of the samples near it, along it and at the trees'
+//   frontiers on it) and, unless guide_candidate is false, is a candidate solution: the shorter
+//   valid one of the OMPL path and the grid path is returned (`source` says which).
 // - Budget: time_limit_s is wall time for everything (search, planning, simplification); OMPL is
 //   stopped by a termination condition that also reads our own steady clock.
-// - Simplification: OMPL's reduceVertices, shortcutPath and collapseCloseVertices with the exact
-//   motion validator (never the B-spline smoothing), then every segment is checked again.
+// - Simplification: OMPL's reduceVertices and shortcutPath with the exact motion validator (never
+//   the B-spline smoothing), then every segment is checked again.
 // Thread safety: plan() may run concurrently on different checkers or on one shared const checker.
 #pragma once
 
@@ -62,7 +65,13 @@ struct PlannerOptions {
   bool allow_reverse = true;  ///< with a turning radius: Reeds-Shepp (true) or Dubins (false)
   Guidance guidance = Guidance::kGrid;
   double guide_sample_fraction = 0.5;  ///< share of samples drawn near the grid path, [0, 1]
-  double guide_sigma_m = 0.0;          ///< spread of those samples [m]; 0 = 2 cells
+  /// Spread of those samples [m]; 0 = 2 cells. Half of the guided samples use
+  /// min(guide_sigma_m, 1/4 cell) instead, so that they land inside one-cell doors.
+  double guide_sigma_m = 0.0;
+  /// With grid guidance: the shortcut grid path competes as a candidate solution (and
+  /// rrtconnect's own run is then capped at a quarter of the budget). false: the grid only
+  /// guides the sampling and proves no_path; every returned path is the OMPL planner's own.
+  bool guide_candidate = true;
   /// OMPL's extension range [m]; 0 = 10 cells for rrtconnect, OMPL's default for the others.
   double range_m = 0.0;
   bool simplify = true;  ///< exact shortcutting of the result

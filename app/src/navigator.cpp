@@ -12,6 +12,21 @@
 namespace vcm::app {
 namespace {
 
+// Same geometry and the same blocked cells (value >= threshold; unknown cells are not blocked):
+// a collision checker built on one is the checker of the other.
+bool same_blocked(const GridMap& a, const GridMap& b, int threshold) {
+  if (a.width() != b.width() || a.height() != b.height() || a.resolution() != b.resolution() ||
+      a.origin() != b.origin()) {
+    return false;
+  }
+  const std::vector<int8_t>& ca = a.cells();
+  const std::vector<int8_t>& cb = b.cells();
+  for (size_t i = 0; i < ca.size(); ++i) {
+    if ((ca[i] >= threshold) != (cb[i] >= threshold)) return false;
+  }
+  return true;
+}
+
 void require(bool ok, const char* field, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("NavigatorOptions.") + field + ": " + what);
 }
@@ -212,9 +227,18 @@ NavOutput Navigator::update(double t, const VehicleState& est, const ObstacleSna
   NavOutput out;
   const Vec2 p = at(est.pose);
   if (obs.map && obs.map != checker_map_) {
+    // Unknown cells (perception: not seen yet, behind obstacles, beyond the sensors' range) are
+    // free, like every cell of the truth map, which has none; blocking them would block every
+    // plan. The sensors see about 40 m ahead, far more than the stopping distance at 20 km/h, and
+    // the path is rechecked against every new snapshot, so an obstacle that appears is planned
+    // around. Perception publishes a snapshot per frame and most change no blocked cell: the
+    // checker (which depends on the blocked cells alone) is rebuilt only when one changed.
     planning::CollisionOptions co;
     co.robot_radius_m = opt_.robot_radius_m + opt_.safety_margin_m;
-    checker_ = std::make_unique<planning::GridCollisionChecker>(*obs.map, co);
+    co.unknown_is_occupied = false;
+    if (!checker_map_ || !same_blocked(*checker_map_, *obs.map, co.occupied_threshold)) {
+      checker_ = std::make_unique<planning::GridCollisionChecker>(*obs.map, co);
+    }
     checker_map_ = obs.map;
     next_check_t_ = t;  // a new map: check the path against it now
   }

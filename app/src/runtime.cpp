@@ -52,25 +52,6 @@ void require_one_of(const std::string& flag, const std::string& v,
   }
 }
 
-// The perceived grid as the navigator and the controllers read it: unknown cells (not yet seen,
-// behind obstacles, beyond the sensors' range) count as free, like the truth map, which has no
-// unknown cells. (The collision checker blocks unknown cells, which would block every plan.)
-// The sensors see about 40 m ahead, far more than the stopping distance at 20 km/h, and the path
-// is rechecked against every new snapshot, so an obstacle that appears is planned around.
-std::shared_ptr<const GridMap> unknown_as_free(const GridMap& g) {
-  auto m =
-      std::make_shared<GridMap>(g.width(), g.height(), g.resolution(), g.origin(), GridMap::kFree);
-  const std::vector<int8_t>& c = g.cells();
-  for (int r = 0; r < g.height(); ++r) {
-    for (int col = 0; col < g.width(); ++col) {
-      const int8_t v = c[static_cast<size_t>(r) * g.width() + col];
-      if (v > 0) m->set(col, r, v);
-    }
-  }
-  m->compute_distance_field(50, false);
-  return m;
-}
-
 }  // namespace
 
 void RunOptions::validate() const {
@@ -144,8 +125,9 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   obstacles.map = truth_map;
   // --map perceived: the laser and the stereo pair into the pipeline's grid; the navigator and
   // the controllers read that grid only (moving obstacles appear in it and are planned around;
-  // perception does not track them). Before the first snapshot: an all-free map (the sensors
-  // sample at the start time, so the first snapshot exists at the first control step).
+  // perception does not track them). Before the first snapshot: the pipeline's all-unknown grid
+  // (the sensors sample at the start time, so the first snapshot exists at the first control
+  // step).
   std::unique_ptr<perception::Pipeline> pipe;
   std::vector<LaserScan> scan_buf;
   std::vector<StereoFrame> stereo_buf;
@@ -155,7 +137,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   if (perceived) {
     if (!dev.laser || !dev.stereo) throw std::logic_error("perceived map without the sensors");
     pipe = std::make_unique<perception::Pipeline>(perception::PipelineOptions{}, sc.world.size_m);
-    obstacles.map = unknown_as_free(*pipe->latest());
+    obstacles.map = pipe->latest();
   }
   const sim::Footprint footprint = simulator.plant().footprint();
 
@@ -195,6 +177,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   double next_progress = 0.0;
   std::string reason;
   bool completed = false;
+  bool est_recovering = false;  // reset after a loss, stopped until the estimate is valid again
 
   for (long k = 0;; ++k) {
     const double t = k * dt;
@@ -209,6 +192,18 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     for (const auto& m : gnss_buf) estimator.add(m);
     for (const auto& m : imu_buf) estimator.add(m);
     estimator.update(t);
+    // A lost estimate stops the vehicle (step 4) and the filter starts over from the next good
+    // GNSS fix; once per loss, so a sensor that stays stale keeps it stopped, not resetting.
+    std::string est_event;
+    if (estimator.status() == estimation::EstimatorStatus::kLost && !est_recovering) {
+      est_event = "estimate lost (" + estimator.status_reason() +
+                  "): stopping; re-initialising from the next GNSS fix";
+      estimator.reset();
+      est_recovering = true;
+    } else if (est_recovering && estimator.estimate().valid) {
+      est_event = "estimate re-initialised from GNSS: going on";
+      est_recovering = false;
+    }
     const VehicleState est = estimator.estimate();
     const sim::PlantState& tr = simulator.truth();
 
@@ -228,8 +223,10 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       pipe->wait();
       if (pipe->fused() != scored_fused) {
         scored_fused = pipe->fused();
+        // The pipeline's immutable snapshot itself, shared (no copy): unknown cells stay unknown;
+        // its distance field (for the MPC) counts them as free, and so does the navigator.
         const std::shared_ptr<const GridMap> snap = pipe->latest();
-        obstacles.map = unknown_as_free(*snap);
+        obstacles.map = snap;
         // Score against the truth: static obstacles plus the moving ones at t.
         GridMap truth = *truth_map;
         for (size_t i = 0; i < sc.world.moving.size(); ++i) {
@@ -307,14 +304,16 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     in.setpoints = g.setpoints;
     LogRow row;
     row.event = nav.event;
+    if (!est_event.empty()) row.event += (row.event.empty() ? "" : "; ") + est_event;
     const auto c0 = Clock::now();
     control::ControlOutput out = controller->update(in);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - c0).count();
     ctrl_ms.push_back(ms);
-    if (estimator.status() == estimation::EstimatorStatus::kLost) {
+    if (estimator.status() == estimation::EstimatorStatus::kLost || est_recovering) {
       out.command = DbwCommand::safe_stop(in.engaged_gear);
       out.status = control::ControlStatus::kSafeStop;
-      out.reason = "estimate lost: " + estimator.status_reason();
+      out.reason = (est_recovering ? "estimate re-initialising: " : "estimate lost: ") +
+                   estimator.status_reason();
     }
     if (!out.command.valid()) {
       ++sum.exceptions;

@@ -50,6 +50,7 @@ void SlipEkfOptions::validate() const {
   non_negative("slip_accel_deadband", slip_accel_deadband);
   non_negative("slip_mean_walk_per_slip", slip_mean_walk_per_slip);
   non_negative("slip_diff_walk", slip_diff_walk);
+  non_negative("slip_track_accel_walk", slip_track_accel_walk);
   non_negative("side_slip_walk", side_slip_walk);
   non_negative("gyro_noise_density", gyro_noise_density);
   non_negative("gyro_bias_walk", gyro_bias_walk);
@@ -73,6 +74,9 @@ void SlipEkfOptions::validate() const {
   require(std::isfinite(attitude_max_rad) && attitude_max_rad > 0.0 && attitude_max_rad < 1.5,
           "attitude_max_rad", "in (0, 1.5)", attitude_max_rad);
   non_negative("slip_hold_speed_mps", slip_hold_speed_mps);
+  non_negative("free_track_speed_mps", free_track_speed_mps);
+  require(std::isfinite(free_track_ratio) && free_track_ratio >= 0.0 && free_track_ratio < 1.0,
+          "free_track_ratio", "in [0, 1)", free_track_ratio);
   require(std::isfinite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
           "gate_probability", "in (0.5, 1)", gate_probability);
   require(gate_force_after >= 1, "gate_force_after", ">= 1", gate_force_after);
@@ -134,7 +138,16 @@ EkfState SlipEkf::initial_state(double t, double x, double y, double pos_sigma, 
   return s;
 }
 
-BodyVelocity SlipEkf::body_velocity(const EkfState& s, const EkfInput& u) const {
+int SlipEkf::free_track(const EkfInput& u) const {
+  const double vf = opt_.free_track_speed_mps;
+  if (!opt_.estimate_slips || !(vf > 0.0)) return -1;
+  const double al = std::abs(u.v_l), ar = std::abs(u.v_r);
+  if (ar >= vf && al < std::max(vf, opt_.free_track_ratio * ar)) return 0;
+  if (al >= vf && ar < std::max(vf, opt_.free_track_ratio * al)) return 1;
+  return -1;
+}
+
+KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u) const {
   KinematicInput ki;
   ki.v_l = u.v_l;
   ki.v_r = u.v_r;
@@ -143,11 +156,97 @@ BodyVelocity SlipEkf::body_velocity(const EkfState& s, const EkfInput& u) const 
   ki.slip_s = s.x[kSlipS];
   ki.roll = s.x[kRoll];
   ki.pitch = s.x[kPitch];
-  return kin_.body_velocity(ki);
+  // Rigid body: V_Q - V_P = w_z b, with w_z = w_g - b_g from the gyro.
+  const double wb = (u.gyro - s.x[kGyroBias]) * kin_.track_gauge();
+  const int free = free_track(u);
+  if (free == 0) {
+    ki.v_l = u.v_r * (1.0 - s.x[kSlipR]) - wb;
+    ki.slip_l = 0.0;
+  } else if (free == 1) {
+    ki.v_r = u.v_l * (1.0 - s.x[kSlipL]) + wb;
+    ki.slip_r = 0.0;
+  }
+  return ki;
+}
+
+BodyVelocity SlipEkf::body_velocity(const EkfState& s, const EkfInput& u) const {
+  return kin_.body_velocity(model_input(s, u));
+}
+
+void SlipEkf::track_slips(const EkfState& s, const EkfInput& u, double* slip_l,
+                          double* slip_r) const {
+  const KinematicInput ki = model_input(s, u);
+  const double v0 = opt_.slip_hold_speed_mps;
+  auto report = [&](double v, double patch, double state, bool free) {
+    if (!(std::abs(v) >= v0)) return 0.0;
+    return std::clamp(free ? (v - patch) / v : state, -1.0, 1.0);
+  };
+  const int free = free_track(u);
+  *slip_l = report(u.v_l, ki.v_l, s.x[kSlipL], free == 0);
+  *slip_r = report(u.v_r, ki.v_r, s.x[kSlipR], free == 1);
+}
+
+Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
+                                         Eigen::Matrix<double, 2, kStateDim>* J,
+                                         Eigen::Matrix2d* G) const {
+  const KinematicInput ki = model_input(s, u);
+  const PoseVec pose(s.x[kX], s.x[kY], s.x[kYaw]);
+  const PoseVec rate = kin_.pose_rate(pose, ki);
+  const KinematicJacobians j = kin_.jacobians(pose, ki);
+  const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
+  const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
+  const double b = kin_.track_gauge();
+  const int free = free_track(u);
+  J->setZero();
+  for (int r = 0; r < 2; ++r) {
+    (*J)(r, kYaw) = cth * j.df_ds(r, 2);
+    (*J)(r, kSlipS) = cth * j.df_du(r, 4);
+    (*J)(r, kPitch) = -sth * rate[r];
+    if (free == 0) {  // V_P = V_R (1 - i_R) - (w_g - b_g) b
+      (*J)(r, kSlipR) = cth * (j.df_du(r, 3) - u.v_r * j.df_du(r, 0));
+      (*J)(r, kGyroBias) = cth * b * j.df_du(r, 0);
+    } else if (free == 1) {  // V_Q = V_L (1 - i_L) + (w_g - b_g) b
+      (*J)(r, kSlipL) = cth * (j.df_du(r, 2) - u.v_l * j.df_du(r, 1));
+      (*J)(r, kGyroBias) = -cth * b * j.df_du(r, 1);
+    } else {
+      (*J)(r, kSlipL) = cth * j.df_du(r, 2);
+      (*J)(r, kSlipR) = cth * j.df_du(r, 3);
+    }
+    if (G) {
+      double gl = j.df_du(r, 0), gr = j.df_du(r, 1);
+      if (free == 0) {
+        gr += (1.0 - s.x[kSlipR]) * gl;
+        gl = 0.0;
+      } else if (free == 1) {
+        gl += (1.0 - s.x[kSlipL]) * gr;
+        gr = 0.0;
+      }
+      (*G)(r, 0) = cth * gl;
+      (*G)(r, 1) = cth * gr;
+    }
+  }
+  return Eigen::Vector2d(cth * rate[0], cth * rate[1]);
 }
 
 void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
   if (!(dt > 0.0)) return;
+  const int free = free_track(u);
+  if (s.free >= 0 && s.free != free) {
+    // A track stops being free: its held slip is stale; restart it from its patch speed.
+    const int i = s.free == 0 ? kSlipL : kSlipR;
+    const double v = s.free == 0 ? u.v_l : u.v_r;
+    EkfInput was = u;
+    (s.free == 0 ? was.v_l : was.v_r) = 0.0;  // makes that track free again
+    if (std::abs(v) >= opt_.slip_hold_speed_mps && free_track(was) == s.free) {
+      const KinematicInput ki = model_input(s, was);
+      const double patch = s.free == 0 ? ki.v_l : ki.v_r;
+      s.x[i] = std::clamp((v - patch) / v, opt_.slip_min, opt_.slip_max);
+      s.P.row(i).setZero();
+      s.P.col(i).setZero();
+      s.P(i, i) = opt_.initial_slip_sigma * opt_.initial_slip_sigma;
+    }
+  }
+  s.free = free;
   const int n = std::max(1, static_cast<int>(std::ceil(dt / opt_.max_step_s - 1e-9)));
   const double h = dt / n;
   for (int i = 0; i < n; ++i) step(s, u, h);
@@ -156,46 +255,29 @@ void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
 
 void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
   StateVec& x = s.x;
-  KinematicInput ki;
-  ki.v_l = u.v_l;
-  ki.v_r = u.v_r;
-  ki.slip_l = x[kSlipL];
-  ki.slip_r = x[kSlipR];
-  ki.slip_s = x[kSlipS];
-  ki.roll = x[kRoll];
-  ki.pitch = x[kPitch];
-  const PoseVec pose(x[kX], x[kY], x[kYaw]);
-  const PoseVec rate = kin_.pose_rate(pose, ki);
-  const KinematicJacobians j = kin_.jacobians(pose, ki);
-  const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
-  const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
-  const double cphi = std::cos(ki.roll), sphi = std::sin(ki.roll);
-  const double cp = std::cos(ki.pitch), sp = std::sin(ki.pitch);
+  Eigen::Matrix<double, 2, kStateDim> J;
+  const Eigen::Vector2d vel = ground_velocity(s, u, &J);
+  const double cphi = std::cos(x[kRoll]), sphi = std::sin(x[kRoll]);
+  const double cp = std::cos(x[kPitch]), sp = std::sin(x[kPitch]);
   const double wz = u.gyro - x[kGyroBias];
   const double att = cphi / cp;
 
   // Jacobian F = I + h A of the discrete step (A the continuous-time Jacobian at the start).
   StateCov F = StateCov::Identity();
-  for (int r = 0; r < 2; ++r) {
-    F(r, kYaw) += h * cth * j.df_ds(r, 2);
-    F(r, kSlipL) = h * cth * j.df_du(r, 2);
-    F(r, kSlipR) = h * cth * j.df_du(r, 3);
-    F(r, kSlipS) = h * cth * j.df_du(r, 4);
-    F(r, kPitch) = -h * sth * rate[r];
-  }
+  F.topRows<2>() += h * J;
   F(kYaw, kGyroBias) = -h * att;
   F(kYaw, kRoll) = -h * wz * sphi / cp;
   F(kYaw, kPitch) = h * wz * cphi * sp / (cp * cp);
 
   // State.
-  x[kX] += h * cth * rate[0];
-  x[kY] += h * cth * rate[1];
+  const double vx = body_velocity(s, u).vx;
+  x[kX] += h * vel[0];
+  x[kY] += h * vel[1];
   x[kYaw] = wrap_angle(x[kYaw] + h * wz * att);
 
   // Process noise, discretised as Q h.
   bool held[kStateDim];
   held_mask(s, u, held);
-  const double vx = 0.5 * (u.v_l * (1.0 - ki.slip_l) + u.v_r * (1.0 - ki.slip_r));
   const double qp =
       opt_.position_noise * opt_.position_noise + std::pow(opt_.position_noise_per_speed * vx, 2);
   StateVec q = StateVec::Zero();
@@ -206,10 +288,14 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
                     std::pow(opt_.slip_mean_walk_per_accel *
                                  std::max(0.0, std::abs(u.accel) - opt_.slip_accel_deadband),
                              2) +
-                    std::pow(opt_.slip_mean_walk_per_slip * 0.5 * (ki.slip_l + ki.slip_r), 2);
+                    std::pow(opt_.slip_mean_walk_per_slip * 0.5 * (x[kSlipL] + x[kSlipR]), 2);
   const double qd = opt_.slip_diff_walk * opt_.slip_diff_walk;
-  q[kSlipL] = held[kSlipL] ? 0.0 : qm + 0.25 * qd;
-  q[kSlipR] = held[kSlipR] ? 0.0 : qm + 0.25 * qd;
+  const double vref = std::max(opt_.free_track_speed_mps, opt_.slip_hold_speed_mps);
+  auto q_track = [&](double v, double a, double slip) {
+    return std::pow(opt_.slip_track_accel_walk * (1.0 - slip) * a / std::max(std::abs(v), vref), 2);
+  };
+  q[kSlipL] = held[kSlipL] ? 0.0 : qm + 0.25 * qd + q_track(u.v_l, u.accel_l, x[kSlipL]);
+  q[kSlipR] = held[kSlipR] ? 0.0 : qm + 0.25 * qd + q_track(u.v_r, u.accel_r, x[kSlipR]);
   const double q_lr = (held[kSlipL] || held[kSlipR]) ? 0.0 : qm - 0.25 * qd;
   q[kSlipS] = held[kSlipS] ? 0.0 : opt_.side_slip_walk * opt_.side_slip_walk;
   q[kGyroBias] = opt_.gyro_bias_walk * opt_.gyro_bias_walk;
@@ -229,10 +315,10 @@ void SlipEkf::held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDi
     return;
   }
   const double v0 = opt_.slip_hold_speed_mps;
-  held[kSlipL] = !(std::abs(u.v_l) >= v0);
-  held[kSlipR] = !(std::abs(u.v_r) >= v0);
-  const double vx = 0.5 * (u.v_l * (1.0 - s.x[kSlipL]) + u.v_r * (1.0 - s.x[kSlipR]));
-  held[kSlipS] = !(std::abs(vx) >= v0);
+  const int free = free_track(u);
+  held[kSlipL] = !(std::abs(u.v_l) >= v0) || free == 0;
+  held[kSlipR] = !(std::abs(u.v_r) >= v0) || free == 1;
+  held[kSlipS] = !(std::abs(body_velocity(s, u).vx) >= v0);
 }
 
 void SlipEkf::clamp(StateVec& x) const {
@@ -306,33 +392,13 @@ UpdateInfo SlipEkf::update_position(EkfState& s, const EkfInput& u, double x, do
 
 UpdateInfo SlipEkf::update_velocity(EkfState& s, const EkfInput& u, double ve, double vn,
                                     double sigma_mps, bool force) const {
-  KinematicInput ki;
-  ki.v_l = u.v_l;
-  ki.v_r = u.v_r;
-  ki.slip_l = s.x[kSlipL];
-  ki.slip_r = s.x[kSlipR];
-  ki.slip_s = s.x[kSlipS];
-  ki.roll = s.x[kRoll];
-  ki.pitch = s.x[kPitch];
-  const PoseVec pose(s.x[kX], s.x[kY], s.x[kYaw]);
-  const PoseVec rate = kin_.pose_rate(pose, ki);
-  const KinematicJacobians j = kin_.jacobians(pose, ki);
-  const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
-  const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
-  Eigen::Matrix<double, 2, kStateDim> H = Eigen::Matrix<double, 2, kStateDim>::Zero();
+  Eigen::Matrix<double, 2, kStateDim> H;
+  Eigen::Matrix2d G;
+  const Eigen::Vector2d v = ground_velocity(s, u, &H, &G);
   Eigen::Matrix<double, 2, 2> R = Eigen::Matrix2d::Identity() * (sigma_mps * sigma_mps);
-  for (int r = 0; r < 2; ++r) {
-    H(r, kYaw) = cth * j.df_ds(r, 2);
-    H(r, kSlipL) = cth * j.df_du(r, 2);
-    H(r, kSlipR) = cth * j.df_du(r, 3);
-    H(r, kSlipS) = cth * j.df_du(r, 4);
-    H(r, kPitch) = -sth * rate[r];
-  }
   // The track speeds' quantisation error enters like measurement noise.
-  Eigen::Matrix<double, 2, 2> G;
-  G << cth * j.df_du(0, 0), cth * j.df_du(0, 1), cth * j.df_du(1, 0), cth * j.df_du(1, 1);
   R.noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
-  const Eigen::Vector2d innov(ve - cth * rate[0], vn - cth * rate[1]);
+  const Eigen::Vector2d innov(ve - v[0], vn - v[1]);
   return apply<2>(s, u, innov, H, R, force, false);
 }
 
@@ -344,6 +410,8 @@ UpdateInfo SlipEkf::update_yaw_rate(EkfState& s, const EkfInput& u, double gyro,
   // tracks are stopped (then the vehicle does not turn and the gyro reads its bias).
   const double v_stop = 0.1 * opt_.slip_hold_speed_mps;
   if (!opt_.estimate_slips && !(std::abs(u.v_l) < v_stop && std::abs(u.v_r) < v_stop)) return {};
+  // A free track's patch speed is defined by this very relation: nothing left to correct.
+  if (free_track(u) >= 0) return {};
   const BodyVelocity v = body_velocity(s, u);
   Eigen::Matrix<double, 1, kStateDim> H = Eigen::Matrix<double, 1, kStateDim>::Zero();
   if (opt_.estimate_slips) {

@@ -61,10 +61,23 @@ std::string SlipEstimator::name() const {
 }
 
 void SlipEstimator::reset() {
+  // Keep the heading of a filter that still knew it (a fix gives none at standstill).
+  Core prior;
+  if (out_.initialised && !out_.blown) {
+    const double yaw = out_.ekf.x[kYaw], var = out_.ekf.P(kYaw, kYaw);
+    const double sigma = std::sqrt(var);
+    if (std::isfinite(yaw) && std::isfinite(var) && sigma <= opt_.lost_yaw_sigma_rad) {
+      prior.have_yaw_prior = true;
+      prior.yaw_prior = yaw;
+      prior.yaw_prior_sigma = std::max(sigma, opt_.ekf.initial_yaw_sigma_rad);
+      const double bias = out_.ekf.x[kGyroBias];
+      prior.bias_prior = std::isfinite(bias) ? bias : 0.0;
+    }
+  }
   msgs_.clear();
   ckpt_.clear();
   committed_ = 0;
-  base_ = Core{};
+  base_ = prior;
   have_base_t_ = false;
   base_t_ = 0.0;
   seq_ = 0;
@@ -72,7 +85,7 @@ void SlipEstimator::reset() {
   last_enc_rx_ = last_imu_rx_ = 0.0;
   have_update_ = false;
   t_update_ = 0.0;
-  out_ = Core{};
+  out_ = prior;
   estimate_ = VehicleState{};
   status_ = EstimatorStatus::kUninitialised;
   reason_ = "waiting for the first GNSS fix";
@@ -202,6 +215,8 @@ EkfInput SlipEstimator::input_for(const Core& c, double t_to, size_t i) const {
   u.speed_sigma = c.v_sigma;
   u.gyro = c.gyro;
   u.accel = c.accel;
+  u.accel_l = c.accel_l;
+  u.accel_r = c.accel_r;
   const double horizon = t_to + opt_.max_lookahead_s;
   bool enc_done = false, imu_done = false;
   for (size_t j = i; j < msgs_.size() && !(enc_done && imu_done); ++j) {
@@ -244,7 +259,10 @@ void SlipEstimator::correct(Core& c, Meas kind, F&& fn) const {
 
 void SlipEstimator::initialise(Core& c, const GnssFix& f, double sigma) const {
   double yaw = 0.0, yaw_sigma = 0.0;
-  if (opt_.ekf.initial_yaw) {
+  if (c.have_yaw_prior) {
+    yaw = c.yaw_prior;
+    yaw_sigma = c.yaw_prior_sigma;
+  } else if (opt_.ekf.initial_yaw) {
     yaw = *opt_.ekf.initial_yaw;
     yaw_sigma = opt_.ekf.initial_yaw_sigma_rad;
   } else if (f.has_velocity) {
@@ -255,6 +273,7 @@ void SlipEstimator::initialise(Core& c, const GnssFix& f, double sigma) const {
   }
   c.ekf = ekf_.initial_state(f.t, f.x, f.y, sigma, yaw, yaw_sigma, c.have_imu ? c.roll : 0.0,
                              c.have_imu ? c.pitch : 0.0);
+  if (c.have_yaw_prior) c.ekf.x[kGyroBias] = c.bias_prior;
   c.initialised = true;
   c.last_fix_t = f.t;
   for (int& r : c.rejects) r = 0;
@@ -275,6 +294,11 @@ void SlipEstimator::process(Core& c, size_t i) const {
         const double v_prev = c.v_filt;
         c.v_filt += alpha * (0.5 * (vl + vr) - c.v_filt);
         c.accel += alpha * ((c.v_filt - v_prev) / dt - c.accel);
+        const double vl_prev = c.vf_l, vr_prev = c.vf_r;
+        c.vf_l += alpha * (vl - c.vf_l);
+        c.vf_r += alpha * (vr - c.vf_r);
+        c.accel_l += alpha * ((c.vf_l - vl_prev) / dt - c.accel_l);
+        c.accel_r += alpha * ((c.vf_r - vr_prev) / dt - c.accel_r);
         c.v_l = vl;
         c.v_r = vr;
         c.v_sigma = sg;
@@ -289,6 +313,10 @@ void SlipEstimator::process(Core& c, size_t i) const {
       break;
     }
     case kImu: {
+      if (!c.initialised && c.have_yaw_prior && c.have_imu && m.t > c.imu_t) {
+        const double w = 0.5 * (c.gyro + m.imu.yaw_rate) - c.bias_prior;
+        c.yaw_prior = wrap_angle(c.yaw_prior + (m.t - c.imu_t) * w);
+      }
       c.have_imu = true;
       c.gyro = m.imu.yaw_rate;
       c.imu_t = m.t;
@@ -376,6 +404,10 @@ void SlipEstimator::update(double t) {
     u.speed_sigma = c.v_sigma;
     u.gyro = c.gyro;
     u.accel = c.accel;
+    u.accel_l = c.accel_l;
+    u.accel_r = c.accel_r;
+    u.accel_l = c.accel_l;
+    u.accel_r = c.accel_r;
     ekf_.predict(c.ekf, u, t - c.ekf.t);
     if (!ekf_.condition(c.ekf)) c.blown = true;
   }
@@ -394,8 +426,9 @@ void SlipEstimator::assess() {
     why = "covariance or state not finite (call reset())";
   } else if (!c.initialised) {
     st = EstimatorStatus::kUninitialised;
-    why = opt_.ekf.initial_yaw ? "waiting for the first GNSS fix"
-                               : "waiting for a GNSS fix with a course (no initial yaw given)";
+    why = (c.have_yaw_prior || opt_.ekf.initial_yaw)
+              ? "waiting for the first GNSS fix"
+              : "waiting for a GNSS fix with a course (no initial yaw given)";
   } else {
     const double sp = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));
     const double sy = std::sqrt(c.ekf.P(kYaw, kYaw));
@@ -440,6 +473,7 @@ void SlipEstimator::assess() {
     EkfInput u;
     u.v_l = c.v_l;
     u.v_r = c.v_r;
+    u.gyro = c.gyro;
     const BodyVelocity v = ekf_.body_velocity(c.ekf, u);
     s.pose = Pose2{x[kX], x[kY], x[kYaw]};
     s.vx = v.vx;
@@ -452,8 +486,7 @@ void SlipEstimator::assess() {
     // A slip is undefined while its track (or the body, for i_s) is nearly stationary: the
     // filter holds its value, the estimate reports the seed's convention 0 (as the plant does).
     const double v0 = opt_.ekf.slip_hold_speed_mps;
-    s.slip_l = std::abs(c.v_l) < v0 ? 0.0 : x[kSlipL];
-    s.slip_r = std::abs(c.v_r) < v0 ? 0.0 : x[kSlipR];
+    ekf_.track_slips(c.ekf, u, &s.slip_l, &s.slip_r);
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
   }
   s.valid = st == EstimatorStatus::kOk || st == EstimatorStatus::kDegraded;

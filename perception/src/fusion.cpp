@@ -35,6 +35,11 @@ void FusionOptions::validate() const {
           "FusionOptions.laser_min_hits and stereo_min_hits must be >= 1");
   require(std::isfinite(clear_below_m) && clear_below_m >= 0.0,
           "FusionOptions.clear_below_m must be finite and >= 0");
+  require(std::isfinite(laser_hit_floor) && laser_hit_floor >= l_min && laser_hit_floor <= l_max,
+          "FusionOptions.laser_hit_floor must be in [l_min, l_max]");
+  require(std::isfinite(laser_miss_ceiling) && laser_miss_ceiling >= l_min &&
+              laser_miss_ceiling <= l_max,
+          "FusionOptions.laser_miss_ceiling must be in [l_min, l_max]");
 }
 
 OccupancyFusion::OccupancyFusion(const FusionOptions& o, const Vec2& size_m, const Vec2& origin)
@@ -144,13 +149,16 @@ void OccupancyFusion::apply(const Observation& obs) {
   const float lh = static_cast<float>(laser ? o_.l_hit : o_.stereo_l_hit);
   const float lm = static_cast<float>(o_.l_miss);
   const float lo = static_cast<float>(o_.l_min), hi = static_cast<float>(o_.l_max);
+  // Laser: the scan overrules the cell's history (moving obstacles); stereo: plain sums.
+  const float floor_hit = laser ? static_cast<float>(o_.laser_hit_floor) : lo;
+  const float ceil_miss = laser ? static_cast<float>(o_.laser_miss_ceiling) : hi;
   for (int idx : touched_) {
     const size_t i = static_cast<size_t>(idx);
     float& l = l_[i];
     if (hits_[i] >= min_hits && hits_[i] >= ratio * ground_[i]) {
-      l = std::min(hi, l + lh);
+      l = std::min(hi, std::max(l, floor_hit) + lh);
     } else if (free_[i]) {
-      l = std::max(lo, l + lm);
+      l = std::max(lo, std::min(l, ceil_miss) + lm);
     } else {
       continue;
     }

@@ -180,10 +180,13 @@ void GnssModel::update(const PlantState& s) {
   f.y = s.pose.y + ey;
   f.sigma_m = p_.sigma_m;
   f.hdop = p_.hdop;
-  // Ground velocity in the world frame from the body velocity.
-  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
-  const double ve = s.vx * c - s.vy * sn + evx;
-  const double vn = s.vx * sn + s.vy * c + evy;
+  // Ground velocity in the horizontal plane: the body velocity through R = Rz(yaw) Ry(pitch)
+  // Rx(roll), as the plant moves its pose (a receiver reports the horizontal components).
+  const double cy = std::cos(s.pose.yaw), sy = std::sin(s.pose.yaw);
+  const double cp = std::cos(s.pitch), sp = std::sin(s.pitch);
+  const double cr = std::cos(s.roll), sr = std::sin(s.roll);
+  const double ve = s.vx * cp * cy + s.vy * (sr * sp * cy - cr * sy) + evx;
+  const double vn = s.vx * cp * sy + s.vy * (sr * sp * sy + cr * cy) + evy;
   f.speed_mps = std::hypot(ve, vn);
   // A receiver's course is meaningless at walking pace and below: report it only above 0.5 m/s.
   f.has_velocity = f.speed_mps > 0.5;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -195,14 +196,47 @@ TEST(SlipEkf, OnlyTheStationaryTracksSlipIsHeld) {
   const SlipEkf f{SlipEkfOptions{}};
   EkfState s = moving_state(f);
   EkfInput u;
-  u.v_l = 0.0;  // pivot on the left track
+  u.v_l = 0.0;  // pivot on the left track: w_z = V_R (1 - i_R)/b, plus the gyro bias
   u.v_r = 2.0;
-  u.gyro = 0.0;
+  u.gyro = 2.0 * (1.0 - 0.12) / 2.5 + 0.004;
   const double il = s.x[kSlipL], ir = s.x[kSlipR];
   f.predict(s, u, 0.1);
   EXPECT_EQ(f.update_velocity(s, u, 0.5, 0.5, 0.05).result, UpdateResult::kAccepted);
   EXPECT_EQ(s.x[kSlipL], il);
   EXPECT_NE(s.x[kSlipR], ir);
+}
+
+TEST(SlipEkf, ALockedTracksPatchSpeedComesFromTheOtherTrackAndTheGyro) {
+  SlipEkfOptions o;
+  o.project_on_slope = false;
+  const SlipEkf f(o);
+  EkfState s = moving_state(f);
+  s.x[kRoll] = s.x[kPitch] = s.x[kSlipS] = 0.0;
+  EkfInput u;
+  u.v_l = 0.0;  // locked; its contact patch still slides with the body
+  u.v_r = 3.0;
+  u.gyro = 0.5;
+  ASSERT_EQ(f.free_track(u), 0);
+  // Rigid body: V_P = V_Q - w_z b, so V_x = V_R (1 - i_R) - w_z b/2 (not V_R (1 - i_R)/2).
+  const double wz = u.gyro - s.x[kGyroBias];
+  const double vx = u.v_r * (1.0 - s.x[kSlipR]) - 0.5 * wz * o.track_gauge_m;
+  EXPECT_NEAR(f.body_velocity(s, u).vx, vx, 1e-12);
+  const double x0 = s.x[kX], y0 = s.x[kY], yaw = s.x[kYaw];
+  f.predict(s, u, 0.001);
+  EXPECT_NEAR(s.x[kX] - x0, 0.001 * vx * std::cos(yaw), 1e-6);
+  EXPECT_NEAR(s.x[kY] - y0, 0.001 * vx * std::sin(yaw), 1e-6);
+  // The yaw-rate constraint defines that patch speed: nothing to correct.
+  EXPECT_EQ(f.update_yaw_rate(s, u, 0.5).result, UpdateResult::kSkipped);
+  // A slow (free) track reports its slip from that patch speed, clamped like the plant's.
+  u.v_l = 0.4;
+  double il = 0.0, ir = 0.0;
+  f.track_slips(s, u, &il, &ir);
+  const double patch = u.v_r * (1.0 - s.x[kSlipR]) - wz * o.track_gauge_m;
+  EXPECT_NEAR(il, std::clamp((u.v_l - patch) / u.v_l, -1.0, 1.0), 1e-12);
+  EXPECT_NEAR(ir, s.x[kSlipR], 1e-12);
+  u.v_l = 0.05;  // below slip_hold_speed_mps: the seed's convention 0
+  f.track_slips(s, u, &il, &ir);
+  EXPECT_EQ(il, 0.0);
 }
 
 TEST(SlipEkf, YawRateConstraintCorrectsTheSlipDifferenceNotTheMean) {

@@ -297,6 +297,26 @@ TEST(SlipEstimator, ResetStartsOver) {
   EXPECT_EQ(est.status(), EstimatorStatus::kOk);
 }
 
+TEST(SlipEstimator, ResetKeepsTheHeadingAndRestartsFromTheNextFix) {
+  SlipEstimator est(options());
+  Synth s;
+  s.v_l = 3.0;  // a left turn at about 0.16 rad/s: the heading leaves the initial 0.3
+  drive(est, s, 5.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  ASSERT_GT(std::abs(wrap_angle(s.pose.yaw - 0.3)), 0.5);
+  est.reset();
+  EXPECT_FALSE(est.initialised());
+  EXPECT_EQ(est.status(), EstimatorStatus::kUninitialised);
+  // Fixes lost for 1 s (the gyro carries the heading), then the next one re-initialises.
+  drive(est, s, 1.0, 0.1, [](GnssFix& f) { f.kind = FixKind::kNone; });
+  EXPECT_FALSE(est.initialised());
+  drive(est, s, 1.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk) << est.status_reason();
+  EXPECT_NEAR(wrap_angle(est.estimate().pose.yaw - s.pose.yaw), 0.0, 0.02);
+  EXPECT_NEAR(est.estimate().pose.x, s.pose.x, 0.3);
+  EXPECT_NEAR(est.estimate().pose.y, s.pose.y, 0.3);
+}
+
 TEST(SlipEstimator, InitialisesYawFromTheCourseWithoutAPrior) {
   SlipEstimatorOptions o = options();
   o.ekf.initial_yaw.reset();

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
+#include <utility>
 
 #include "vcm/perception/fusion.hpp"
 #include "vcm/perception/scoring.hpp"
@@ -120,24 +122,84 @@ TEST(Fusion, PersonSizedCylinderIsAnObstacle) {
   EXPECT_EQ(elsewhere, 0);
 }
 
-TEST(Fusion, MovingObstacleThatLeavesIsCleared) {
+// A person (r 0.5 m) standing at (25, 50) for 5 scans, then gone: the laser scans of the empty
+// world see the ground there again. Returns the number of empty scans until the cell is no
+// longer occupied and until it is free (50 = never).
+std::pair<int, int> scans_to_clear(const FusionOptions& fo) {
   sim::WorldSpec with, without;
   with.size_m = without.size_m = {100, 100};
   with.moving.push_back({0.5, {Vec2(25, 50)}, 0.0, false});
   sim::World w1(with), w0(without);
-  OccupancyFusion f(FusionOptions{}, with.size_m);
+  OccupancyFusion f(fo, with.size_m);
   sim::LaserModel l1(sim::LaserParams{}, w1, sim::ObstacleHeights{}, sim::Rng(2));
   sim::LaserModel l0(sim::LaserParams{}, w0, sim::ObstacleHeights{}, sim::Rng(2));
   const Pose2 pose{10, 50, 0};
   for (int k = 0; k < 5; ++k) f.apply(process_laser(l1.render(state(w1, 10, 50, 0)), pose, {}));
   EXPECT_EQ(cell(f.snapshot(), 24.75, 50.25), GridMap::kOccupied);
-  int frames = 0;
-  while (cell(f.snapshot(), 24.75, 50.25) != GridMap::kFree && frames < 50) {
+  int unmarked = 50, freed = 50;
+  for (int k = 1; k <= 50 && freed == 50; ++k) {
     f.apply(process_laser(l0.render(state(w0, 10, 50, 0)), pose, {}));
-    ++frames;
+    const int8_t v = cell(f.snapshot(), 24.75, 50.25);
+    if (v != GridMap::kOccupied && unmarked == 50) unmarked = k;
+    if (v == GridMap::kFree) freed = k;
   }
-  // From l_max = 3.5 down to free_threshold -0.3 at -0.4 a frame: 10 frames (1 s at 10 Hz).
-  EXPECT_LE(frames, 10);
+  return {unmarked, freed};
+}
+
+// The reverse: 5 scans of the empty world (the ground at (25, 50) seen free, L at l_min), then the
+// person steps in. Returns the number of scans until the cell is occupied (50 = never).
+int scans_to_mark(const FusionOptions& fo) {
+  sim::WorldSpec with, without;
+  with.size_m = without.size_m = {100, 100};
+  with.moving.push_back({0.5, {Vec2(25, 50)}, 0.0, false});
+  sim::World w1(with), w0(without);
+  OccupancyFusion f(fo, with.size_m);
+  sim::LaserModel l1(sim::LaserParams{}, w1, sim::ObstacleHeights{}, sim::Rng(2));
+  sim::LaserModel l0(sim::LaserParams{}, w0, sim::ObstacleHeights{}, sim::Rng(2));
+  const Pose2 pose{10, 50, 0};
+  for (int k = 0; k < 5; ++k) f.apply(process_laser(l0.render(state(w0, 10, 50, 0)), pose, {}));
+  EXPECT_EQ(cell(f.snapshot(), 24.75, 50.25), GridMap::kFree);
+  for (int k = 1; k <= 50; ++k) {
+    f.apply(process_laser(l1.render(state(w1, 10, 50, 0)), pose, {}));
+    if (cell(f.snapshot(), 24.75, 50.25) == GridMap::kOccupied) return k;
+  }
+  return 50;
+}
+
+FusionOptions plain_log_odds_sum() {
+  FusionOptions fo;
+  fo.laser_hit_floor = fo.l_min;
+  fo.laser_miss_ceiling = fo.l_max;
+  return fo;
+}
+
+TEST(Fusion, MovingObstacleThatLeavesIsCleared) {
+  // Default: the first scan that sees the ground there unmarks the cell (L from at most 0.8 down
+  // by 0.4); free (L <= -0.3) after 3 scans.
+  const auto [unmarked, freed] = scans_to_clear(FusionOptions{});
+  EXPECT_EQ(unmarked, 1);
+  EXPECT_LE(freed, 3);
+  // The plain clamped sum (from l_max 3.5 at -0.4 a scan) keeps a trail for 7 scans (0.7 s: 2 m
+  // behind an obstacle at 3 m/s): what made the trails in moving_obstacles.
+  const auto [unmarked_sum, freed_sum] = scans_to_clear(plain_log_odds_sum());
+  EXPECT_EQ(unmarked_sum, 7);
+  EXPECT_EQ(freed_sum, 10);
+}
+
+TEST(Fusion, MovingObstacleThatEntersAFreeCellIsMarkedByOneScan) {
+  EXPECT_EQ(scans_to_mark(FusionOptions{}), 1);
+  // The plain sum needs 4 scans from l_min -2 at +0.85 a scan (the obstacle's leading edge was
+  // missed in moving_obstacles).
+  EXPECT_EQ(scans_to_mark(plain_log_odds_sum()), 4);
+}
+
+TEST(Fusion, RejectsLaserFloorAndCeilingOutsideTheClamp) {
+  FusionOptions fo;
+  fo.laser_hit_floor = fo.l_min - 0.1;
+  EXPECT_THROW(fo.validate(), std::invalid_argument);
+  fo = FusionOptions{};
+  fo.laser_miss_ceiling = fo.l_max + 0.1;
+  EXPECT_THROW(fo.validate(), std::invalid_argument);
 }
 
 TEST(Scoring, PrecisionAndRecallAgainstTheTruth) {

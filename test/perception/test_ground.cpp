@@ -74,32 +74,56 @@ TEST(GroundPlane, FivePeopleFloorAndPersons) {
   }
   const auto vox = voxel_downsample(above, 0.06);
   const auto clusters = euclidean_clusters(vox, 0.12, 30, 100000);
-  int persons = 0;
-  for (const auto& c : clusters) {
-    double top = 0.0, bottom = 1e9;
-    Eigen::Vector3d lo(1e9, 1e9, 1e9), hi(-1e9, -1e9, -1e9);
-    for (int i : c) {
-      const Eigen::Vector3d p = vox[static_cast<size_t>(i)].cast<double>();
-      const double h = -(n.dot(p) + s * f.d);
-      top = std::max(top, h);
-      bottom = std::min(bottom, h);
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    const double width = std::max(hi.x() - lo.x(), hi.z() - lo.z());
-    const bool person = top >= 1.3 && top <= 2.3 && bottom < 0.5 && width < 1.5;
-    std::printf(
-        "  cluster %zu pts: height %.2f..%.2f m, footprint %.2f m x %.2f..%.2f z %.2f..%.2f%s\n",
-        c.size(), bottom, top, width, lo.x(), hi.x(), lo.z(), hi.z(), person ? "  <- person" : "");
-    persons += person;
+  // A person: top 1.3..2.3 m, standing on the floor, narrower than 1 m, and vertically continuous
+  // (no gap over 0.3 m between the heights of its points: a person has no hole between legs and
+  // head, a background panel seen in fragments does).
+  auto is_person = [](const UprightCluster& u) {
+    return u.top_m >= 1.3 && u.top_m <= 2.3 && u.bottom_m < 0.5 && u.width_m < 1.0 &&
+           u.max_gap_m < 0.3;
+  };
+  const Eigen::Vector3f up(-n.cast<float>());
+  const float offset = static_cast<float>(-s * f.d);
+  // Plain Euclidean clusters (no merging or splitting: every cluster taken as it is).
+  HeadSplitOptions plain;
+  plain.merge_distance_m = 0.0;
+  plain.min_head_distance_m = 100.0;
+  int plain_persons = 0;
+  for (const auto& u : split_by_heads(vox, clusters, up, offset, Eigen::Vector3f(1, 0, 0), plain)) {
+    plain_persons += is_person(u);
   }
-  // PCL's people test expects 5, after its head-based sub-clustering (splitting clusters with
-  // several heads, merging fragments over one floor position), which is not implemented here:
-  // Euclidean clusters alone separate the 3 people in front (1.8..3.1 m from the camera); the 2
-  // standing against the back wall (about 6 m away) merge with the wall. Known shortfall
-  // (docs/PERCEPTION.md); the bound is what plain clustering gives.
-  EXPECT_GE(persons, 3);
-  EXPECT_LE(persons, 5);
+  // With head-based merging and splitting (PCL's people defaults: heads 0.3 m apart, fragments
+  // within 0.4 m merged).
+  int persons = 0;
+  std::vector<Eigen::Vector3f> centres;
+  for (const auto& u : split_by_heads(vox, clusters, up, offset, Eigen::Vector3f(1, 0, 0))) {
+    Eigen::Vector3f c = Eigen::Vector3f::Zero();
+    for (int i : u.indices) c += vox[static_cast<size_t>(i)];
+    c /= static_cast<float>(u.indices.size());
+    const bool person = is_person(u);
+    std::printf(
+        "  cluster %zu pts: height %.2f..%.2f m (gap %.2f), width %.2f m, centre x %.2f z %.2f%s\n",
+        u.indices.size(), u.bottom_m, u.top_m, u.max_gap_m, u.width_m, c.x(), c.z(),
+        person ? "  <- person" : "");
+    if (!person) continue;
+    ++persons;
+    centres.push_back(c);
+  }
+  std::printf("five_people: %d persons (plain Euclidean clusters: %d)\n", persons, plain_persons);
+  // Plain clustering merges the two pairs walking side by side (green shirt and blue top on the
+  // left, white and grey shirts in the middle): 3. The head-based split separates them.
+  EXPECT_EQ(plain_persons, 3);
+  EXPECT_EQ(persons, 5);
+  // The five walk 1.7..3.2 m ahead of the camera across x -1.3..1.1 m (the RGB image); no two are
+  // the same person (centres at least 0.3 m apart on the floor).
+  for (size_t a = 0; a < centres.size(); ++a) {
+    EXPECT_GT(centres[a].z(), 1.5);
+    EXPECT_LT(centres[a].z(), 3.5);
+    EXPECT_GT(centres[a].x(), -1.5);
+    EXPECT_LT(centres[a].x(), 1.3);
+    for (size_t b = a + 1; b < centres.size(); ++b) {
+      EXPECT_GT(std::hypot(centres[a].x() - centres[b].x(), centres[a].z() - centres[b].z()), 0.3);
+    }
+  }
 }
 
 // A lamp post (5.9 m along z) is not ground: fitting a horizontal plane to it finds no large

@@ -350,6 +350,41 @@ TEST(GnssModel, VelocityIsTheWorldGroundVelocity) {
   EXPECT_NEAR(out[0].speed_mps, 2.0, 1e-12);
 }
 
+TEST(GnssModel, VelocityOnASlopeIsTheHorizontalGroundVelocity) {
+  GnssParams p;
+  p.speed_sigma_mps = 0.0;
+  p.sigma_m = 0.0;
+  // Nose down 0.2 rad, heading north: the horizontal speed is vx cos(pitch).
+  GnssModel gnss(p, Rng(1));
+  PlantState s;
+  s.pose = {0.0, 0.0, kPi / 2};
+  s.vx = 4.0;
+  s.pitch = 0.2;
+  gnss.update(s);
+  std::vector<GnssFix> out;
+  gnss.drain(1.0, &out);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_TRUE(out[0].has_velocity);
+  EXPECT_NEAR(out[0].speed_mps, 4.0 * std::cos(0.2), 1e-12);
+  EXPECT_NEAR(out[0].course, kPi / 2, 1e-12);
+  // Crabbing across a side slope (roll 0.25, left side up) at yaw 0: vy has the horizontal
+  // part vy cos(roll), and with pitch also vy sin(roll) sin(pitch) along x.
+  GnssModel g2(p, Rng(1));
+  s.pose = {0.0, 0.0, 0.0};
+  s.vx = 3.0;
+  s.vy = -0.4;
+  s.roll = 0.25;
+  s.pitch = 0.1;
+  g2.update(s);
+  out.clear();
+  g2.drain(1.0, &out);
+  ASSERT_EQ(out.size(), 1u);
+  const double ve = 3.0 * std::cos(0.1) - 0.4 * std::sin(0.25) * std::sin(0.1);
+  const double vn = -0.4 * std::cos(0.25);
+  EXPECT_NEAR(out[0].speed_mps, std::hypot(ve, vn), 1e-12);
+  EXPECT_NEAR(out[0].course, std::atan2(vn, ve), 1e-12);
+}
+
 TEST(GnssModel, NoVelocityAtLowSpeed) {
   GnssParams p;
   p.speed_sigma_mps = 0.0;

@@ -14,6 +14,9 @@
 //                    c_theta = cos(pitch) if project_on_slope, else 1: the horizontal projection)
 //   psi_dot = (w_g - b_g) cos(phi)/cos(theta)                (the seed's attitude equation)
 //   slips, bias, attitude: random walks.
+// A free (braked or locked) track (free_track_speed_mps, free_track_ratio) has its contact
+// patch speed from the rigid body instead, V_P = V_Q - (w_g - b_g) b (or V_Q = V_P + ...), its
+// slip held; the yaw-rate constraint is then skipped.
 // Corrections: GNSS position, GNSS velocity (speed and course as ENU components), the yaw-rate
 // constraint w_g = w_z(V_L, V_R, i_L, i_R) + b_g with w_z = (V_R(1-i_R) - V_L(1-i_L))/b (the
 // seed's track-speed yaw rate in the REP-103 sign; this is what makes the slips observable),
@@ -72,8 +75,13 @@ struct SlipEkfOptions {
   double slip_accel_deadband = 0.1;       ///< |a| below this counts as steady [m/s^2]
   /// ... and faster at high slip, where the thrust-slip curve flattens and a small change of
   /// the drive force moves the slip a lot: plus slip_mean_walk_per_slip * |mean slip|.
-  double slip_mean_walk_per_slip = 0.2;  ///< [1/sqrt(s)]
+  double slip_mean_walk_per_slip = 0.1;  ///< [1/sqrt(s)]
   double slip_diff_walk = 0.15;
+  /// Each track's slip also walks while its own speed V changes: whether the contact patch
+  /// follows the track (slip kept) or the body's inertia holds it (slip changes by
+  /// (1 - i) dV/V) depends on the thrust-slip curve; density this * (1 - i) |a| / max(|V|,
+  /// free_track_speed_mps) with a the track's acceleration [sqrt(s)].
+  double slip_track_accel_walk = 0.5;
   double side_slip_walk = 0.003;     ///< i_s random walk [1/sqrt(s)]
   double gyro_noise_density = 2e-4;  ///< gyro white noise [rad/s/sqrt(Hz)]
   double gyro_bias_walk = 5e-5;      ///< [rad/s/sqrt(s)]
@@ -101,6 +109,14 @@ struct SlipEkfOptions {
   /// A track's slip is held (not updated, no process noise) while |V| < this; i_s while
   /// |V_x| < this. The seed's slips are undefined at standstill.
   double slip_hold_speed_mps = 0.1;
+  /// A track slower than this while the other is at least this fast is "free": braked or
+  /// locked, its contact patch still slides with the body, which V(1 - i) cannot represent
+  /// (i -> -inf). Its patch speed is then the other track's minus the gyro's w_z b (rigid
+  /// body), its slip is held in the state and reported from that patch speed. 0: never.
+  double free_track_speed_mps = 0.5;
+  /// ... or slower than this fraction of the other track's speed (a tight turn, where the
+  /// inner track's V(1 - i) is small and its slip poorly observed). 0: absolute only.
+  double free_track_ratio = 0.7;
 
   // --- Gating: a measurement whose NIS exceeds the chi-square quantile is rejected.
   double gate_probability = 0.9995;
@@ -131,12 +147,15 @@ struct EkfInput {
   double gyro = 0.0;         ///< raw gyro yaw rate w_g, bias included [rad/s]
   double speed_sigma = 0.0;  ///< 1-sigma of each track speed (encoder quantisation) [m/s]
   double accel = 0.0;        ///< mean track acceleration, low-passed [m/s^2]
+  double accel_l = 0.0;      ///< left track acceleration, low-passed [m/s^2]
+  double accel_r = 0.0;      ///< right track acceleration, low-passed [m/s^2]
 };
 
 struct EkfState {
   double t = 0.0;  ///< time of validity [s]
   StateVec x = StateVec::Zero();
   StateCov P = StateCov::Identity();
+  int free = -1;  ///< the free track of the last prediction (SlipEkf::free_track)
 };
 
 enum class UpdateResult { kAccepted, kGated, kSkipped };
@@ -184,6 +203,13 @@ class SlipEkf {
   /// Body velocity of the model at the state and input (REP-103).
   BodyVelocity body_velocity(const EkfState& s, const EkfInput& u) const;
 
+  /// Which track is free (see free_track_speed_mps): -1 none, 0 left, 1 right.
+  int free_track(const EkfInput& u) const;
+
+  /// The seed's slips i_L, i_R as the plant reports them: 0 while |V| < slip_hold_speed_mps,
+  /// a free track's from its patch speed, clamped to [-1, 1].
+  void track_slips(const EkfState& s, const EkfInput& u, double* slip_l, double* slip_r) const;
+
   /// Symmetrises P, removes the rows and columns of states not estimated (noslip), and floors
   /// its eigenvalues at min_variance if it is not positive definite. False when P or x is not
   /// finite (nothing can be repaired).
@@ -200,6 +226,13 @@ class SlipEkf {
   double gate1_ = 0.0, gate2_ = 0.0;
 
   void step(EkfState& s, const EkfInput& u, double h) const;
+  /// The model's input with a free track replaced by its patch speed (slip 0).
+  KinematicInput model_input(const EkfState& s, const EkfInput& u) const;
+  /// Horizontal velocity [x_dot, y_dot] of the model, its Jacobian with respect to the state
+  /// and (optionally) to the track speeds [V_L, V_R].
+  Eigen::Vector2d ground_velocity(const EkfState& s, const EkfInput& u,
+                                  Eigen::Matrix<double, 2, kStateDim>* J,
+                                  Eigen::Matrix2d* G = nullptr) const;
   /// Which states a correction may change (slips held at standstill or not estimated).
   void held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDim]) const;
   void clamp(StateVec& x) const;

@@ -13,6 +13,11 @@
 // filter is committed only up to the latest time at which both are known; beyond it (up to the
 // requested time) it predicts with the last speeds and gyro rate held.
 //
+// reset() drops the filter and the history; the next usable GNSS fix re-initialises it. The
+// heading (which a fix does not give at standstill) is kept from the filter before the reset
+// when its 1-sigma was within lost_yaw_sigma_rad, and advanced with the gyro meanwhile;
+// otherwise it comes from the options' initial_yaw or the first fix with a course.
+//
 // Health (update()): kUninitialised until the first usable GNSS fix; kLost when the encoders or
 // the IMU are stale (no reading for encoder_timeout_s / imu_timeout_s), or the position or yaw
 // 1-sigma exceeds its limit, or the covariance is not finite; kDegraded when no GNSS fix was
@@ -96,9 +101,15 @@ class SlipEstimator final : public Estimator {
     double v_l = 0.0, v_r = 0.0, v_sigma = 0.0;  ///< speeds of the last encoder interval
     double v_filt = 0.0;                         ///< low-passed mean track speed
     double accel = 0.0;                          ///< low-passed mean track acceleration
+    double vf_l = 0.0, vf_r = 0.0;               ///< low-passed track speeds
+    double accel_l = 0.0, accel_r = 0.0;         ///< low-passed track accelerations
     bool have_imu = false;
     double gyro = 0.0, imu_t = 0.0, roll = 0.0, pitch = 0.0;
     double last_fix_t = 0.0;  ///< time of validity of the last accepted fix
+    /// After reset(): the heading kept from the filter before it (and its gyro bias),
+    /// advanced with the gyro until the next fix re-initialises the filter.
+    bool have_yaw_prior = false;
+    double yaw_prior = 0.0, yaw_prior_sigma = 0.0, bias_prior = 0.0;
     int rejects[kMeasKinds] = {0, 0, 0, 0};
     uint64_t gated = 0, forced = 0, implausible = 0;
   };

@@ -7,8 +7,14 @@
 // stereo_hit_ratio times as many obstacle as ground points there, gets stereo_l_hit (less than
 // the occupied threshold, so stereo alone needs two frames that agree: its mismatches rarely
 // repeat); otherwise a cell with ground points, or (laser) crossed by a beam below clear_below_m
-// above the ground, gets l_miss. Log-odds are clamped to [l_min, l_max] so that a cell that was
-// occupied (a moving obstacle that has gone) is cleared after a few free observations.
+// above the ground, gets l_miss. Log-odds are clamped to [l_min, l_max].
+// Moving obstacles: the laser is trusted over the history of a cell. A laser hit first raises L to
+// at least laser_hit_floor (the free evidence of a cell that a moving obstacle has just entered is
+// forgotten, so one scan marks it), and a laser miss first lowers L to at most laser_miss_ceiling
+// (a cell that a moving obstacle has left, and that a beam now passes through low or ends on as
+// ground, is unmarked by one scan). Stereo evidence stays additive (its mismatches must not
+// overrule). With laser_hit_floor = l_min and laser_miss_ceiling = l_max the update is the plain
+// clamped log-odds sum (a moving obstacle then needs up to 4 scans to be marked and 7 to clear).
 // Snapshot: occupied (100) where L >= occupied_threshold, free (0) where L <= free_threshold,
 // unknown (-1) in between and where never observed; its distance field is computed with
 // unknown cells counted as free (unobserved ground is not an obstacle to the planner).
@@ -35,10 +41,12 @@ struct FusionOptions {
   double stereo_hit_ratio = 1.0;
   double occupied_threshold = 0.8;  ///< one laser hit on an unobserved cell marks it
   double free_threshold = -0.3;
-  int laser_min_hits = 1;      ///< obstacle points of a laser scan in a cell to count as a hit
-  int stereo_min_hits = 2;     ///< obstacle points of a stereo frame in a cell
-  double clear_below_m = 1.0;  ///< a laser beam clears the cells where it runs this low or lower
-  bool distance_field = true;  ///< compute the snapshot's distance field
+  int laser_min_hits = 1;        ///< obstacle points of a laser scan in a cell to count as a hit
+  int stereo_min_hits = 2;       ///< obstacle points of a stereo frame in a cell
+  double clear_below_m = 1.0;    ///< a laser beam clears the cells where it runs this low or lower
+  double laser_hit_floor = 0.0;  ///< a laser hit raises L to at least this first, in [l_min, l_max]
+  double laser_miss_ceiling = 0.8;  ///< a laser miss lowers L to at most this first, [l_min, l_max]
+  bool distance_field = true;       ///< compute the snapshot's distance field
   void validate() const;
 };
 

@@ -45,4 +45,43 @@ std::vector<Eigen::Vector3f> voxel_downsample(const std::vector<Eigen::Vector3f>
 std::vector<std::vector<int>> euclidean_clusters(const std::vector<Eigen::Vector3f>& pts,
                                                  double tolerance_m, int min_size, int max_size);
 
+/// Splitting and merging Euclidean clusters into upright objects (people) standing on a known
+/// ground plane, after the idea of PCL's people::HeadBasedSubclustering (implemented here on core
+/// types): clusters taller than max_height_m are dropped (walls); clusters whose centroids,
+/// projected on the ground plane, lie within merge_distance_m are merged (fragments of one
+/// person); a cluster with top in [min_height_m, max_height_m] gets a height map over bins of
+/// bin_m along `across` (projected on the ground plane); its local maxima, highest first, at least
+/// min_head_distance_m apart on the ground plane, are heads; with more than one head each point
+/// goes to the nearest head on the ground plane, and sub-clusters of fewer than min_points points
+/// or with their top below min_height_m are dropped. Heights are h(p) = up . p + offset (metres, up
+/// a unit vector).
+struct HeadSplitOptions {
+  double bin_m = 0.06;
+  double min_head_distance_m = 0.3;
+  double merge_distance_m = 0.4;
+  double min_height_m = 1.3;
+  double max_height_m = 2.3;
+  int min_points = 30;
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+/// An upright object found by split_by_heads: indices into the points and its extent.
+struct UprightCluster {
+  std::vector<int> indices;
+  double bottom_m = 0.0;   ///< lowest height above ground
+  double top_m = 0.0;      ///< highest
+  double width_m = 0.0;    ///< larger extent on the ground plane (along `across` and across it)
+  double max_gap_m = 0.0;  ///< largest vertical gap between the heights of consecutive points
+};
+
+/// The clusters with top in [min_height_m, max_height_m] after merging and splitting (see
+/// HeadSplitOptions), in a deterministic order (the input's, then heads highest first). Throws
+/// std::invalid_argument on bad options, a zero `up` or `across` along `up`.
+std::vector<UprightCluster> split_by_heads(const std::vector<Eigen::Vector3f>& pts,
+                                           const std::vector<std::vector<int>>& clusters,
+                                           const Eigen::Vector3f& up, float offset,
+                                           const Eigen::Vector3f& across,
+                                           const HeadSplitOptions& o = {});
+
 }  // namespace vcm::perception

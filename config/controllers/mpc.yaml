@@ -20,6 +20,8 @@ w_dbrake: 2.0                  # smoothness, per (change of brake demand per sta
 w_terminal_cross_track: 10.0   # extra on the last stage [1/m^2]
 w_terminal_heading: 10.0       # [1/rad^2]
 w_terminal_speed: 2.0          # [s^2/m^2]
+w_corner: 10.0                 # per m^2 from a corner vertex, on the stage whose reference passes it
+corner_min_turn_deg: 30.0      # path vertices turning by more are corners (waypoints are not cut)
 w_obstacle: 200.0              # per m^2 of clearance slack (soft obstacle constraint)
 
 # -- Limits --

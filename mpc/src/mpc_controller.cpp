@@ -38,7 +38,16 @@ struct MpcController::PathCache {
     cum.assign(size, 0.0);
     for (size_t i = 1; i < size; ++i) cum[i] = cum[i - 1] + (p.points[i] - p.points[i - 1]).norm();
     have_s = false;
+    corners.clear();
+    for (size_t i = 1; i + 1 < size; ++i) {
+      const Vec2 a = p.points[i] - p.points[i - 1], b = p.points[i + 1] - p.points[i];
+      if (a.norm() < 1e-6 || b.norm() < 1e-6) continue;
+      const double turn = std::abs(std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b)));
+      if (turn >= corner_min_turn) corners.push_back(i);
+    }
   }
+  double corner_min_turn = 0.5;  ///< [rad]
+  std::vector<size_t> corners;   ///< vertices where the path turns by corner_min_turn or more
   double length() const { return cum.empty() ? 0.0 : cum.back(); }
   // Closest point to q on the segments overlapping [s_lo, s_hi]: arc length, point, tangent.
   double project(const Eigen::Vector2d& q, double s_lo, double s_hi, Eigen::Vector2d* pt,
@@ -103,6 +112,10 @@ void MpcControllerOptions::validate() const {
   if (!(std::isfinite(disturbance_max_mps2) && disturbance_max_mps2 >= 0.0)) {
     fail("disturbance_max_mps2", "must be >= 0");
   }
+  if (!(std::isfinite(corner_min_turn_rad) && corner_min_turn_rad > 0.0 &&
+        corner_min_turn_rad <= kPi)) {
+    fail("corner_min_turn_rad", "must be in (0, pi]");
+  }
   if (!(std::isfinite(max_model_slip) && max_model_slip > 0.0 && max_model_slip <= slip_max)) {
     fail("max_model_slip", "must be in (0, slip_max]");
   }
@@ -132,6 +145,7 @@ MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(opti
   if (!ro.brake_table) ro.brake_table = opt_.brake_table;
   rule_ = std::make_unique<control::RuleController>(ro);
   path_ = std::make_unique<PathCache>();
+  path_->corner_min_turn = opt_.corner_min_turn_rad;
   params_.resize(ocp_->horizon());
 }
 
@@ -271,6 +285,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   path_->past_end = path_->s >= path_->length() - 1e-6 &&
                     Eigen::Vector2d(std::cos(head), std::sin(head)).dot(q0 - pt) > 0.5;
   double s_prev = path_->s;
+  double s_from = path_->s;
   double unwrap_ref = yaw;
   const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
   for (int k = 0; k < n; ++k) {
@@ -282,6 +297,17 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
     p.ref_normal[k] = Eigen::Vector2d(-std::sin(head), std::cos(head));
     p.ref_heading[k] = unwrap_ref + wrap_angle(head - unwrap_ref);
     unwrap_ref = p.ref_heading[k];
+    // The stage whose reference passes a corner vertex is pulled to it.
+    p.corner_on[k] = 0.0;
+    for (size_t c : path_->corners) {
+      const double sc = path_->cum[c];
+      if (sc > s_from && sc <= s) {
+        p.corner_on[k] = 1.0;
+        p.corner_point[k] = path.points[c];
+        break;
+      }
+    }
+    s_from = s;
     // Obstacles: the distance field linearised at the nominal position.
     if (in.map && in.map->has_distance_field()) {
       const double r = in.map->resolution();
@@ -468,6 +494,10 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("w_terminal_heading", &o.ocp.w_terminal_heading);
   m.get("w_terminal_speed", &o.ocp.w_terminal_speed);
   m.get("w_obstacle", &o.ocp.w_obstacle);
+  m.get("w_corner", &o.ocp.w_corner);
+  if (YAML::Node n = m.take("corner_min_turn_deg"); n.IsDefined()) {
+    o.corner_min_turn_rad = deg_to_rad(yaml_double(n, path, "corner_min_turn_deg"));
+  }
   m.get("clearance_m", &o.ocp.clearance_m);
   m.get("max_speed_mps", &o.ocp.max_speed_mps);
   m.get("speed_limit_decel_mps2", &o.ocp.speed_limit_decel_mps2);

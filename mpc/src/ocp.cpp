@@ -87,6 +87,7 @@ void OcpOptions::validate() const {
   require(nonneg(w_terminal_cross_track), t, "w_terminal_cross_track", "must be >= 0");
   require(nonneg(w_terminal_heading), t, "w_terminal_heading", "must be >= 0");
   require(nonneg(w_terminal_speed), t, "w_terminal_speed", "must be >= 0");
+  require(nonneg(w_corner), t, "w_corner", "must be >= 0");
   require(pos(w_obstacle), t, "w_obstacle", "must be > 0");
   require(nonneg(clearance_m), t, "clearance_m", "must be >= 0");
   require(pos(max_speed_mps), t, "max_speed_mps", "must be > 0");
@@ -102,12 +103,15 @@ void OcpParameters::resize(int n) {
   obs_distance.assign(n, 1e3);
   obs_gradient.assign(n, Eigen::Vector2d::Zero());
   obs_point.assign(n, Eigen::Vector2d::Zero());
+  corner_on.assign(n, 0.0);
+  corner_point.assign(n, Eigen::Vector2d::Zero());
 }
 
 std::string OcpParameters::check(int n) const {
   const size_t un = static_cast<size_t>(n);
   if (ref_point.size() != un || ref_normal.size() != un || ref_heading.size() != un ||
-      obs_distance.size() != un || obs_gradient.size() != un || obs_point.size() != un) {
+      obs_distance.size() != un || obs_gradient.size() != un || obs_point.size() != un ||
+      corner_on.size() != un || corner_point.size() != un) {
     return "stage arrays do not have the horizon's size";
   }
   if (!s0.allFinite() || !u_prev.allFinite()) return "initial state or previous input not finite";
@@ -119,7 +123,7 @@ std::string OcpParameters::check(int n) const {
   for (int k = 0; k < n; ++k) {
     if (!ref_point[k].allFinite() || !ref_normal[k].allFinite() || !std::isfinite(ref_heading[k]) ||
         !std::isfinite(obs_distance[k]) || !obs_gradient[k].allFinite() ||
-        !obs_point[k].allFinite()) {
+        !obs_point[k].allFinite() || !std::isfinite(corner_on[k]) || !corner_point[k].allFinite()) {
       return "reference or obstacle data not finite at stage " + std::to_string(k);
     }
   }
@@ -140,6 +144,8 @@ const char* to_string(CostTerm t) {
       return "smoothness";
     case CostTerm::kTerminal:
       return "terminal";
+    case CostTerm::kCorner:
+      return "corner";
     case CostTerm::kObstacle:
       return "obstacle";
   }
@@ -283,6 +289,20 @@ double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVe
     (*g)(3) += 2.0 * wv * ev * al;
     (*g)(4) += 2.0 * wv * ev * ar;
   }
+  double fc = 0.0;
+  if (p.corner_on[k] != 0.0 && opt_.w_corner > 0.0) {
+    const double wc = opt_.w_corner * p.corner_on[k];
+    const Eigen::Vector2d dc(s(0) - p.corner_point[k].x(), s(1) - p.corner_point[k].y());
+    fc = wc * dc.squaredNorm();
+    if (g) {
+      (*g)(0) += 2.0 * wc * dc.x();
+      (*g)(1) += 2.0 * wc * dc.y();
+    }
+    if (hs) {
+      (*hs)(0, 0) += 2.0 * wc;
+      (*hs)(1, 1) += 2.0 * wc;
+    }
+  }
   if (hs) {
     (*hs)(0, 0) += 2.0 * wct * n.x() * n.x();
     (*hs)(0, 1) += 2.0 * wct * n.x() * n.y();
@@ -294,7 +314,7 @@ double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVe
     (*hs)(4, 3) += 2.0 * wv * al * ar;
     (*hs)(4, 4) += 2.0 * wv * ar * ar;
   }
-  return wct * e * e + wh * eh * eh + wv * ev * ev;
+  return wct * e * e + wh * eh * eh + wv * ev * ev + fc;
 }
 
 InputVec Ocp::effort_hessian() const {
@@ -334,13 +354,16 @@ double Ocp::cost_term(CostTerm t, const Eigen::VectorXd& z, const OcpParameters&
   auto zero_state_weights = [&only]() {
     only.w_cross_track = only.w_heading = only.w_speed = 0.0;
     only.w_terminal_cross_track = only.w_terminal_heading = only.w_terminal_speed = 0.0;
+    only.w_corner = 0.0;
   };
   switch (t) {
     case CostTerm::kCrossTrack:
     case CostTerm::kHeading:
     case CostTerm::kSpeed:
-    case CostTerm::kTerminal: {
+    case CostTerm::kTerminal:
+    case CostTerm::kCorner: {
       zero_state_weights();
+      if (t == CostTerm::kCorner) only.w_corner = opt_.w_corner;
       if (t == CostTerm::kCrossTrack) only.w_cross_track = opt_.w_cross_track;
       if (t == CostTerm::kHeading) only.w_heading = opt_.w_heading;
       if (t == CostTerm::kSpeed) only.w_speed = opt_.w_speed;

@@ -6,6 +6,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,6 +25,11 @@ struct ControllerCase {
   std::string name;   ///< Controller::name()
   std::function<std::unique_ptr<Controller>()> make;
 };
+
+// gtest prints the parameter with the test's name: the label, not the bytes.
+void PrintTo(const ControllerCase& c, std::ostream* os) {
+  *os << c.label;
+}
 
 std::unique_ptr<Controller> make_mpc(const std::string& backend) {
   mpc::MpcControllerOptions o;  // identity tables, the shipped track model

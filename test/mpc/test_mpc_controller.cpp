@@ -242,6 +242,25 @@ TEST_P(MpcControllerTest, OvershootingAVertexCountsAsOffThePath) {
   EXPECT_NE(out.reason.find("off the path (4.0 m"), std::string::npos) << out.reason;
 }
 
+TEST_P(MpcControllerTest, TheStagePassingACornerIsPulledToItsVertex) {
+  MpcController c(shipped(GetParam()));  // corners: turns of 30 deg or more
+  Path path;
+  // A 10 deg kink at x = 2 (not a corner), a 90 deg corner at x = 6.
+  path.points = {{-50.0, 0.0}, {2.0, 0.0}, {6.0, 0.7}, {6.0, 50.0}};
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.path = &path;
+  c.update(in);
+  const OcpParameters& p = c.last_parameters();
+  int on = 0;
+  for (size_t k = 0; k < p.corner_on.size(); ++k) {
+    if (p.corner_on[k] == 0.0) continue;
+    ++on;
+    EXPECT_NEAR(p.corner_point[k].x(), 6.0, 1e-12);
+    EXPECT_NEAR(p.corner_point[k].y(), 0.7, 1e-12);
+  }
+  EXPECT_EQ(on, 1);
+}
+
 TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
   // The navigator replans into one Path; the next leg can have as many points as the last.
   MpcController c(shipped(GetParam()));

@@ -24,6 +24,8 @@ class OcpTest : public ::testing::Test {
   OcpTest() : ocp(fixture_options(12), shipped_model()) {
     p = straight_params(ocp, 0.8, 0.2, 3.0, 4.0);
     testing::add_disc_obstacle(&p, 6.0, 2.0, 1.0);
+    p.corner_on[6] = 1.0;  // a corner vertex beside stage 6's reference
+    p.corner_point[6] = p.ref_point[6] + Eigen::Vector2d(0.3, 0.5);
     z = ocp.pack(test_trajectory(ocp, p));
   }
   Ocp ocp;

@@ -67,6 +67,7 @@ struct MpcControllerOptions {
   double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
   double disturbance_tau_s = 1.0;          ///< observer time constant [s]; 0: no observer
   double disturbance_max_mps2 = 3.0;       ///< |d_V| bound [m/s^2]
+  double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)
   double max_model_slip = 0.4;             ///< a track slipping more: rule controller
   double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
   double max_heading_error_rad = 1.0472;   ///< ... or beyond this yaw error (60 deg) [rad]

@@ -25,6 +25,9 @@
 //   effort       sum w_thr u_t^2 + w_brk (b_l^2 + b_r^2)
 //   smoothness   sum w_dthr du_t^2 + w_dbrk (db_l^2 + db_r^2), du_0 against the previous command
 //   terminal     w_T_ct e_N^2 + w_T_h (psi_N - theta_N)^2 + w_T_v (V_x,N - v_ref)^2
+//   corner       w_c sum c_k |p_k - q_k|^2, c_k in {0, 1}: the stage whose reference passes a
+//                path vertex q_k where the path turns (the projection slides round a vertex,
+//                so cross-track alone lets the plan cut the corner and miss a waypoint)
 //   obstacle     w_obs sum sigma_k^2 with the soft clearance constraint
 //                d_k + g_k . (p_k - pbar_k) + sigma_k >= d_safe, sigma_k >= 0
 //                (the distance field linearised at the nominal trajectory pbar_k).
@@ -86,6 +89,7 @@ struct OcpOptions {
   double w_terminal_cross_track = 10.0;
   double w_terminal_heading = 10.0;
   double w_terminal_speed = 2.0;
+  double w_corner = 10.0;        ///< per m^2 from a corner vertex (0: off)
   double w_obstacle = 200.0;     ///< per m^2 of slack
   double clearance_m = 2.5;      ///< d_safe: from the reference point to the nearest obstacle
   double max_speed_mps = 5.556;  ///< speed limit (20 km/h)
@@ -112,6 +116,8 @@ struct OcpParameters {
   std::vector<double> obs_distance;           ///< d_k at pbar_k [m] (large: none)
   std::vector<Eigen::Vector2d> obs_gradient;  ///< g_k
   std::vector<Eigen::Vector2d> obs_point;     ///< pbar_k
+  std::vector<double> corner_on;              ///< c_k: 1 where stage k passes a corner, else 0
+  std::vector<Eigen::Vector2d> corner_point;  ///< q_k
 
   /// Resizes every stage array to n with neutral values (a straight eastbound reference, no
   /// obstacles).
@@ -121,10 +127,19 @@ struct OcpParameters {
 };
 
 /// The named cost terms.
-enum class CostTerm { kCrossTrack, kHeading, kSpeed, kEffort, kSmoothness, kTerminal, kObstacle };
-constexpr std::array<CostTerm, 7> kAllCostTerms = {
-    CostTerm::kCrossTrack, CostTerm::kHeading,  CostTerm::kSpeed,   CostTerm::kEffort,
-    CostTerm::kSmoothness, CostTerm::kTerminal, CostTerm::kObstacle};
+enum class CostTerm {
+  kCrossTrack,
+  kHeading,
+  kSpeed,
+  kEffort,
+  kSmoothness,
+  kTerminal,
+  kCorner,
+  kObstacle
+};
+constexpr std::array<CostTerm, 8> kAllCostTerms = {
+    CostTerm::kCrossTrack, CostTerm::kHeading,  CostTerm::kSpeed,  CostTerm::kEffort,
+    CostTerm::kSmoothness, CostTerm::kTerminal, CostTerm::kCorner, CostTerm::kObstacle};
 const char* to_string(CostTerm t);
 
 /// A trajectory over the horizon: states s_0..s_N, inputs u_0..u_{N-1}, slacks sigma_1..sigma_N.

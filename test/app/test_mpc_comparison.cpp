@@ -34,7 +34,7 @@ std::vector<std::string> scenario_files() {
 
 struct Totals {
   double cross_track = 0.0, heading = 0.0, p99_max = 0.0;
-  int runs = 0, fallbacks = 0;
+  int runs = 0, path_runs = 0, fallbacks = 0;
 };
 
 TEST(MpcComparison, DISABLED_MpcIpoptBeatsRuleOnEveryScenario) {
@@ -54,21 +54,24 @@ TEST(MpcComparison, DISABLED_MpcIpoptBeatsRuleOnEveryScenario) {
         o.seed = seed;
         const Summary s = run_mission(sc, o);
         SCOPED_TRACE(sc.name + " " + s_id + " seed " + std::to_string(seed));
-        ASSERT_TRUE(s.cross_track_rms_m && s.heading_rms_deg);
+        ASSERT_TRUE(s.heading_rms_deg);  // cross-track: none without a path (teleguide)
         if (s_id == "mpc/ipopt") {
           EXPECT_TRUE(s.completed) << s.reason;
           EXPECT_EQ(s.collisions, 0);
           EXPECT_LT(s.ctrl_ms_p99.value_or(1e9), 25.0);
         }
         Totals& t = all[s_id];
-        t.cross_track += *s.cross_track_rms_m;
+        if (s.cross_track_rms_m) {
+          t.cross_track += *s.cross_track_rms_m;
+          ++t.path_runs;
+        }
         t.heading += *s.heading_rms_deg;
         t.p99_max = std::max(t.p99_max, s.ctrl_ms_p99.value_or(0.0));
         t.fallbacks += s.fallbacks;
         ++t.runs;
         std::printf("%-24s %-11s %9.3f %9.2f %9.2f %9d %6s\n", sc.name.c_str(), id,
-                    *s.cross_track_rms_m, *s.heading_rms_deg, s.ctrl_ms_p99.value_or(0.0),
-                    s.fallbacks, s.completed ? "yes" : "no");
+                    s.cross_track_rms_m.value_or(-1.0), *s.heading_rms_deg,
+                    s.ctrl_ms_p99.value_or(0.0), s.fallbacks, s.completed ? "yes" : "no");
       }
     }
   }
@@ -76,7 +79,8 @@ TEST(MpcComparison, DISABLED_MpcIpoptBeatsRuleOnEveryScenario) {
     std::printf(
         "mean over %d runs: %-10s cross-track %.3f m, heading %.2f deg, worst p99 %.2f ms, "
         "fallbacks %d\n",
-        t.runs, id.c_str(), t.cross_track / t.runs, t.heading / t.runs, t.p99_max, t.fallbacks);
+        t.runs, id.c_str(), t.cross_track / std::max(t.path_runs, 1), t.heading / t.runs, t.p99_max,
+        t.fallbacks);
   }
   EXPECT_LT(all["mpc/ipopt"].cross_track, 0.7 * all["rule"].cross_track);
   EXPECT_LT(all["mpc/ipopt"].heading, all["rule"].heading);

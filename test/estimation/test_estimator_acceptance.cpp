@@ -17,6 +17,7 @@
 
 #include <Eigen/Dense>
 
+#include "log_csv.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/control/guidance.hpp"
@@ -55,30 +56,12 @@ struct Run {
 };
 
 // Position error and distance travelled over [t0, t1] from log.csv.
-double outage_drift_pct(const std::string& log, double t0, double t1) {
-  std::ifstream f(log);
-  std::string line;
-  std::getline(f, line);
-  std::vector<std::string> head;
-  {
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) head.push_back(c);
-  }
-  auto col = [&](const std::string& n) {
-    for (size_t i = 0; i < head.size(); ++i) {
-      if (head[i] == n) return i;
-    }
-    ADD_FAILURE() << "no column " << n;
-    return size_t{0};
-  };
-  const size_t it = col("t"), ix = col("x"), iy = col("y"), iex = col("est_x"), iey = col("est_y");
+double outage_drift_pct(const std::string& path, double t0, double t1) {
+  const testing::LogCsv log(path);
+  const size_t it = log.col("t"), ix = log.col("x"), iy = log.col("y"), iex = log.col("est_x"),
+               iey = log.col("est_y");
   double dist = 0.0, max_err = 0.0, px = NAN, py = NAN;
-  while (std::getline(f, line)) {
-    std::vector<std::string> v;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) v.push_back(c);
+  for (const std::vector<std::string>& v : log.rows) {
     if (v.size() <= std::max({it, ix, iy, iex, iey})) continue;
     const double t = std::stod(v[it]);
     if (t < t0 || t > t1) continue;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "log_csv.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 
@@ -25,39 +26,15 @@ struct Row {
 };
 
 std::vector<Row> read_log(const std::string& path) {
-  std::ifstream f(path);
-  std::string line;
-  std::getline(f, line);
-  std::vector<std::string> head;
-  {
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) head.push_back(c);
-  }
-  auto col = [&](const std::string& n) {
-    for (size_t i = 0; i < head.size(); ++i) {
-      if (head[i] == n) return i;
-    }
-    ADD_FAILURE() << "no column " << n;
-    return size_t{0};
-  };
-  const size_t it = col("t"), ix = col("x"), iy = col("y"), ivx = col("vx"), iex = col("est_x"),
-               iey = col("est_y"), iev = col("event");
+  const testing::LogCsv log(path);
+  const size_t it = log.col("t"), ix = log.col("x"), iy = log.col("y"), ivx = log.col("vx"),
+               iex = log.col("est_x"), iey = log.col("est_y"), iev = log.col("event");
   std::vector<Row> rows;
-  while (std::getline(f, line)) {
-    std::vector<std::string> v;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) v.push_back(c);
+  for (const std::vector<std::string>& v : log.rows) {
     if (v.size() <= iey) continue;
-    Row r{std::stod(v[it]),
-          std::stod(v[ix]),
-          std::stod(v[iy]),
-          std::stod(v[ivx]),
-          std::stod(v[iex]),
-          std::stod(v[iey]),
-          v.size() > iev ? v[iev] : std::string()};
-    rows.push_back(r);
+    rows.push_back(Row{std::stod(v[it]), std::stod(v[ix]), std::stod(v[iy]), std::stod(v[ivx]),
+                       std::stod(v[iex]), std::stod(v[iey]),
+                       v.size() > iev ? v[iev] : std::string()});
   }
   return rows;
 }

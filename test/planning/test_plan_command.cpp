@@ -12,31 +12,19 @@
 
 #include "planning/independent_check.hpp"
 #include "vcm/planning/map_io.hpp"
+#include "vcm_command.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = vcm::testing::CommandResult;
+using vcm::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-class PlanCommand : public ::testing::Test {
+class PlanCommand : public vcm::testing::VcmCommandTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("vcm_plan_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    VcmCommandTest::SetUp();
     // 20 x 10 cells of 0.5 m, a wall at column 10 with a door at row 2.
     vcm::GridMap m(20, 10, 0.5, vcm::Vec2(1.0, -2.0));
     for (int r = 0; r < 10; ++r) {
@@ -46,18 +34,7 @@ class PlanCommand : public ::testing::Test {
     vcm::planning::save_map_server(m, (dir_ / "m.yaml").string());
     std::ofstream(dir_ / "t.map") << "type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n";
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  Result run(const std::string& args) {
-    const std::string cmd = "cd '" + dir_.string() + "' && '" VCM_BINARY "' plan " + args +
-                            " > stdout.txt 2> stderr.txt";
-    const int st = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    r.out = slurp(dir_ / "stdout.txt");
-    r.err = slurp(dir_ / "stderr.txt");
-    return r;
-  }
-  fs::path dir_;
+  Result run(const std::string& args) const { return VcmCommandTest::run("plan " + args); }
   vcm::GridMap map_;
 };
 

@@ -168,6 +168,7 @@ void MpcController::restart() {
   have_prev_ = false;
   stall_s_ = 0.0;
   off_path_ = false;
+  rule_driving_ = false;
 }
 
 void MpcController::observe_disturbance(const ControlInput& in, int dir) {
@@ -195,6 +196,9 @@ void MpcController::observe_disturbance(const ControlInput& in, int dir) {
 }
 
 ControlOutput MpcController::run_rule(const ControlInput& in, int dir, std::string reason) {
+  // A hand-over starts the rule controller afresh (no integrator from an earlier one).
+  if (!rule_driving_) rule_->reset();
+  rule_driving_ = true;
   ControlOutput out = rule_->update(in);
   // Keep the rate limits and the observer meaningful: the demands of this command.
   double bl = opt_.brake_table->inverse(out.command.brake_l);
@@ -209,6 +213,7 @@ ControlOutput MpcController::run_rule(const ControlInput& in, int dir, std::stri
 ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st,
                                     std::string reason) {
   u_applied_ = u.cwiseMax(0.0).cwiseMin(1.0);
+  rule_driving_ = false;
   ControlOutput out;
   out.status = st;
   out.reason = std::move(reason);
@@ -395,7 +400,6 @@ ControlOutput MpcController::update(const ControlInput& in) {
     stall_s_ = 0.0;
     stall_until_ = in.t + opt_.stall_handover_s;
     have_warm_ = false;
-    rule_->reset();
     char buf[120];
     std::snprintf(buf, sizeof buf, "mpc: stalled (|V_x| < %.2f m/s for %.1f s): rule controller",
                   opt_.stall_speed_mps, opt_.stall_time_s);
@@ -407,12 +411,12 @@ ControlOutput MpcController::update(const ControlInput& in) {
   if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
   params_.dist_v = dist_;
-  // Far off the path the tracking problem has poor local minima (standing still while turned
-  // away): the rule controller brings the vehicle back.
   if (path_->past_end) {
     have_warm_ = false;
     return run_rule(in, dir, "mpc: past the end of the reference path: rule controller");
   }
+  // Far off the path the tracking problem has poor local minima (standing still while turned
+  // away): the rule controller brings the vehicle back.
   {
     const double ct = std::abs(path_->cross_track), he = std::abs(path_->heading_error);
     const double f = off_path_ ? 0.5 : 1.0;  // hysteresis
@@ -439,6 +443,7 @@ ControlOutput MpcController::update(const ControlInput& in) {
     rule_active_ = false;
     if (worst < opt_.min_clearance_m) {
       have_warm_ = false;
+      rule_driving_ = false;
       u_applied_ = InputVec(0.0, 1.0, 1.0);
       char buf[120];
       std::snprintf(buf, sizeof buf,
@@ -459,7 +464,6 @@ ControlOutput MpcController::update(const ControlInput& in) {
     return finish(shifted.primal.inputs[0], dir, ControlStatus::kFallback,
                   what + ": shifted previous solution");
   }
-  if (!rule_active_) rule_->reset();
   rule_active_ = true;
   const std::string tail =
       failures_ >= opt_.max_failures

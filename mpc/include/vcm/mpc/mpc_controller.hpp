@@ -141,6 +141,7 @@ class MpcController final : public control::Controller {
   double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving
   double stall_until_ = -1.0;  ///< the watchdog's hand-over ends at this time
   bool off_path_ = false;
+  bool rule_driving_ = false;  ///< the last command came from the rule controller
 };
 
 }  // namespace vcm::mpc

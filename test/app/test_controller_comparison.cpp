@@ -13,21 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "scenario_files.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 
 namespace vcm::app {
 namespace {
 
-std::vector<std::string> scenario_files() {
-  std::vector<std::string> files;
-  for (const auto& e :
-       std::filesystem::directory_iterator(std::string(VCM_SOURCE_DIR) + "/config/scenarios")) {
-    if (e.path().extension() == ".yaml") files.push_back(e.path().string());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
+using vcm::testing::scenario_files;
 
 struct Totals {
   double cross_track = 0.0, heading = 0.0;

@@ -43,6 +43,12 @@ max_failures: 3                # K: consecutive failures before the rule control
 # -- Offset-free tracking and the stall watchdog --
 disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off
 disturbance_max_mps2: 3.0      # bound on |d_V| [m/s^2]
+adapt_track_model: true        # fit the track-speed difference model (k_d, c_d) to the soil online:
+adapt_tau_s: 5.0               #   forgetting time [s]
+adapt_prior_weight: 0.05       #   weight of the identified values [(m/s^2)^2 s]
+adapt_kd_scale_max: 12.0       #   k_d scaled within [1, max] ...
+adapt_cd_scale_min: 0.2        #   ... c_d within [min, 1/min]
+adapt_min_speed_mps: 1.0       #   samples below this mean track speed are skipped
 max_model_slip: 0.4            # a track slipping more (spinning on mud): the rule controller drives
 max_cross_track_m: 3.0         # off the path beyond it (or beyond the yaw error below): the rule
 max_heading_error_deg: 30.0    #   controller drives until both are back below half

@@ -65,7 +65,9 @@ struct MpcController::PathCache {
       const double t = std::clamp((q - a).dot(d) / len2, lo, hi);
       const Eigen::Vector2d c = a + t * d;
       const double dist = (q - c).squaredNorm();
-      if (dist < best) {
+      // Ties (a vertex, nearest to both segments) go to the later segment: past a vertex the
+      // next segment is the reference.
+      if (dist <= best + 1e-9) {
         best = dist;
         best_s = cum[i] + t * len;
         *pt = c;
@@ -109,6 +111,7 @@ void MpcControllerOptions::validate() const {
   if (!(std::isfinite(disturbance_tau_s) && disturbance_tau_s >= 0.0)) {
     fail("disturbance_tau_s", "must be >= 0 (0: no observer)");
   }
+  adapt.validate();
   if (!(std::isfinite(disturbance_max_mps2) && disturbance_max_mps2 >= 0.0)) {
     fail("disturbance_max_mps2", "must be >= 0");
   }
@@ -147,6 +150,10 @@ MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(opti
   path_ = std::make_unique<PathCache>();
   path_->corner_min_turn = opt_.corner_min_turn_rad;
   params_.resize(ocp_->horizon());
+  if (opt_.adapt_track_model) {
+    const TrackModel& m = opt_.track_model;
+    fit_ = std::make_unique<TrackModelFit>(opt_.adapt, m.k_d, m.c_d, m.v_eps);
+  }
 }
 
 MpcController::~MpcController() = default;
@@ -154,6 +161,7 @@ MpcController::~MpcController() = default;
 void MpcController::reset() {
   restart();
   dist_ = 0.0;
+  if (fit_) fit_->reset();
   stall_until_ = -1.0;
 }
 
@@ -189,6 +197,10 @@ void MpcController::observe_disturbance(const ControlInput& in, int dir) {
     const double r = (0.5 * (s(3) + s(4)) - v_then) / dt - f;
     dist_ += std::min(1.0, dt / opt_.disturbance_tau_s) * (r - dist_);
     dist_ = std::clamp(dist_, -opt_.disturbance_max_mps2, opt_.disturbance_max_mps2);
+  }
+  // The D response to the last command's brake difference, for the track model fit.
+  if (fit_ && have_prev_ && dt <= 0.5) {
+    fit_->add(s_prev_(4) - s_prev_(3), v_then, u_applied_(1) - u_applied_(2), s(4) - s(3), dt);
   }
   s_prev_ = s;
   t_prev_ = in.t;
@@ -411,6 +423,9 @@ ControlOutput MpcController::update(const ControlInput& in) {
   if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
   params_.dist_v = dist_;
+  const Eigen::Vector2d sc = track_model_scales();
+  params_.k_d_scale = sc(0);
+  params_.c_d_scale = sc(1);
   if (path_->past_end) {
     have_warm_ = false;
     return run_rule(in, dir, "mpc: past the end of the reference path: rule controller");
@@ -520,6 +535,12 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("slip_max", &o.slip_max);
   m.get("disturbance_tau_s", &o.disturbance_tau_s);
   m.get("disturbance_max_mps2", &o.disturbance_max_mps2);
+  m.get("adapt_track_model", &o.adapt_track_model);
+  m.get("adapt_tau_s", &o.adapt.tau_s);
+  m.get("adapt_prior_weight", &o.adapt.prior_weight);
+  m.get("adapt_kd_scale_max", &o.adapt.kd_scale_max);
+  m.get("adapt_cd_scale_min", &o.adapt.cd_scale_min);
+  m.get("adapt_min_speed_mps", &o.adapt.min_speed_mps);
   m.get("max_model_slip", &o.max_model_slip);
   m.get("max_cross_track_m", &o.max_cross_track_m);
   if (YAML::Node n = m.take("max_heading_error_deg"); n.IsDefined()) {

@@ -119,6 +119,10 @@ std::string OcpParameters::check(int n) const {
     if (!std::isfinite(v)) return "slips, attitude, disturbance or speed reference not finite";
   }
   if (!(slip_l < 0.95 && slip_r < 0.95)) return "track slip >= 0.95";
+  if (!(k_d_scale > 0.0 && c_d_scale > 0.0 && std::isfinite(k_d_scale) &&
+        std::isfinite(c_d_scale))) {
+    return "k_d_scale and c_d_scale must be finite and > 0";
+  }
   if (!(std::abs(pitch) < 1.4)) return "|pitch| too large";
   for (int k = 0; k < n; ++k) {
     if (!ref_point[k].allFinite() || !ref_normal[k].allFinite() || !std::isfinite(ref_heading[k]) ||
@@ -172,12 +176,14 @@ double Ocp::speed_limit(int k, const OcpParameters& p) const {
   return std::max(opt_.max_speed_mps, v0 - (k + 1) * opt_.step_s * opt_.speed_limit_decel_mps2);
 }
 
-Eigen::Vector2d Ocp::track_model_rates(const StateVec& s, const InputVec& u) const {
+Eigen::Vector2d Ocp::track_model_rates(const StateVec& s, const InputVec& u, double kd_scale,
+                                       double cd_scale) const {
   const TrackModel& m = model_;
   const double v = 0.5 * (s(3) + s(4)), d = s(4) - s(3);
   const double sg = std::tanh(v / m.v_eps);
   const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
-  return {m.k_u * u(0) - m.c1 * v - (m.c0 + m.k_b * bm) * sg, m.k_d * db * sg - m.c_d * d};
+  return {m.k_u * u(0) - m.c1 * v - (m.c0 + m.k_b * bm) * sg,
+          kd_scale * m.k_d * db * sg - cd_scale * m.c_d * d};
 }
 
 StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p, StateMat* a,
@@ -191,8 +197,9 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
   const double v = 0.5 * (s(3) + s(4));
   const double sg = std::tanh(v / m.v_eps), dsg = (1.0 - sg * sg) / m.v_eps;
   const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
-  const Eigen::Vector2d f = track_model_rates(s, u);
+  const Eigen::Vector2d f = track_model_rates(s, u, p.k_d_scale, p.c_d_scale);
   const double fv = f(0) + p.dist_v, fd = f(1);
+  const double kd = m.k_d * p.k_d_scale, cd = m.c_d * p.c_d_scale;
   StateVec out;
   out(0) = s(0) + h * vx * cx;
   out(1) = s(1) + h * vx * cy;
@@ -211,9 +218,9 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
     (*a)(2, 4) += h * c * ar / gb;
     // d fv/d V_L = d fv/d V_R = 0.5 dfv/dV; d fd/d V_L = 0.5 dfd/dV - (-c_d) ...
     const double dfv_dv = -m.c1 - (m.c0 + m.k_b * bm) * dsg;
-    const double dfd_dv = m.k_d * db * dsg;
+    const double dfd_dv = kd * db * dsg;
     const double dfv_l = 0.5 * dfv_dv, dfv_r = 0.5 * dfv_dv;
-    const double dfd_l = 0.5 * dfd_dv + m.c_d, dfd_r = 0.5 * dfd_dv - m.c_d;
+    const double dfd_l = 0.5 * dfd_dv + cd, dfd_r = 0.5 * dfd_dv - cd;
     (*a)(3, 3) += h * (dfv_l - 0.5 * dfd_l);
     (*a)(3, 4) += h * (dfv_r - 0.5 * dfd_r);
     (*a)(4, 3) += h * (dfv_l + 0.5 * dfd_l);
@@ -222,7 +229,7 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
   if (b) {
     b->setZero();
     const double dfv_t = m.k_u, dfv_b = -0.5 * m.k_b * sg;  // same for b_l and b_r
-    const double dfd_bl = m.k_d * sg, dfd_br = -m.k_d * sg;
+    const double dfd_bl = kd * sg, dfd_br = -kd * sg;
     (*b)(3, 0) = h * dfv_t;
     (*b)(4, 0) = h * dfv_t;
     (*b)(3, 1) = h * (dfv_b - 0.5 * dfd_bl);
@@ -245,6 +252,7 @@ Eigen::Matrix<double, kNx + kNu, kNx + kNu> Ocp::step_hessian(const StateVec& s,
   const double sg = std::tanh(v / m.v_eps), dsg = (1.0 - sg * sg) / m.v_eps;
   const double d2sg = -2.0 * sg * dsg / m.v_eps;
   const double bm = 0.5 * (u(1) + u(2)), db = u(1) - u(2);
+  const double kd = m.k_d * p.k_d_scale;
   Eigen::Matrix<double, kNx + kNu, kNx + kNu> hs = Eigen::Matrix<double, 8, 8>::Zero();
   // Kinematics (rows x, y): x_dot = V_x cx(psi), y_dot = V_x cy(psi), cx' = -cy, cy' = cx.
   hs(2, 2) = h * (lam(0) * (-vx * cx) + lam(1) * (-vx * cy));
@@ -252,9 +260,9 @@ Eigen::Matrix<double, kNx + kNu, kNx + kNu> Ocp::step_hessian(const StateVec& s,
   hs(2, 4) = hs(4, 2) = h * 0.5 * ar * (lam(0) * (-cy) + lam(1) * cx);
   // Track model: V_L' = fv - fd/2, V_R' = fv + fd/2 -> weights on fv and fd.
   const double wv = lam(3) + lam(4), wd = 0.5 * (lam(4) - lam(3));
-  const double q_vv = h * (wv * (-(m.c0 + m.k_b * bm) * d2sg) + wd * (m.k_d * db * d2sg));
-  const double q_vbl = h * (wv * (-0.5 * m.k_b * dsg) + wd * (m.k_d * dsg));
-  const double q_vbr = h * (wv * (-0.5 * m.k_b * dsg) - wd * (m.k_d * dsg));
+  const double q_vv = h * (wv * (-(m.c0 + m.k_b * bm) * d2sg) + wd * (kd * db * d2sg));
+  const double q_vbl = h * (wv * (-0.5 * m.k_b * dsg) + wd * (kd * dsg));
+  const double q_vbr = h * (wv * (-0.5 * m.k_b * dsg) - wd * (kd * dsg));
   for (int i = 3; i <= 4; ++i) {
     for (int j = 3; j <= 4; ++j) hs(i, j) = 0.25 * q_vv;
     hs(i, 6) = hs(6, i) = 0.5 * q_vbl;  // u index 1 (b_l) -> 5 + 1

@@ -3,6 +3,8 @@
 // obstacle safety, gear handling, for both backends.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/mpc/mpc_controller.hpp"
@@ -273,6 +275,61 @@ TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
   in.t = in.state.t = 0.05;
   const ControlOutput out = c.update(in);
   EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;
+}
+
+TEST_P(MpcControllerTest, PastAVertexTheNextLegIsTheReference) {
+  // 0.5 m past a 127 deg corner on the first leg's extension: the vertex is the nearest point
+  // of both legs, and the next leg's heading is the reference (the first leg's would read 0 deg
+  // and let the MPC drive on straight).
+  MpcController c(shipped(GetParam()));
+  Path path;
+  path.points = {{-50.0, 0.0}, {0.0, 0.0}, {-30.0, 40.0}};
+  ControlInput in = input(0.0, 0.0, 0.0, 1.0);
+  in.state.pose.x = 0.5;
+  in.path = &path;
+  const ControlOutput out = c.update(in);
+  EXPECT_NE(out.reason.find("off the path (0.5 m, 127 deg)"), std::string::npos) << out.reason;
+}
+
+// Runs the controller for t_s against a track-speed difference D_dot = gain k_d db - c_d D (a soil
+// where D responds `gain` times faster than identified) on the straight path, 2 m off it so
+// that it steers; returns the controller's fitted scales.
+Eigen::Vector2d fitted_after(MpcController* c, const MpcControllerOptions& o, double gain,
+                             double t_s) {
+  double d = 0.0, y = 2.0, yaw = 0.0;
+  const TrackModel& m = o.track_model;
+  for (double t = 0.0; t < t_s; t += 0.05) {
+    ControlInput in = input(t, y, yaw, 3.0);
+    in.state.v_l = 3.0 - 0.5 * d;
+    in.state.v_r = 3.0 + 0.5 * d;
+    const ControlOutput out = c->update(in);
+    const double db =
+        o.brake_table->inverse(out.command.brake_l) - o.brake_table->inverse(out.command.brake_r);
+    d += 0.05 * (gain * m.k_d * db * std::tanh(3.0 / m.v_eps) - m.c_d * d);
+    yaw += 0.05 * d / 2.5;
+    y += 0.05 * 3.0 * std::sin(yaw);
+  }
+  return c->track_model_scales();
+}
+
+TEST_P(MpcControllerTest, AdaptsTheTrackModelToTheMeasuredDifferenceResponse) {
+  const MpcControllerOptions o = shipped(GetParam());
+  ASSERT_TRUE(o.adapt_track_model);
+  MpcController c(o);
+  EXPECT_DOUBLE_EQ(c.track_model_scales()(0), 1.0);
+  const Eigen::Vector2d sc = fitted_after(&c, o, 5.0, 10.0);
+  std::printf("[ %s ] fitted k_d scale %.2f, c_d scale %.2f (plant: 5, 1)\n", GetParam().c_str(),
+              sc(0), sc(1));
+  EXPECT_GT(sc(0), 1.5) << sc.transpose();  // pulled towards 1 by the prior
+  EXPECT_LT(sc(0), 5.5) << sc.transpose();
+  EXPECT_DOUBLE_EQ(c.last_parameters().k_d_scale, c.track_model_scales()(0));
+  c.reset();  // forgets the soil
+  EXPECT_DOUBLE_EQ(c.track_model_scales()(0), 1.0);
+  MpcControllerOptions off = o;
+  off.adapt_track_model = false;
+  MpcController fixed(off);
+  EXPECT_DOUBLE_EQ(fitted_after(&fixed, off, 5.0, 10.0)(0), 1.0);
+  EXPECT_DOUBLE_EQ(fixed.last_parameters().k_d_scale, 1.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),

@@ -23,6 +23,8 @@ class OcpTest : public ::testing::Test {
  protected:
   OcpTest() : ocp(fixture_options(12), shipped_model()) {
     p = straight_params(ocp, 0.8, 0.2, 3.0, 4.0);
+    p.k_d_scale = 3.5;  // adapted track model: the derivatives must carry the scales
+    p.c_d_scale = 0.6;
     testing::add_disc_obstacle(&p, 6.0, 2.0, 1.0);
     p.corner_on[6] = 1.0;  // a corner vertex beside stage 6's reference
     p.corner_point[6] = p.ref_point[6] + Eigen::Vector2d(0.3, 0.5);
@@ -194,6 +196,30 @@ TEST_F(OcpTest, ModelTurnsCounterClockwiseWhenBrakingTheLeftTrack) {
   }
   EXPECT_GT(a(3), 4.5);
   EXPECT_LT(b(3), 1.5);
+}
+
+TEST_F(OcpTest, TrackModelScalesActOnTheDifferenceModelOnly) {
+  StateVec s;
+  s << 0, 0, 0, 3.0, 3.6;  // D = 0.6 m/s
+  const InputVec u(0.5, 0.4, 0.1);
+  const TrackModel& m = ocp.model();
+  const double sg = std::tanh(3.3 / m.v_eps);
+  const Eigen::Vector2d f1 = ocp.track_model_rates(s, u);
+  const Eigen::Vector2d f2 = ocp.track_model_rates(s, u, 3.0, 0.5);
+  EXPECT_DOUBLE_EQ(f1(0), f2(0));  // the mean-speed model is not scaled
+  EXPECT_NEAR(f1(1), m.k_d * 0.3 * sg - m.c_d * 0.6, 1e-12);
+  EXPECT_NEAR(f2(1), 3.0 * m.k_d * 0.3 * sg - 0.5 * m.c_d * 0.6, 1e-12);
+  // step() uses them: the D increment over one stage is the scaled rate.
+  OcpParameters q = p;
+  q.k_d_scale = 3.0;
+  q.c_d_scale = 0.5;
+  const StateVec n = ocp.step(s, u, q);
+  EXPECT_NEAR((n(4) - n(3)) - (s(4) - s(3)), ocp.options().step_s * f2(1), 1e-12);
+  q.k_d_scale = 0.0;
+  EXPECT_NE(q.check(ocp.horizon()).find("k_d_scale"), std::string::npos);
+  q.k_d_scale = 1.0;
+  q.c_d_scale = std::nan("");
+  EXPECT_NE(q.check(ocp.horizon()).find("c_d_scale"), std::string::npos);
 }
 
 TEST(OcpOptions, BadFieldsAreNamed) {

@@ -107,9 +107,12 @@ struct OcpParameters {
   StateVec s0 = StateVec::Zero();
   InputVec u_prev = InputVec::Zero();  ///< previous demands (the rate limits start from them)
   double slip_l = 0.0, slip_r = 0.0, slip_s = 0.0;
-  double roll = 0.0, pitch = 0.0;             ///< [rad]
-  double dist_v = 0.0;                        ///< d_V [m/s^2], additive on V_dot
-  double v_ref = 0.0;                         ///< [m/s] along body x
+  double roll = 0.0, pitch = 0.0;  ///< [rad]
+  double dist_v = 0.0;             ///< d_V [m/s^2], additive on V_dot
+  double v_ref = 0.0;              ///< [m/s] along body x
+  /// The track-speed difference model's k_d and c_d scaled by these (the controller adapts
+  /// them online to the soil; 1: as identified). Finite, > 0.
+  double k_d_scale = 1.0, c_d_scale = 1.0;
   std::vector<Eigen::Vector2d> ref_point;     ///< r_k
   std::vector<Eigen::Vector2d> ref_normal;    ///< n_k, unit, left of the path
   std::vector<double> ref_heading;            ///< theta_k [rad], unwrapped
@@ -175,8 +178,10 @@ class Ocp {
   Eigen::Matrix<double, kNx + kNu, kNx + kNu> step_hessian(const StateVec& s, const InputVec& u,
                                                            const OcpParameters& p,
                                                            const StateVec& lambda) const;
-  /// (V_dot, D_dot) of the identified track-speed model alone, without d_V.
-  Eigen::Vector2d track_model_rates(const StateVec& s, const InputVec& u) const;
+  /// (V_dot, D_dot) of the identified track-speed model alone, without d_V, with k_d and c_d
+  /// scaled by kd_scale and cd_scale.
+  Eigen::Vector2d track_model_rates(const StateVec& s, const InputVec& u, double kd_scale = 1.0,
+                                    double cd_scale = 1.0) const;
   /// Body forward speed V_x = (a_L V_L + a_R V_R)/2 of a state.
   double forward_speed(const StateVec& s, const OcpParameters& p) const;
   /// Speed limit of state k+1 (k = 0..N-1).

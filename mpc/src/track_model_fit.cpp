@@ -1,0 +1,58 @@
+#include "vcm/mpc/track_model_fit.hpp"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace vcm::mpc {
+
+void TrackModelFitOptions::validate() const {
+  auto fail = [](const char* f, const char* w) {
+    throw std::invalid_argument(std::string("TrackModelFitOptions.") + f + ": " + w);
+  };
+  if (!(std::isfinite(tau_s) && tau_s > 0.0)) fail("tau_s", "must be > 0 [s]");
+  if (!(std::isfinite(prior_weight) && prior_weight > 0.0)) fail("prior_weight", "must be > 0");
+  if (!(std::isfinite(kd_scale_max) && kd_scale_max >= 1.0)) fail("kd_scale_max", "must be >= 1");
+  if (!(cd_scale_min > 0.0 && cd_scale_min <= 1.0)) fail("cd_scale_min", "must be in (0, 1]");
+  if (!(std::isfinite(min_speed_mps) && min_speed_mps > 0.0)) {
+    fail("min_speed_mps", "must be > 0 [m/s]");
+  }
+}
+
+TrackModelFit::TrackModelFit(TrackModelFitOptions options, double k_d, double c_d, double v_eps)
+    : opt_(options), k_d_(k_d), c_d_(c_d), v_eps_(v_eps) {
+  opt_.validate();
+  if (!(std::isfinite(k_d) && k_d > 0.0 && std::isfinite(c_d) && c_d > 0.0 && v_eps > 0.0)) {
+    throw std::invalid_argument("TrackModelFit: k_d, c_d and v_eps must be finite and > 0");
+  }
+}
+
+void TrackModelFit::add(double d_then, double v_then, double db, double d_now, double dt) {
+  if (!(dt > 0.0 && std::isfinite(dt) && std::isfinite(d_then) && std::isfinite(v_then) &&
+        std::isfinite(db) && std::isfinite(d_now))) {
+    return;
+  }
+  if (std::abs(v_then) < opt_.min_speed_mps) return;
+  // D_dot = s_k [k_d db sigma] + s_c [-c_d D]: linear in the scales.
+  const Eigen::Vector2d phi(k_d_ * db * std::tanh(v_then / v_eps_), -c_d_ * d_then);
+  const double y = (d_now - d_then) / dt;
+  const double lam = std::exp(-dt / opt_.tau_s);
+  a_ = lam * a_ + dt * phi * phi.transpose();
+  b_ = lam * b_ + dt * y * phi;
+  const double w = opt_.prior_weight;
+  const Eigen::Vector2d th =
+      (a_ + w * Eigen::Matrix2d::Identity()).inverse() * (b_ + w * Eigen::Vector2d::Ones());
+  if (!th.allFinite()) return;
+  scales_(0) = std::clamp(th(0), 1.0, opt_.kd_scale_max);
+  scales_(1) = std::clamp(th(1), opt_.cd_scale_min, 1.0 / opt_.cd_scale_min);
+}
+
+void TrackModelFit::reset() {
+  a_.setZero();
+  b_.setZero();
+  scales_.setOnes();
+}
+
+}  // namespace vcm::mpc

@@ -124,14 +124,15 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ObstacleSnapshot obstacles;
   obstacles.map = truth_map;
   // --map perceived: the laser and the stereo pair into the pipeline's grid; the navigator and
-  // the controllers read that grid only (moving obstacles appear in it and are planned around;
-  // perception does not track them). Before the first snapshot: the pipeline's all-unknown grid
-  // (the sensors sample at the start time, so the first snapshot exists at the first control
-  // step).
+  // the controllers read that grid (moving obstacles appear in it and are planned around), and
+  // the navigator also yields to the moving obstacles that thread C tracks. Before the first
+  // snapshot: the pipeline's all-unknown grid (the sensors sample at the start time, so the
+  // first snapshot exists at the first control step).
   std::unique_ptr<perception::Pipeline> pipe;
   std::vector<LaserScan> scan_buf;
   std::vector<StereoFrame> stereo_buf;
   uint64_t scored_fused = 0;
+  std::vector<perception::Track> perceived_moving;
   double prec_sum = 0.0, rec_sum = 0.0;
   int prec_n = 0, rec_n = 0;
   if (perceived) {
@@ -227,6 +228,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
         // its distance field (for the MPC) counts them as free, and so does the navigator.
         const std::shared_ptr<const GridMap> snap = pipe->latest();
         obstacles.map = snap;
+        perceived_moving = pipe->moving();
         // Score against the truth: static obstacles plus the moving ones at t.
         GridMap truth = *truth_map;
         for (size_t i = 0; i < sc.world.moving.size(); ++i) {
@@ -242,6 +244,12 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
           rec_sum += gs.recall;
           ++rec_n;
         }
+      }
+      // The tracked moving obstacles, predicted to now at their velocity; the radius covers the
+      // track's offset towards the sensors (the laser sees the near side).
+      for (const perception::Track& m : perceived_moving) {
+        obstacles.moving.push_back(
+            {m.position + std::max(0.0, t - m.t) * m.velocity, m.velocity, 2.0 * m.radius_m});
       }
     } else {
       for (size_t i = 0; i < sc.world.moving.size(); ++i) {

@@ -38,11 +38,13 @@ void PipelineOptions::validate() const {
   laser.validate();
   stereo.validate();
   fusion.validate();
+  tracker.validate();
 }
 
 struct Pipeline::Impl {
   PipelineOptions o;
   OccupancyFusion fusion;
+  ObstacleTracker tracker;  // thread C only
   mutable std::mutex m;
   std::condition_variable cv;
   std::deque<Job<LaserScan>> laser_q;
@@ -52,6 +54,7 @@ struct Pipeline::Impl {
   uint64_t next_seq = 0;
   uint64_t next_fuse = 0;
   std::shared_ptr<const GridMap> latest;
+  std::vector<Track> moving;
   std::vector<FrameTiming> timings;
   std::vector<SteadyClock::time_point> push_tp, publish_tp;
   std::exception_ptr error;
@@ -59,7 +62,7 @@ struct Pipeline::Impl {
   std::thread ta, tb, tc;
 
   Impl(const PipelineOptions& opt, const Vec2& size, const Vec2& origin)
-      : o((opt.validate(), opt)), fusion(opt.fusion, size, origin) {
+      : o((opt.validate(), opt)), fusion(opt.fusion, size, origin), tracker(opt.tracker) {
     latest = std::make_shared<const GridMap>(fusion.snapshot());
   }
 
@@ -73,6 +76,12 @@ struct Pipeline::Impl {
     const auto t0 = SteadyClock::now();
     fusion.apply(obs);
     auto snap = std::make_shared<const GridMap>(fusion.snapshot());
+    const bool laser = obs.source == Source::kLaser;
+    std::vector<Track> movers;
+    if (laser) {
+      tracker.update(obs);
+      movers = tracker.moving(obs.t);
+    }
     const auto t1 = SteadyClock::now();
     FrameTiming ft;
     ft.seq = obs.seq;
@@ -83,6 +92,7 @@ struct Pipeline::Impl {
     ft.latency_ms = ms_between(pushed, t1);
     std::lock_guard<std::mutex> lk(m);
     latest = std::move(snap);
+    if (laser) moving = std::move(movers);
     timings.push_back(ft);
     push_tp.push_back(pushed);
     publish_tp.push_back(t1);
@@ -220,6 +230,11 @@ void Pipeline::wait() {
 std::shared_ptr<const GridMap> Pipeline::latest() const {
   std::lock_guard<std::mutex> lk(impl_->m);
   return impl_->latest;
+}
+
+std::vector<Track> Pipeline::moving() const {
+  std::lock_guard<std::mutex> lk(impl_->m);
+  return impl_->moving;
 }
 
 uint64_t Pipeline::fused() const {

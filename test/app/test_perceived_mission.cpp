@@ -111,6 +111,37 @@ TEST(PerceivedMission, PassingVehicleIsFollowedByTheGrid) {
   EXPECT_GE(*s.perception_recall, 0.90);
 }
 
+// 100 m east at 4 m/s while a vehicle (r 1.5 m) crosses the route northwards at x = 40, timed
+// to be there when the vehicle is: perception must track it (the grid alone only shows where it
+// is, not where it goes) so that the navigator yields.
+TEST(PerceivedMission, TrackedCrossingVehicleIsYieldedTo) {
+  RunOptions o;
+  o.map = "perceived";
+  const auto dir = temp_dir("crossing");
+  o.out_dir = dir.string();
+  const Summary s = run_mission(
+      load_scenario_string(
+          "name: perceived_crossing\nseed: 2\nduration_s: 60\n"
+          "world: {size_m: [200, 100], terrain: {default: sandy_loam, regions: []}, hills: [],\n"
+          "        obstacles: [{radius_m: 1.5, path: [[40, 36], [40, 80]], speed_mps: 1.5,\n"
+          "                     loop: false}]}\n"
+          "start: {x: 10, y: 50, yaw_deg: 0}\n"
+          "mission: {behavior: waypoints, waypoints: [[110, 50]], speed_mps: 4}\n",
+          "perceived_crossing.yaml"),
+      o);
+  EXPECT_TRUE(s.completed) << s.reason;
+  EXPECT_EQ(s.collisions, 0);
+  // Measured 13.0 m with tracking; 0.20 m when the tracks are not passed to the navigator.
+  ASSERT_TRUE(s.min_clearance_m.has_value());
+  EXPECT_GT(*s.min_clearance_m, 3.0);
+  std::ifstream f(dir / "log.csv");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("yielding: moving obstacle 0"), std::string::npos);
+  EXPECT_NE(ss.str().find("way clear: going on"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(PerceivedMission, TruthMapRunHasNullPerceptionKeys) {
   RunOptions o;
   o.map = "truth";

@@ -1,6 +1,7 @@
 // The perception pipeline for the runtime: thread A (stereo) and thread B (laser) process frames
 // in parallel, thread C fuses their Observations into the grid in the order the frames were
-// pushed, and publishes an immutable snapshot after each.
+// pushed, tracks the moving obstacles in the laser frames (ObstacleTracker), and publishes an
+// immutable snapshot and the moving tracks after each.
 //
 // Determinism: every frame gets a sequence number when pushed; the stages are pure functions; the
 // fusion applies frame k only after frames 0..k-1, whatever the threads' timing. So the snapshot
@@ -27,6 +28,7 @@
 #include "vcm/core/sensor_messages.hpp"
 #include "vcm/perception/fusion.hpp"
 #include "vcm/perception/stages.hpp"
+#include "vcm/perception/tracker.hpp"
 
 namespace vcm::perception {
 
@@ -37,6 +39,7 @@ struct PipelineOptions {
   LaserOptions laser;
   StereoOptions stereo;
   FusionOptions fusion;
+  TrackerOptions tracker;  ///< moving obstacles in the laser frames (thread C)
   void validate() const;
 };
 
@@ -65,6 +68,9 @@ class Pipeline {
   void wait();
   /// The latest snapshot (never null: an all-unknown grid before the first frame).
   std::shared_ptr<const GridMap> latest() const;
+  /// The moving obstacles tracked up to the latest fused laser frame, at its time (thread C
+  /// updates them with the snapshot).
+  std::vector<Track> moving() const;
   /// Frames fused so far.
   uint64_t fused() const;
   /// One entry per fused frame, in sequence order.

@@ -132,7 +132,6 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   std::vector<LaserScan> scan_buf;
   std::vector<StereoFrame> stereo_buf;
   uint64_t scored_fused = 0;
-  std::vector<perception::Track> perceived_moving;
   double prec_sum = 0.0, rec_sum = 0.0;
   int prec_n = 0, rec_n = 0;
   if (perceived) {
@@ -200,6 +199,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       est_event = "estimate lost (" + estimator.status_reason() +
                   "): stopping; re-initialising from the next GNSS fix";
       estimator.reset();
+      if (pipe) pipe->reset_tracks();  // their positions are in the lost estimate's frame
       est_recovering = true;
     } else if (est_recovering && estimator.estimate().valid) {
       est_event = "estimate re-initialised from GNSS: going on";
@@ -228,7 +228,6 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
         // its distance field (for the MPC) counts them as free, and so does the navigator.
         const std::shared_ptr<const GridMap> snap = pipe->latest();
         obstacles.map = snap;
-        perceived_moving = pipe->moving();
         // Score against the truth: static obstacles plus the moving ones at t.
         GridMap truth = *truth_map;
         for (size_t i = 0; i < sc.world.moving.size(); ++i) {
@@ -245,11 +244,10 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
           ++rec_n;
         }
       }
-      // The tracked moving obstacles, predicted to now at their velocity; the radius covers the
-      // track's offset towards the sensors (the laser sees the near side).
-      for (const perception::Track& m : perceived_moving) {
-        obstacles.moving.push_back(
-            {m.position + std::max(0.0, t - m.t) * m.velocity, m.velocity, 2.0 * m.radius_m});
+      // The tracked moving obstacles, predicted to now (none while no frames are fused for
+      // longer than the tracker's max_age_s, e.g. without a valid estimate).
+      for (const perception::Track& m : pipe->moving(t)) {
+        obstacles.moving.push_back({m.position, m.velocity, m.radius_m});
       }
     } else {
       for (size_t i = 0; i < sc.world.moving.size(); ++i) {

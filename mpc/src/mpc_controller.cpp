@@ -54,6 +54,7 @@ struct MpcController::PathCache {
                  double* heading) const {
     const std::vector<Vec2>& P = path->points;
     double best = std::numeric_limits<double>::infinity(), best_s = s_lo;
+    size_t best_i = size, prev_i = size;  // size: none
     for (size_t i = 0; i + 1 < size; ++i) {
       if (cum[i + 1] < s_lo || cum[i] > s_hi) continue;
       const Eigen::Vector2d a = P[i], d = P[i + 1] - P[i];
@@ -65,10 +66,13 @@ struct MpcController::PathCache {
       const double t = std::clamp((q - a).dot(d) / len2, lo, hi);
       const Eigen::Vector2d c = a + t * d;
       const double dist = (q - c).squaredNorm();
-      // Ties (a vertex, nearest to both segments) go to the later segment: past a vertex the
-      // next segment is the reference.
-      if (dist <= best + 1e-9) {
+      // A tie with the segment just before (their shared vertex, nearest to both) goes to the
+      // later one: past a vertex the next segment is the reference.
+      const bool next_at_vertex = best_i == prev_i && best_i != size && dist <= best + 1e-9;
+      prev_i = i;
+      if (dist < best || next_at_vertex) {
         best = dist;
+        best_i = i;
         best_s = cum[i] + t * len;
         *pt = c;
         *heading = std::atan2(d.y(), d.x());
@@ -152,7 +156,7 @@ MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(opti
   params_.resize(ocp_->horizon());
   if (opt_.adapt_track_model) {
     const TrackModel& m = opt_.track_model;
-    fit_ = std::make_unique<TrackModelFit>(opt_.adapt, m.k_d, m.c_d, m.v_eps);
+    fit_ = std::make_unique<TrackModelAdapter>(opt_.adapt, m.k_d, m.c_d, m.v_eps);
   }
 }
 

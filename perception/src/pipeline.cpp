@@ -54,7 +54,9 @@ struct Pipeline::Impl {
   uint64_t next_seq = 0;
   uint64_t next_fuse = 0;
   std::shared_ptr<const GridMap> latest;
-  std::vector<Track> moving;
+  std::shared_ptr<const ObstacleTracker>
+      published_tracker;  // thread C's, after its last laser frame
+  bool reset_tracks = false;
   std::vector<FrameTiming> timings;
   std::vector<SteadyClock::time_point> push_tp, publish_tp;
   std::exception_ptr error;
@@ -77,10 +79,16 @@ struct Pipeline::Impl {
     fusion.apply(obs);
     auto snap = std::make_shared<const GridMap>(fusion.snapshot());
     const bool laser = obs.source == Source::kLaser;
-    std::vector<Track> movers;
+    std::shared_ptr<const ObstacleTracker> tracks;
     if (laser) {
+      bool reset = false;
+      {
+        std::lock_guard<std::mutex> lk(m);
+        std::swap(reset, reset_tracks);
+      }
+      if (reset) tracker.reset();
       tracker.update(obs);
-      movers = tracker.moving(obs.t);
+      tracks = std::make_shared<const ObstacleTracker>(tracker);
     }
     const auto t1 = SteadyClock::now();
     FrameTiming ft;
@@ -92,7 +100,7 @@ struct Pipeline::Impl {
     ft.latency_ms = ms_between(pushed, t1);
     std::lock_guard<std::mutex> lk(m);
     latest = std::move(snap);
-    if (laser) moving = std::move(movers);
+    if (laser && !reset_tracks) published_tracker = std::move(tracks);
     timings.push_back(ft);
     push_tp.push_back(pushed);
     publish_tp.push_back(t1);
@@ -232,9 +240,19 @@ std::shared_ptr<const GridMap> Pipeline::latest() const {
   return impl_->latest;
 }
 
-std::vector<Track> Pipeline::moving() const {
+std::vector<Track> Pipeline::moving(double t) const {
+  std::shared_ptr<const ObstacleTracker> tr;
+  {
+    std::lock_guard<std::mutex> lk(impl_->m);
+    tr = impl_->published_tracker;
+  }
+  return tr ? tr->moving(t) : std::vector<Track>{};
+}
+
+void Pipeline::reset_tracks() {
   std::lock_guard<std::mutex> lk(impl_->m);
-  return impl_->moving;
+  impl_->reset_tracks = true;
+  impl_->published_tracker.reset();
 }
 
 uint64_t Pipeline::fused() const {

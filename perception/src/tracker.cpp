@@ -1,12 +1,15 @@
 #include "vcm/perception/tracker.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <stdexcept>
 #include <string>
 #include <utility>
+
+#include "vcm/core/units.hpp"
+#include "vcm/perception/point_clouds.hpp"
 
 namespace vcm::perception {
 
@@ -17,8 +20,11 @@ void TrackerOptions::validate() const {
                                   std::to_string(v));
     }
   };
-  positive("cluster_cell_m", cluster_cell_m);
+  positive("cluster_tolerance_m", cluster_tolerance_m);
   positive("max_radius_m", max_radius_m);
+  if (!(min_aspect >= 0.0 && min_aspect < 1.0)) {
+    throw std::invalid_argument("TrackerOptions.min_aspect must be in [0, 1)");
+  }
   positive("gate_m", gate_m);
   positive("accel_noise_mps2", accel_noise_mps2);
   positive("position_sigma_m", position_sigma_m);
@@ -37,51 +43,50 @@ ObstacleTracker::ObstacleTracker(const TrackerOptions& o) : o_(o) {
 namespace {
 
 struct Cluster {
-  Vec2 centroid = Vec2::Zero();
+  Vec2 centre = Vec2::Zero();
   double radius = 0.0;
-  int n = 0;
 };
 
-// 8-connected components of the occupied cells (cells keyed by (col, row)).
-std::vector<Cluster> cluster(const std::vector<ClassifiedPoint>& pts, const TrackerOptions& o) {
-  std::map<std::pair<long, long>, std::vector<Vec2>> cells;
-  for (const ClassifiedPoint& p : pts) {
-    if (p.cls != PointClass::kObstacle || !std::isfinite(p.x) || !std::isfinite(p.y)) continue;
-    const long c = static_cast<long>(std::floor(p.x / o.cluster_cell_m));
-    const long r = static_cast<long>(std::floor(p.y / o.cluster_cell_m));
-    cells[{c, r}].emplace_back(p.x, p.y);
-  }
-  std::map<std::pair<long, long>, bool> seen;
-  std::vector<Cluster> out;
-  for (const auto& [key, _] : cells) {
-    if (seen[key]) continue;
-    std::vector<Vec2> members;
-    std::vector<std::pair<long, long>> stack{key};
-    seen[key] = true;
-    while (!stack.empty()) {
-      const auto k = stack.back();
-      stack.pop_back();
-      const auto& v = cells.at(k);
-      members.insert(members.end(), v.begin(), v.end());
-      for (long dc = -1; dc <= 1; ++dc) {
-        for (long dr = -1; dr <= 1; ++dr) {
-          const std::pair<long, long> nk{k.first + dc, k.second + dr};
-          if (cells.count(nk) && !seen[nk]) {
-            seen[nk] = true;
-            stack.push_back(nk);
-          }
-        }
-      }
+std::vector<Cluster> cluster(const Observation& obs, const TrackerOptions& o) {
+  std::vector<Eigen::Vector3f> pts;
+  for (const ClassifiedPoint& p : obs.points) {
+    if (p.cls == PointClass::kObstacle && std::isfinite(p.x) && std::isfinite(p.y)) {
+      pts.emplace_back(p.x, p.y, 0.0f);
     }
+  }
+  std::vector<Cluster> out;
+  if (pts.size() < static_cast<size_t>(o.min_points)) return out;
+  for (const std::vector<int>& idx :
+       euclidean_clusters(pts, o.cluster_tolerance_m, o.min_points, static_cast<int>(pts.size()))) {
+    Vec2 c = Vec2::Zero();
+    for (int i : idx) c += pts[i].head<2>().cast<double>();
+    c /= static_cast<double>(idx.size());
+    double rc = 0.0;
+    for (int i : idx) rc = std::max(rc, (pts[i].head<2>().cast<double>() - c).norm());
+    // The near side only: move the centroid away from the sensor (see the header).
+    const double r = rc / 1.19;
+    if (r > o.max_radius_m) continue;
+    // Wall-like (a partial view of a long face slides along it as the view changes): the
+    // spread across the cluster's main axis below min_aspect of the spread along it.
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (int i : idx) {
+      const Vec2 e = pts[i].head<2>().cast<double>() - c;
+      cov += e * e.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+    const double lmin = std::max(0.0, es.eigenvalues()(0)), lmax = es.eigenvalues()(1);
+    if (lmax > 0.0 && std::sqrt(lmin / lmax) < o.min_aspect) continue;
+    const Vec2 away = c - obs.sensor_xy;
     Cluster cl;
-    cl.n = static_cast<int>(members.size());
-    if (cl.n < o.min_points) continue;
-    for (const Vec2& m : members) cl.centroid += m;
-    cl.centroid /= cl.n;
-    for (const Vec2& m : members) cl.radius = std::max(cl.radius, (m - cl.centroid).norm());
-    if (cl.radius > o.max_radius_m) continue;
+    cl.radius = r;
+    cl.centre = away.norm() > 1e-6 ? Vec2(c + (2.0 * r / kPi) * away.normalized()) : c;
     out.push_back(cl);
   }
+  // euclidean_clusters orders by size; order by position so that ties resolve the same way
+  // whatever the point order.
+  std::sort(out.begin(), out.end(), [](const Cluster& a, const Cluster& b) {
+    return a.centre.x() != b.centre.x() ? a.centre.x() < b.centre.x() : a.centre.y() < b.centre.y();
+  });
   return out;
 }
 
@@ -115,7 +120,7 @@ double speed_sigma(const Vec2& v, const Eigen::Matrix4d& p) {
 void ObstacleTracker::update(const Observation& obs) {
   if (obs.source != Source::kLaser || !std::isfinite(obs.t) || obs.t < last_t_) return;
   last_t_ = obs.t;
-  const std::vector<Cluster> clusters = cluster(obs.points, o_);
+  const std::vector<Cluster> clusters = cluster(obs, o_);
   // Predict every track to the observation's time.
   for (size_t i = 0; i < tracks_.size(); ++i) {
     Track& tr = tracks_[i];
@@ -133,7 +138,7 @@ void ObstacleTracker::update(const Observation& obs) {
   std::vector<std::pair<double, std::pair<size_t, size_t>>> pairs;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     for (size_t j = 0; j < clusters.size(); ++j) {
-      const double d = (tracks_[i].position - clusters[j].centroid).norm();
+      const double d = (tracks_[i].position - clusters[j].centre).norm();
       if (d <= o_.gate_m) pairs.push_back({d, {i, j}});
     }
   }
@@ -148,7 +153,7 @@ void ObstacleTracker::update(const Observation& obs) {
     Eigen::Matrix4d& p = covs_[i];
     const Eigen::Matrix2d s = p.block<2, 2>(0, 0) + r * Eigen::Matrix2d::Identity();
     const Eigen::Matrix<double, 4, 2> k = p.block<4, 2>(0, 0) * s.inverse();
-    const Vec2 innov = clusters[j].centroid - tr.position;
+    const Vec2 innov = clusters[j].centre - tr.position;
     Eigen::Vector4d x(tr.position.x(), tr.position.y(), tr.velocity.x(), tr.velocity.y());
     x += k * innov;
     Eigen::Matrix<double, 2, 4> h = Eigen::Matrix<double, 2, 4>::Zero();
@@ -166,11 +171,8 @@ void ObstacleTracker::update(const Observation& obs) {
   std::vector<Track> kept;
   std::vector<Eigen::Matrix4d> kept_cov;
   for (size_t i = 0; i < tracks_.size(); ++i) {
-    if (t_used[i]) seen_[tracks_[i].id] = obs.t;
-    if (obs.t - seen_[tracks_[i].id] > o_.max_age_s) {
-      seen_.erase(tracks_[i].id);
-      continue;
-    }
+    if (t_used[i]) tracks_[i].updated_t = obs.t;
+    if (obs.t - tracks_[i].updated_t > o_.max_age_s) continue;
     kept.push_back(tracks_[i]);
     kept_cov.push_back(covs_[i]);
   }
@@ -182,7 +184,8 @@ void ObstacleTracker::update(const Observation& obs) {
     Track tr;
     tr.id = next_id_++;
     tr.t = obs.t;
-    tr.position = clusters[j].centroid;
+    tr.position = clusters[j].centre;
+    tr.updated_t = obs.t;
     tr.radius_m = clusters[j].radius;
     tr.hits = 1;
     Eigen::Matrix4d p = Eigen::Matrix4d::Zero();
@@ -191,14 +194,19 @@ void ObstacleTracker::update(const Observation& obs) {
     tr.speed_sigma_mps = 3.0;
     tracks_.push_back(tr);
     covs_.push_back(p);
-    seen_[tr.id] = obs.t;
   }
+}
+
+void ObstacleTracker::reset() {
+  tracks_.clear();
+  covs_.clear();
+  last_t_ = -1e300;
 }
 
 std::vector<Track> ObstacleTracker::moving(double t) const {
   std::vector<Track> out;
   for (const Track& tr : tracks_) {
-    if (tr.hits < o_.min_hits) continue;
+    if (tr.hits < o_.min_hits || t - tr.updated_t > o_.max_age_s) continue;
     const double speed = tr.velocity.norm();
     if (speed < o_.min_speed_mps || speed < 2.0 * tr.speed_sigma_mps) continue;
     Track p = tr;

@@ -131,7 +131,7 @@ TEST(PerceivedMission, TrackedCrossingVehicleIsYieldedTo) {
       o);
   EXPECT_TRUE(s.completed) << s.reason;
   EXPECT_EQ(s.collisions, 0);
-  // Measured 13.0 m with tracking; 0.20 m when the tracks are not passed to the navigator.
+  // Measured 12.4 m with tracking; 0.20 m when the tracks are not passed to the navigator.
   ASSERT_TRUE(s.min_clearance_m.has_value());
   EXPECT_GT(*s.min_clearance_m, 3.0);
   std::ifstream f(dir / "log.csv");

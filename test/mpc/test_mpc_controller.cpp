@@ -291,6 +291,18 @@ TEST_P(MpcControllerTest, PastAVertexTheNextLegIsTheReference) {
   EXPECT_NE(out.reason.find("off the path (0.5 m, 127 deg)"), std::string::npos) << out.reason;
 }
 
+TEST_P(MpcControllerTest, OnAClosedPathTheStartIsNotTheEnd) {
+  // A closed square: its first and last points coincide where the vehicle starts. The start
+  // must project on the first segment (eastbound), not on the last one (southbound).
+  MpcController c(shipped(GetParam()));
+  Path path;
+  path.points = {{0.0, 0.0}, {50.0, 0.0}, {50.0, 50.0}, {0.0, 50.0}, {0.0, 0.0}};
+  ControlInput in = input(0.0, 0.0, 0.0, 3.0);
+  in.path = &path;
+  const ControlOutput out = c.update(in);
+  EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
+}
+
 // Runs the controller for t_s against a track-speed difference D_dot = gain k_d db - c_d D (a soil
 // where D responds `gain` times faster than identified) on the straight path, 2 m off it so
 // that it steers; returns the controller's fitted scales.

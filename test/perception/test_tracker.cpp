@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -11,15 +12,18 @@
 namespace vcm::perception {
 namespace {
 
-// A laser observation at t with the visible half of a cylinder of radius r at (cx, cy), seen from
-// the origin side (points facing -x), 0.1 m apart on the arc and three heights.
-Observation scan_of(double t, const std::vector<Vec2>& centres, double r = 0.4) {
+// A laser observation at t from a sensor at `sensor` with, for each cylinder of radius r at a
+// centre, the half of its surface that faces the sensor, 0.1 m apart on the arc, at three heights.
+Observation scan_of(double t, const std::vector<Vec2>& centres, double r = 0.4,
+                    const Vec2& sensor = Vec2::Zero()) {
   Observation o;
   o.source = Source::kLaser;
   o.t = t;
   o.beams = true;
+  o.sensor_xy = sensor;
   for (const Vec2& c : centres) {
-    for (double a = kPi / 2; a <= 3 * kPi / 2 + 1e-9; a += 0.1 / r) {
+    const double facing = std::atan2(sensor.y() - c.y(), sensor.x() - c.x());
+    for (double a = facing - kPi / 2; a <= facing + kPi / 2 + 1e-9; a += 0.1 / r) {
       for (float h : {0.5f, 1.0f, 1.5f}) {
         ClassifiedPoint p;
         p.x = static_cast<float>(c.x() + r * std::cos(a));
@@ -30,7 +34,7 @@ Observation scan_of(double t, const std::vector<Vec2>& centres, double r = 0.4) 
       }
     }
   }
-  // Ground points everywhere around: never clustered.
+  // Ground points around: never clustered.
   for (int i = 0; i < 50; ++i) {
     ClassifiedPoint g;
     g.x = static_cast<float>(i * 0.7);
@@ -51,12 +55,14 @@ TEST(ObstacleTracker, AWalkingPersonIsTrackedWithItsVelocity) {
   ASSERT_EQ(m.size(), 1u);
   EXPECT_NEAR(m[0].velocity.x(), 1.2, 0.1);
   EXPECT_NEAR(m[0].velocity.y(), 0.9, 0.1);
-  // The centroid of the visible half lies 2r/pi = 0.25 m towards the sensor (-x).
-  EXPECT_NEAR(m[0].position.x(), 10.0 + 2.4 - 0.25, 0.1);
-  EXPECT_NEAR(m[0].position.y(), 5.0 + 1.8, 0.1);
-  EXPECT_GT(m[0].radius_m, 0.3);
-  // Predicted ahead at its velocity.
-  EXPECT_NEAR(tr.moving(3.0)[0].position.y() - m[0].position.y(), 0.9, 0.1);
+  // The centre, not the centroid of the visible half (0.25 m nearer the sensor).
+  EXPECT_NEAR(m[0].position.x(), 10.0 + 2.4, 0.08);
+  EXPECT_NEAR(m[0].position.y(), 5.0 + 1.8, 0.08);
+  EXPECT_NEAR(m[0].radius_m, 0.4, 0.08);
+  // Predicted ahead at its velocity (within max_age_s of the last update).
+  const auto ahead = tr.moving(2.4);
+  ASSERT_EQ(ahead.size(), 1u);
+  EXPECT_NEAR(ahead[0].position.y() - m[0].position.y(), 0.4 * 0.9, 0.02);
 }
 
 TEST(ObstacleTracker, StaticObstaclesAreNotReportedAsMoving) {
@@ -64,6 +70,26 @@ TEST(ObstacleTracker, StaticObstaclesAreNotReportedAsMoving) {
   for (int k = 0; k <= 30; ++k) tr.update(scan_of(0.1 * k, {Vec2(10, 5), Vec2(20, -4)}));
   EXPECT_EQ(tr.tracks().size(), 2u);
   EXPECT_TRUE(tr.moving(3.0).empty());
+}
+
+TEST(ObstacleTracker, ATreeSeenFromAPassingVehicleDoesNotMove) {
+  // A tree of r 1.5 m 5 m beside the route, the sensor passing at 4 m/s: the visible half turns
+  // with the bearing, so its centroid slides by up to 0.76 m/s round the tree.
+  ObstacleTracker tr;
+  size_t reported = 0;
+  double fastest = 0.0;  // the track's largest speed estimate once confirmed
+  for (int k = 0; k <= 100; ++k) {
+    const double t = 0.1 * k;
+    tr.update(scan_of(t, {Vec2(20.0, 5.0)}, 1.5, Vec2(4.0 * t, 0.0)));
+    reported = std::max(reported, tr.moving(t).size());
+    ASSERT_EQ(tr.tracks().size(), 1u);
+    if (tr.tracks()[0].hits >= tr.options().min_hits) {
+      fastest = std::max(fastest, tr.tracks()[0].velocity.norm());
+    }
+  }
+  EXPECT_EQ(reported, 0u);
+  // The centre is corrected for the view: the centroid alone would slide at up to 0.76 m/s.
+  EXPECT_LT(fastest, 0.2);
 }
 
 TEST(ObstacleTracker, TwoMoversKeepTheirOwnTracks) {
@@ -83,13 +109,22 @@ TEST(ObstacleTracker, TwoMoversKeepTheirOwnTracks) {
 }
 
 TEST(ObstacleTracker, UnconfirmedAndVanishedTracksAreNotReported) {
-  ObstacleTracker tr;  // min_hits 4, max_age 0.5 s
-  tr.update(scan_of(0.0, {Vec2(10, 0)}));
-  tr.update(scan_of(0.1, {Vec2(10.2, 0)}));
-  EXPECT_TRUE(tr.moving(0.1).empty());  // two hits only
-  for (int k = 2; k <= 10; ++k) tr.update(scan_of(0.1 * k, {Vec2(10.0 + 0.2 * k, 0)}));
-  ASSERT_EQ(tr.moving(1.0).size(), 1u);
-  for (int k = 11; k <= 17; ++k) tr.update(scan_of(0.1 * k, {}));  // gone for 0.7 s
+  TrackerOptions o;
+  o.min_hits = 12;  // max_age 0.5 s
+  ObstacleTracker tr(o);
+  for (int k = 0; k <= 10; ++k) tr.update(scan_of(0.1 * k, {Vec2(10.0 + 0.2 * k, 0)}));
+  // 11 hits, moving at 2 m/s with a small sigma by now: only min_hits holds it back.
+  ASSERT_EQ(tr.tracks().size(), 1u);
+  EXPECT_GT(tr.tracks()[0].velocity.norm(), 4.0 * tr.tracks()[0].speed_sigma_mps);
+  EXPECT_TRUE(tr.moving(1.0).empty());
+  tr.update(scan_of(1.1, {Vec2(12.2, 0)}));
+  ASSERT_EQ(tr.moving(1.1).size(), 1u);
+  // Not updated for more than max_age_s: not reported any more, then dropped.
+  EXPECT_TRUE(tr.moving(1.7).empty());
+  for (int k = 12; k <= 17; ++k) tr.update(scan_of(0.1 * k, {}));  // gone for 0.6 s
+  EXPECT_TRUE(tr.tracks().empty());
+  tr.update(scan_of(2.0, {Vec2(5, 5)}));
+  tr.reset();
   EXPECT_TRUE(tr.tracks().empty());
 }
 
@@ -101,6 +136,13 @@ TEST(ObstacleTracker, WallsAndSparseNoiseAreNotClustered) {
     ClassifiedPoint p;
     p.x = 15.0f;
     p.y = static_cast<float>(-10.0 + 0.1 * i);
+    p.cls = PointClass::kObstacle;
+    o.points.push_back(p);
+  }
+  for (int i = 0; i < 40; ++i) {  // 4 m of a wall's face: within max_radius_m, but thin
+    ClassifiedPoint p;
+    p.x = static_cast<float>(30.0 + 0.1 * i);
+    p.y = static_cast<float>(8.0 + 0.01 * (i % 3));
     p.cls = PointClass::kObstacle;
     o.points.push_back(p);
   }

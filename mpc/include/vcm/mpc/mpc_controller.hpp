@@ -22,7 +22,7 @@
 // filtered (disturbance_tau_s), bounded, held near standstill, and passed to the OCP.
 //
 // Online adaptation of the track-speed difference model (adapt_track_model): k_d and c_d
-// (identified on sandy loam) are scaled by TrackModelFit, a forgetting least-squares fit of the
+// (identified on sandy loam) are scaled by TrackModelAdapter, a forgetting least-squares fit of the
 // measured D response to the brake difference, and the OCP predicts with the fitted values. On mud
 // one braked track lets the other spin up: D responds several times faster than identified, and
 // with the identified model the MPC steers with full brakes and oscillates.
@@ -55,7 +55,7 @@
 #include "vcm/core/calibration_table.hpp"
 #include "vcm/mpc/ocp.hpp"
 #include "vcm/mpc/solver.hpp"
-#include "vcm/mpc/track_model_fit.hpp"
+#include "vcm/mpc/track_model_adapter.hpp"
 
 namespace vcm::mpc {
 
@@ -74,8 +74,8 @@ struct MpcControllerOptions {
   double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
   double disturbance_tau_s = 1.0;          ///< observer time constant [s]; 0: no observer
   double disturbance_max_mps2 = 3.0;       ///< |d_V| bound [m/s^2]
-  bool adapt_track_model = true;           ///< fit k_d, c_d online (TrackModelFit)
-  TrackModelFitOptions adapt;              ///< the fit's options
+  bool adapt_track_model = true;           ///< fit k_d, c_d online (TrackModelAdapter)
+  TrackModelAdapterOptions adapt;          ///< the fit's options
   double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)
   double max_model_slip = 0.4;             ///< a track slipping more: rule controller
   double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
@@ -146,10 +146,10 @@ class MpcController final : public control::Controller {
   int failures_ = 0;
   bool rule_active_ = false;
   int direction_ = 1;
-  InputVec u_applied_ = InputVec::Zero();  ///< demands of the last command (in the travel frame)
-  double dist_ = 0.0;                      ///< d_V
-  std::unique_ptr<TrackModelFit> fit_;     ///< null when adapt_track_model is off
-  StateVec s_prev_ = StateVec::Zero();     ///< travel-frame state of the last step
+  InputVec u_applied_ = InputVec::Zero();   ///< demands of the last command (in the travel frame)
+  double dist_ = 0.0;                       ///< d_V
+  std::unique_ptr<TrackModelAdapter> fit_;  ///< null when adapt_track_model is off
+  StateVec s_prev_ = StateVec::Zero();      ///< travel-frame state of the last step
   double t_prev_ = 0.0;
   bool have_prev_ = false;
   double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving

@@ -68,9 +68,12 @@ class Pipeline {
   void wait();
   /// The latest snapshot (never null: an all-unknown grid before the first frame).
   std::shared_ptr<const GridMap> latest() const;
-  /// The moving obstacles tracked up to the latest fused laser frame, at its time (thread C
-  /// updates them with the snapshot).
-  std::vector<Track> moving() const;
+  /// The moving obstacles tracked up to the latest fused laser frame (thread C publishes them
+  /// with its snapshot), predicted to time t [s] (ObstacleTracker::moving).
+  std::vector<Track> moving(double t) const;
+  /// Drops the tracks (the pose estimate was re-initialised, so the old positions are in another
+  /// frame); tracking starts over with the next laser frame.
+  void reset_tracks();
   /// Frames fused so far.
   uint64_t fused() const;
   /// One entry per fused frame, in sequence order.

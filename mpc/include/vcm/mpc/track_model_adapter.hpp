@@ -3,7 +3,7 @@
 // The identified model (vcm identify, on sandy loam) is D_dot = k_d (b_l - b_r) sigma(V) - c_d D
 // with D = V_R - V_L [m/s], brake demands b in [0, 1] and sigma(V) = tanh(V / v_eps). On mud a
 // braked track lets the other spin up through the open differential, so D responds several times
-// faster than identified. TrackModelFit estimates the scales (s_k, s_c) of k_d and c_d from
+// faster than identified. TrackModelAdapter estimates the scales (s_k, s_c) of k_d and c_d from
 // measured steps by exponentially weighted least squares (forgetting time tau_s), regularised
 // towards (1, 1) with prior_weight, so that without excitation (no brake difference, D near 0)
 // the identified values stand. The scales are clamped to s_k in [1, kd_scale_max] (the
@@ -18,7 +18,7 @@
 
 namespace vcm::mpc {
 
-struct TrackModelFitOptions {
+struct TrackModelAdapterOptions {
   double tau_s = 5.0;          ///< forgetting time [s]
   double prior_weight = 0.05;  ///< weight of the identified values [(m/s^2)^2 s]
   double kd_scale_max = 12.0;  ///< upper bound of the k_d scale (lower: 1)
@@ -27,20 +27,23 @@ struct TrackModelFitOptions {
   void validate() const;
 };
 
-class TrackModelFit {
+class TrackModelAdapter {
  public:
-  /// k_d, c_d [1/s], v_eps [m/s]: the identified model's values.
-  TrackModelFit(TrackModelFitOptions options, double k_d, double c_d, double v_eps);
+  /// The identified model's k_d [m/s^2 per unit brake-demand difference], c_d [1/s] and
+  /// v_eps [m/s]. Throws std::invalid_argument unless all are finite and > 0.
+  TrackModelAdapter(TrackModelAdapterOptions options, double k_d, double c_d, double v_eps);
 
-  /// One step: D and V at the start, D at the end after dt [s] under the brake-demand
-  /// difference db = b_l - b_r held over it.
+  /// One step, in the travel frame (reversing: the vehicle turned by pi, tracks swapped): the
+  /// track-speed difference D = V_R - V_L [m/s] and the signed mean track speed V [m/s] at the
+  /// start, D at the end after dt [s], under the brake-demand difference db = b_l - b_r held over
+  /// it. (The demands, not the brakes' response: the fit's scales absorb the actuator lag.)
   void add(double d_then, double v_then, double db, double d_now, double dt);
   /// (s_k, s_c); (1, 1) before any sample.
   Eigen::Vector2d scales() const { return scales_; }
   void reset();
 
  private:
-  TrackModelFitOptions opt_;
+  TrackModelAdapterOptions opt_;
   double k_d_, c_d_, v_eps_;
   Eigen::Matrix2d a_ = Eigen::Matrix2d::Zero();
   Eigen::Vector2d b_ = Eigen::Vector2d::Zero();

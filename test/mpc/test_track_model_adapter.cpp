@@ -1,5 +1,5 @@
-// TrackModelFit: the online fit of the track-speed difference model's k_d and c_d scales.
-#include "vcm/mpc/track_model_fit.hpp"
+// TrackModelAdapter: the online fit of the track-speed difference model's k_d and c_d scales.
+#include "vcm/mpc/track_model_adapter.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,7 +15,7 @@ constexpr double kKd = 0.83, kCd = 0.83, kVeps = 0.5, kDt = 0.05;
 
 // Drives a difference model with scales (sk, sc) for t_s seconds at 3 m/s under random brake
 // differences (held 0.5 s), feeding the fit; returns the final D.
-double drive(TrackModelFit* fit, double sk, double sc, double t_s, std::mt19937* rng,
+double drive(TrackModelAdapter* fit, double sk, double sc, double t_s, std::mt19937* rng,
              double d0 = 0.0, double noise = 0.0) {
   std::uniform_real_distribution<double> pick(-0.6, 0.6);
   std::normal_distribution<double> meas(0.0, 1.0);
@@ -30,18 +30,18 @@ double drive(TrackModelFit* fit, double sk, double sc, double t_s, std::mt19937*
   return d;
 }
 
-TEST(TrackModelFit, RecoversTheScalesOfAFasterSoil) {
+TEST(TrackModelAdapter, RecoversTheScalesOfAFasterSoil) {
   // Noise-free data and a negligible prior: the least-squares fit is exact.
-  TrackModelFitOptions weak;
+  TrackModelAdapterOptions weak;
   weak.prior_weight = 1e-9;
-  TrackModelFit exact(weak, kKd, kCd, kVeps);
+  TrackModelAdapter exact(weak, kKd, kCd, kVeps);
   std::mt19937 rng(3);
   drive(&exact, 4.0, 0.5, 20.0, &rng);
   EXPECT_NEAR(exact.scales()(0), 4.0, 1e-4);
   EXPECT_NEAR(exact.scales()(1), 0.5, 1e-4);
   // The default prior (0.05 against ~0.4 of information per forgetting time here) pulls the
   // k_d scale towards 1, by less than a fifth of the way.
-  TrackModelFit fit({}, kKd, kCd, kVeps);
+  TrackModelAdapter fit({}, kKd, kCd, kVeps);
   std::mt19937 rng2(3);
   drive(&fit, 4.0, 0.5, 20.0, &rng2);
   EXPECT_GT(fit.scales()(0), 1.0 + 0.8 * 3.0);
@@ -49,23 +49,23 @@ TEST(TrackModelFit, RecoversTheScalesOfAFasterSoil) {
   EXPECT_NEAR(fit.scales()(1), 0.5, 0.1);
 }
 
-TEST(TrackModelFit, MeasurementNoiseOfTheEncodersStillGivesTheScales) {
-  TrackModelFit fit({}, kKd, kCd, kVeps);
+TEST(TrackModelAdapter, MeasurementNoiseOfTheEncodersStillGivesTheScales) {
+  TrackModelAdapter fit({}, kKd, kCd, kVeps);
   std::mt19937 rng(5);
   drive(&fit, 4.0, 0.5, 20.0, &rng, 0.0, 0.005);  // 5 mm/s on D
   EXPECT_NEAR(fit.scales()(0), 4.0, 0.8);         // within the prior's shrinkage and the noise
   EXPECT_NEAR(fit.scales()(1), 0.5, 0.15);
 }
 
-TEST(TrackModelFit, WithoutExcitationTheIdentifiedValuesStand) {
-  TrackModelFit fit({}, kKd, kCd, kVeps);
+TEST(TrackModelAdapter, WithoutExcitationTheIdentifiedValuesStand) {
+  TrackModelAdapter fit({}, kKd, kCd, kVeps);
   for (int i = 0; i < 400; ++i) fit.add(0.0, 3.0, 0.0, 0.0, kDt);  // straight, no brake
   EXPECT_NEAR(fit.scales()(0), 1.0, 1e-12);
   EXPECT_NEAR(fit.scales()(1), 1.0, 1e-12);
 }
 
-TEST(TrackModelFit, ForgetsAnOldSoil) {
-  TrackModelFit fit({}, kKd, kCd, kVeps);
+TEST(TrackModelAdapter, ForgetsAnOldSoil) {
+  TrackModelAdapter fit({}, kKd, kCd, kVeps);
   std::mt19937 rng(7);
   const double d = drive(&fit, 6.0, 0.4, 15.0, &rng);
   ASSERT_GT(fit.scales()(0), 5.0);
@@ -74,8 +74,8 @@ TEST(TrackModelFit, ForgetsAnOldSoil) {
   EXPECT_NEAR(fit.scales()(1), 1.0, 0.1);
 }
 
-TEST(TrackModelFit, ScalesAreClampedAndBadSamplesIgnored) {
-  TrackModelFit fit({}, kKd, kCd, kVeps);
+TEST(TrackModelAdapter, ScalesAreClampedAndBadSamplesIgnored) {
+  TrackModelAdapter fit({}, kKd, kCd, kVeps);
   std::mt19937 rng(9);
   drive(&fit, 40.0, 0.05, 20.0, &rng);
   EXPECT_DOUBLE_EQ(fit.scales()(0), 12.0);
@@ -90,16 +90,16 @@ TEST(TrackModelFit, ScalesAreClampedAndBadSamplesIgnored) {
   EXPECT_DOUBLE_EQ(fit.scales()(1), 1.0);
 }
 
-TEST(TrackModelFit, BadOptionsAreNamed) {
-  auto what = [](TrackModelFitOptions o) {
+TEST(TrackModelAdapter, BadOptionsAreNamed) {
+  auto what = [](TrackModelAdapterOptions o) {
     try {
-      TrackModelFit f(o, kKd, kCd, kVeps);
+      TrackModelAdapter f(o, kKd, kCd, kVeps);
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
     return std::string();
   };
-  TrackModelFitOptions o;
+  TrackModelAdapterOptions o;
   o.tau_s = 0.0;
   EXPECT_NE(what(o).find("tau_s"), std::string::npos);
   o = {};
@@ -108,7 +108,7 @@ TEST(TrackModelFit, BadOptionsAreNamed) {
   o = {};
   o.cd_scale_min = 1.5;
   EXPECT_NE(what(o).find("cd_scale_min"), std::string::npos);
-  EXPECT_THROW(TrackModelFit({}, -1.0, kCd, kVeps), std::invalid_argument);
+  EXPECT_THROW(TrackModelAdapter({}, -1.0, kCd, kVeps), std::invalid_argument);
 }
 
 }  // namespace

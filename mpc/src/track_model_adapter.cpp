@@ -1,4 +1,4 @@
-#include "vcm/mpc/track_model_fit.hpp"
+#include "vcm/mpc/track_model_adapter.hpp"
 
 #include <Eigen/LU>
 #include <algorithm>
@@ -8,9 +8,9 @@
 
 namespace vcm::mpc {
 
-void TrackModelFitOptions::validate() const {
+void TrackModelAdapterOptions::validate() const {
   auto fail = [](const char* f, const char* w) {
-    throw std::invalid_argument(std::string("TrackModelFitOptions.") + f + ": " + w);
+    throw std::invalid_argument(std::string("TrackModelAdapterOptions.") + f + ": " + w);
   };
   if (!(std::isfinite(tau_s) && tau_s > 0.0)) fail("tau_s", "must be > 0 [s]");
   if (!(std::isfinite(prior_weight) && prior_weight > 0.0)) fail("prior_weight", "must be > 0");
@@ -21,15 +21,16 @@ void TrackModelFitOptions::validate() const {
   }
 }
 
-TrackModelFit::TrackModelFit(TrackModelFitOptions options, double k_d, double c_d, double v_eps)
+TrackModelAdapter::TrackModelAdapter(TrackModelAdapterOptions options, double k_d, double c_d,
+                                     double v_eps)
     : opt_(options), k_d_(k_d), c_d_(c_d), v_eps_(v_eps) {
   opt_.validate();
   if (!(std::isfinite(k_d) && k_d > 0.0 && std::isfinite(c_d) && c_d > 0.0 && v_eps > 0.0)) {
-    throw std::invalid_argument("TrackModelFit: k_d, c_d and v_eps must be finite and > 0");
+    throw std::invalid_argument("TrackModelAdapter: k_d, c_d and v_eps must be finite and > 0");
   }
 }
 
-void TrackModelFit::add(double d_then, double v_then, double db, double d_now, double dt) {
+void TrackModelAdapter::add(double d_then, double v_then, double db, double d_now, double dt) {
   if (!(dt > 0.0 && std::isfinite(dt) && std::isfinite(d_then) && std::isfinite(v_then) &&
         std::isfinite(db) && std::isfinite(d_now))) {
     return;
@@ -45,11 +46,15 @@ void TrackModelFit::add(double d_then, double v_then, double db, double d_now, d
   const Eigen::Vector2d th =
       (a_ + w * Eigen::Matrix2d::Identity()).inverse() * (b_ + w * Eigen::Vector2d::Ones());
   if (!th.allFinite()) return;
-  scales_(0) = std::clamp(th(0), 1.0, opt_.kd_scale_max);
-  scales_(1) = std::clamp(th(1), opt_.cd_scale_min, 1.0 / opt_.cd_scale_min);
+  const double sk = std::clamp(th(0), 1.0, opt_.kd_scale_max);
+  // With s_k at a bound, s_c is the fit's best value for that s_k (not the unconstrained one).
+  const double sc = sk == th(0) ? th(1) : (b_(1) + w - a_(1, 0) * sk) / (a_(1, 1) + w);
+  if (!std::isfinite(sc)) return;
+  scales_(0) = sk;
+  scales_(1) = std::clamp(sc, opt_.cd_scale_min, 1.0 / opt_.cd_scale_min);
 }
 
-void TrackModelFit::reset() {
+void TrackModelAdapter::reset() {
   a_.setZero();
   b_.setZero();
   scales_.setOnes();

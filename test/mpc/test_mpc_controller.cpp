@@ -305,19 +305,24 @@ TEST_P(MpcControllerTest, OnAClosedPathTheStartIsNotTheEnd) {
 
 // Runs the controller for t_s against a track-speed difference D_dot = gain k_d db - c_d D (a soil
 // where D responds `gain` times faster than identified) on the straight path, 2 m off it so
-// that it steers; returns the controller's fitted scales.
+// that it steers. Feeds `reference` (when given) with the same samples the controller sees;
+// returns the controller's fitted scales.
 Eigen::Vector2d fitted_after(MpcController* c, const MpcControllerOptions& o, double gain,
-                             double t_s) {
-  double d = 0.0, y = 2.0, yaw = 0.0;
+                             double t_s, TrackModelAdapter* reference = nullptr) {
+  double d = 0.0, y = 2.0, yaw = 0.0, d_prev = 0.0, db_prev = 0.0, t_prev = 0.0;
   const TrackModel& m = o.track_model;
   for (double t = 0.0; t < t_s; t += 0.05) {
     ControlInput in = input(t, y, yaw, 3.0);
     in.state.v_l = 3.0 - 0.5 * d;
     in.state.v_r = 3.0 + 0.5 * d;
-    const ControlOutput out = c->update(in);
-    const double db =
-        o.brake_table->inverse(out.command.brake_l) - o.brake_table->inverse(out.command.brake_r);
-    d += 0.05 * (gain * m.k_d * db * std::tanh(3.0 / m.v_eps) - m.c_d * d);
+    // The controller sees the last step's response at this update.
+    if (reference && t > 0.0) reference->add(d_prev, 3.0, db_prev, d, t - t_prev);
+    c->update(in);
+    const InputVec& u = c->last_demands();
+    d_prev = d;
+    db_prev = u(1) - u(2);
+    t_prev = t;
+    d += 0.05 * (gain * m.k_d * db_prev * std::tanh(3.0 / m.v_eps) - m.c_d * d);
     yaw += 0.05 * d / 2.5;
     y += 0.05 * 3.0 * std::sin(yaw);
   }
@@ -329,12 +334,15 @@ TEST_P(MpcControllerTest, AdaptsTheTrackModelToTheMeasuredDifferenceResponse) {
   ASSERT_TRUE(o.adapt_track_model);
   MpcController c(o);
   EXPECT_DOUBLE_EQ(c.track_model_scales()(0), 1.0);
-  const Eigen::Vector2d sc = fitted_after(&c, o, 5.0, 10.0);
-  std::printf("[ %s ] fitted k_d scale %.2f, c_d scale %.2f (plant: 5, 1)\n", GetParam().c_str(),
-              sc(0), sc(1));
-  EXPECT_GT(sc(0), 1.5) << sc.transpose();  // pulled towards 1 by the prior
-  EXPECT_LT(sc(0), 5.5) << sc.transpose();
-  EXPECT_DOUBLE_EQ(c.last_parameters().k_d_scale, c.track_model_scales()(0));
+  // The controller's fit is the adapter's on the same samples (TrackModelAdapter's own tests
+  // check the fit), and the OCP gets its scales.
+  TrackModelAdapter reference(o.adapt, o.track_model.k_d, o.track_model.c_d, o.track_model.v_eps);
+  const Eigen::Vector2d sc = fitted_after(&c, o, 5.0, 10.0, &reference);
+  EXPECT_NEAR(sc(0), reference.scales()(0), 1e-9);
+  EXPECT_NEAR(sc(1), reference.scales()(1), 1e-9);
+  EXPECT_GT(sc(0), 1.5) << sc.transpose();  // steering 2 m back: some excitation, prior-weighted
+  EXPECT_DOUBLE_EQ(c.last_parameters().k_d_scale, sc(0));
+  EXPECT_DOUBLE_EQ(c.last_parameters().c_d_scale, sc(1));
   c.reset();  // forgets the soil
   EXPECT_DOUBLE_EQ(c.track_model_scales()(0), 1.0);
   MpcControllerOptions off = o;

@@ -115,6 +115,9 @@ class MpcController final : public control::Controller {
   bool rule_active() const { return rule_active_; }
   /// The estimated disturbance d_V [m/s^2].
   double disturbance() const { return dist_; }
+  /// Demands (throttle, brake_l, brake_r in [0, 1], travel frame) of the last command, as the
+  /// rate limits and the observers see them.
+  const InputVec& last_demands() const { return u_applied_; }
   /// The fitted scales of the identified k_d and c_d (1, 1 before any data or when off).
   Eigen::Vector2d track_model_scales() const {
     return fit_ ? fit_->scales() : Eigen::Vector2d::Ones();

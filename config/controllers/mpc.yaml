@@ -43,6 +43,8 @@ max_failures: 3                # K: consecutive failures before the rule control
 # -- Offset-free tracking and the stall watchdog --
 disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off
 disturbance_max_mps2: 3.0      # bound on |d_V| [m/s^2]
+dead_reckoning_sigma_m: 0.5    # estimate's position 1-sigma beyond which (GNSS outage) the
+dead_reckoning_min_scale: 0.5  #   cross-track weights fall as (0.5 m / sigma)^2, not below this
 adapt_track_model: true        # fit the track-speed difference model (k_d, c_d) to the soil online:
 adapt_tau_s: 5.0               #   forgetting time [s]
 adapt_prior_weight: 0.05       #   weight of the identified values [(m/s^2)^2 s]

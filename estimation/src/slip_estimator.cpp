@@ -488,6 +488,7 @@ void SlipEstimator::assess() {
     const double v0 = opt_.ekf.slip_hold_speed_mps;
     ekf_.track_slips(c.ekf, u, &s.slip_l, &s.slip_r);
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
+    s.position_sigma_m = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));  // as for kLost
   }
   s.valid = st == EstimatorStatus::kOk || st == EstimatorStatus::kDegraded;
   estimate_ = s;

@@ -116,6 +116,12 @@ void MpcControllerOptions::validate() const {
     fail("disturbance_tau_s", "must be >= 0 (0: no observer)");
   }
   adapt.validate();
+  if (!(std::isfinite(dead_reckoning_sigma_m) && dead_reckoning_sigma_m > 0.0)) {
+    fail("dead_reckoning_sigma_m", "must be > 0 [m]");
+  }
+  if (!(dead_reckoning_min_scale >= 0.0 && dead_reckoning_min_scale <= 1.0)) {
+    fail("dead_reckoning_min_scale", "must be in [0, 1]");
+  }
   if (!(std::isfinite(disturbance_max_mps2) && disturbance_max_mps2 >= 0.0)) {
     fail("disturbance_max_mps2", "must be >= 0");
   }
@@ -427,6 +433,11 @@ ControlOutput MpcController::update(const ControlInput& in) {
   if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
   params_.dist_v = dist_;
+  {
+    const double sg = s.position_sigma_m, s0 = opt_.dead_reckoning_sigma_m;
+    params_.cross_track_scale =
+        sg > s0 ? std::max(opt_.dead_reckoning_min_scale, (s0 / sg) * (s0 / sg)) : 1.0;
+  }
   const Eigen::Vector2d sc = track_model_scales();
   params_.k_d_scale = sc(0);
   params_.c_d_scale = sc(1);
@@ -539,6 +550,8 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("slip_max", &o.slip_max);
   m.get("disturbance_tau_s", &o.disturbance_tau_s);
   m.get("disturbance_max_mps2", &o.disturbance_max_mps2);
+  m.get("dead_reckoning_sigma_m", &o.dead_reckoning_sigma_m);
+  m.get("dead_reckoning_min_scale", &o.dead_reckoning_min_scale);
   m.get("adapt_track_model", &o.adapt_track_model);
   m.get("adapt_tau_s", &o.adapt.tau_s);
   m.get("adapt_prior_weight", &o.adapt.prior_weight);

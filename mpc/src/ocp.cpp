@@ -119,6 +119,9 @@ std::string OcpParameters::check(int n) const {
     if (!std::isfinite(v)) return "slips, attitude, disturbance or speed reference not finite";
   }
   if (!(slip_l < 0.95 && slip_r < 0.95)) return "track slip >= 0.95";
+  if (!(cross_track_scale >= 0.0 && cross_track_scale <= 1.0)) {
+    return "cross_track_scale not in [0, 1]";
+  }
   if (!(k_d_scale > 0.0 && c_d_scale > 0.0 && std::isfinite(k_d_scale) &&
         std::isfinite(c_d_scale))) {
     return "k_d_scale and c_d_scale must be finite and > 0";
@@ -282,7 +285,8 @@ void Ocp::rollout(const std::vector<InputVec>& u, const OcpParameters& p,
 double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVec* g,
                        StateMat* hs) const {
   const bool term = k == opt_.horizon - 1;
-  const double wct = opt_.w_cross_track + (term ? opt_.w_terminal_cross_track : 0.0);
+  const double wct =
+      p.cross_track_scale * (opt_.w_cross_track + (term ? opt_.w_terminal_cross_track : 0.0));
   const double wh = opt_.w_heading + (term ? opt_.w_terminal_heading : 0.0);
   const double wv = opt_.w_speed + (term ? opt_.w_terminal_speed : 0.0);
   const Eigen::Vector2d& n = p.ref_normal[k];

@@ -215,10 +215,14 @@ TEST(SlipEstimator, GnssOutageDegradesAndRecovers) {
   Synth s;
   drive(est, s, 5.0);
   ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  const double sigma_fix = est.estimate().position_sigma_m;
+  EXPECT_GT(sigma_fix, 0.0);
+  EXPECT_LT(sigma_fix, 0.3);                                // DGPS fixes at 10 Hz
   drive(est, s, 0.8, 0.1, [](GnssFix& f) { f.t = -1.0; });  // refused: older than the history
   EXPECT_EQ(est.status(), EstimatorStatus::kOk);
   drive(est, s, 0.5, 0.1, [](GnssFix& f) { f.t = -1.0; });
   EXPECT_EQ(est.status(), EstimatorStatus::kDegraded);
+  EXPECT_GT(est.estimate().position_sigma_m, sigma_fix);  // dead reckoning: it grows
   EXPECT_NE(est.status_reason().find("GNSS stale"), std::string::npos);
   EXPECT_TRUE(est.estimate().valid);  // dead reckoning is still usable
   EXPECT_GT(est.diagnostics().refused_too_old, 0u);

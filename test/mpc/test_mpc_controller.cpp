@@ -303,6 +303,22 @@ TEST_P(MpcControllerTest, OnAClosedPathTheStartIsNotTheEnd) {
   EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
 }
 
+TEST_P(MpcControllerTest, DeadReckoningDiscountsTheCrossTrackWeights) {
+  MpcController c(shipped(GetParam()));  // from 0.5 m as (0.5 / sigma)^2, not below 0.5
+  ControlInput in = input(0.0, 1.0, 0.0, 3.0);
+  in.state.position_sigma_m = 0.3;  // with GNSS
+  c.update(in);
+  EXPECT_DOUBLE_EQ(c.last_parameters().cross_track_scale, 1.0);
+  in.t = in.state.t = 0.05;
+  in.state.position_sigma_m = 0.6;
+  c.update(in);
+  EXPECT_NEAR(c.last_parameters().cross_track_scale, 0.25 / 0.36, 1e-12);
+  in.t = in.state.t = 0.10;
+  in.state.position_sigma_m = 3.0;
+  c.update(in);
+  EXPECT_DOUBLE_EQ(c.last_parameters().cross_track_scale, 0.5);
+}
+
 // Runs the controller for t_s against a track-speed difference D_dot = gain k_d db - c_d D (a soil
 // where D responds `gain` times faster than identified) on the straight path, 2 m off it so
 // that it steers. Feeds `reference` (when given) with the same samples the controller sees;

@@ -25,6 +25,7 @@ class OcpTest : public ::testing::Test {
     p = straight_params(ocp, 0.8, 0.2, 3.0, 4.0);
     p.k_d_scale = 3.5;  // adapted track model: the derivatives must carry the scales
     p.c_d_scale = 0.6;
+    p.cross_track_scale = 0.7;  // and a discounted cross-track weight
     testing::add_disc_obstacle(&p, 6.0, 2.0, 1.0);
     p.corner_on[6] = 1.0;  // a corner vertex beside stage 6's reference
     p.corner_point[6] = p.ref_point[6] + Eigen::Vector2d(0.3, 0.5);
@@ -220,6 +221,18 @@ TEST_F(OcpTest, TrackModelScalesActOnTheDifferenceModelOnly) {
   q.k_d_scale = 1.0;
   q.c_d_scale = std::nan("");
   EXPECT_NE(q.check(ocp.horizon()).find("c_d_scale"), std::string::npos);
+}
+
+TEST_F(OcpTest, CrossTrackScaleScalesTheCrossTrackTermsOnly) {
+  OcpParameters q = p;
+  q.cross_track_scale = 0.4;
+  const double ct = ocp.cost_term(CostTerm::kCrossTrack, z, p, nullptr);
+  ASSERT_GT(ct, 1e-3);
+  EXPECT_NEAR(ocp.cost_term(CostTerm::kCrossTrack, z, q, nullptr), 0.4 / 0.7 * ct, 1e-12 * ct);
+  EXPECT_DOUBLE_EQ(ocp.cost_term(CostTerm::kHeading, z, q, nullptr),
+                   ocp.cost_term(CostTerm::kHeading, z, p, nullptr));
+  q.cross_track_scale = 1.5;
+  EXPECT_NE(q.check(ocp.horizon()).find("cross_track_scale"), std::string::npos);
 }
 
 TEST(OcpOptions, BadFieldsAreNamed) {

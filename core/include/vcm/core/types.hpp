@@ -56,7 +56,10 @@ struct VehicleState {
   double slip_l = 0.0;  ///< left track slip i_L [-]
   double slip_r = 0.0;  ///< right track slip i_R [-]
   double slip_s = 0.0;  ///< side slip i_s [-]
-  bool valid = false;   ///< false when the estimate is lost or not initialised
+  /// 1-sigma of the position error, the larger of east and north [m]; 0 when exact (truth) or
+  /// not known.
+  double position_sigma_m = 0.0;
+  bool valid = false;  ///< false when the estimate is lost or not initialised
 };
 
 /// A polyline path in world coordinates [m].

@@ -27,6 +27,11 @@
 // one braked track lets the other spin up: D responds several times faster than identified, and
 // with the identified model the MPC steers with full brakes and oscillates.
 //
+// Dead reckoning (the estimate's position 1-sigma above dead_reckoning_sigma_m, e.g. in a GNSS
+// outage): the cross-track weights are scaled by (sigma_0 / sigma)^2, not below
+// dead_reckoning_min_scale. The cross-track error is then known only to sigma, and chasing it
+// with the brakes excites slip transients that dead reckoning cannot follow.
+//
 // Off the path (|cross-track| above max_cross_track_m or |heading error| above
 // max_heading_error_rad, back below half of both): the rule-based controller drives (kFallback,
 // "mpc: off the path ..."); far from the path the tracking problem has poor local minima.
@@ -74,6 +79,8 @@ struct MpcControllerOptions {
   double slip_min = -0.5, slip_max = 0.8;  ///< estimator slips clamped into this range
   double disturbance_tau_s = 1.0;          ///< observer time constant [s]; 0: no observer
   double disturbance_max_mps2 = 3.0;       ///< |d_V| bound [m/s^2]
+  double dead_reckoning_sigma_m = 0.5;     ///< position 1-sigma where the discount starts [m]
+  double dead_reckoning_min_scale = 0.5;   ///< the cross-track weights' smallest scale
   bool adapt_track_model = true;           ///< fit k_d, c_d online (TrackModelAdapter)
   TrackModelAdapterOptions adapt;          ///< the fit's options
   double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)

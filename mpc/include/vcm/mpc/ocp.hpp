@@ -113,6 +113,9 @@ struct OcpParameters {
   /// The track-speed difference model's k_d and c_d scaled by these (the controller adapts
   /// them online to the soil; 1: as identified). Finite, > 0.
   double k_d_scale = 1.0, c_d_scale = 1.0;
+  /// Multiplies w_cross_track and w_terminal_cross_track (the controller discounts them while
+  /// the estimate dead reckons). In [0, 1].
+  double cross_track_scale = 1.0;
   std::vector<Eigen::Vector2d> ref_point;     ///< r_k
   std::vector<Eigen::Vector2d> ref_normal;    ///< n_k, unit, left of the path
   std::vector<double> ref_heading;            ///< theta_k [rad], unwrapped

@@ -4,9 +4,11 @@
 // rule's, and its ctrl_ms_p99 stays under the budget (half the 50 ms control period). NLopt's
 // figures are printed beside them.
 //
-// DISABLED: the targets are not met yet (docs/MPC.md has the measured table); run it with
-//   build/test/test_app --gtest_also_run_disabled_tests --gtest_filter='*MpcComparison*'
-// It takes about 20-40 minutes on the 2-core machine.
+// DISABLED in CI: it takes about 30 minutes on the 2-core machine, and its timing assertion
+// (ctrl_ms_p99 under the budget) needs a core to itself. It passes pinned to one core
+// (docs/MPC.md has the table):
+//   taskset -c 1 build/test/test_app --gtest_also_run_disabled_tests \
+//       --gtest_filter='*MpcComparison*'
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -115,6 +115,9 @@ int main(int argc, char** argv) {
   sim->add_option("--solver", opt.solver, "ipopt|nlopt (with --controller mpc)")
       ->capture_default_str();
   sim->add_option("--estimator", opt.estimator, "slip|noslip|truth")->capture_default_str();
+  // DESIGN.md: `--map perceived` by default once it exists (RunOptions' library default stays
+  // `truth`, the oracle, for tests and trials).
+  opt.map = "perceived";
   sim->add_option("--map", opt.map, "truth|perceived")->capture_default_str();
   CLI::Option* seed_opt = sim->add_option("--seed", seed, "Overrides the scenario's seed");
   sim->add_option("--out", opt.out_dir, "Output folder (created if missing)")

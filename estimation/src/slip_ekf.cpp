@@ -50,6 +50,9 @@ void SlipEkfOptions::validate() const {
   non_negative("slip_accel_deadband", slip_accel_deadband);
   non_negative("slip_mean_walk_per_slip", slip_mean_walk_per_slip);
   non_negative("slip_diff_walk", slip_diff_walk);
+  require(std::isfinite(slip_turn_rise) && slip_turn_rise >= 0.0 && slip_turn_rise <= 0.5,
+          "slip_turn_rise", "finite and in [0, 0.5]", slip_turn_rise);
+  positive("slip_turn_rise_min_slip", slip_turn_rise_min_slip);
   non_negative("slip_track_accel_walk", slip_track_accel_walk);
   non_negative("side_slip_walk", side_slip_walk);
   non_negative("gyro_noise_density", gyro_noise_density);
@@ -147,12 +150,45 @@ int SlipEkf::free_track(const EkfInput& u) const {
   return -1;
 }
 
+void SlipEkf::effective_slips(const StateVec& x, const EkfInput& u, double* slip_l, double* slip_r,
+                              Eigen::Matrix2d* E) const {
+  const double bl = x[kSlipL], br = x[kSlipR];
+  double rise = 0.0, dr_dl = 0.0, dr_dr = 0.0;
+  const double v0 = opt_.slip_hold_speed_mps;
+  const bool moving = std::abs(u.v_l) >= v0 && std::abs(u.v_r) >= v0 && free_track(u) < 0;
+  if (opt_.estimate_slips && opt_.slip_turn_rise > 0.0 && moving) {
+    const double m = 0.5 * (bl + br), d = br - bl;
+    // c = h / m; below the floor c fades linearly to 0 at m = 0 (no thrust: no curvature to
+    // climb), so c = h m / floor^2 there. |rise| <= |m|.
+    const double h = opt_.slip_turn_rise, floor = opt_.slip_turn_rise_min_slip;
+    const bool above = std::abs(m) >= floor;
+    const double c = above ? h / m : h * m / (floor * floor);
+    rise = c * d * d;
+    double dr_dd = 2.0 * c * d;
+    double dr_dm = above ? -rise / m : h * d * d / (floor * floor);
+    if (std::abs(rise) > std::abs(m)) {
+      rise = m;
+      dr_dd = 0.0;
+      dr_dm = 1.0;
+    }
+    dr_dl = 0.5 * dr_dm - dr_dd;
+    dr_dr = 0.5 * dr_dm + dr_dd;
+  }
+  const double l = bl + rise, r = br + rise;
+  *slip_l = std::clamp(l, opt_.slip_min, opt_.slip_max);
+  *slip_r = std::clamp(r, opt_.slip_min, opt_.slip_max);
+  if (E) {
+    *E << 1.0 + dr_dl, dr_dr, dr_dl, 1.0 + dr_dr;
+    if (*slip_l != l) E->row(0).setZero();
+    if (*slip_r != r) E->row(1).setZero();
+  }
+}
+
 KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u) const {
   KinematicInput ki;
   ki.v_l = u.v_l;
   ki.v_r = u.v_r;
-  ki.slip_l = s.x[kSlipL];
-  ki.slip_r = s.x[kSlipR];
+  effective_slips(s.x, u, &ki.slip_l, &ki.slip_r);
   ki.slip_s = s.x[kSlipS];
   ki.roll = s.x[kRoll];
   ki.pitch = s.x[kPitch];
@@ -160,10 +196,10 @@ KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u) const 
   const double wb = (u.gyro - s.x[kGyroBias]) * kin_.track_gauge();
   const int free = free_track(u);
   if (free == 0) {
-    ki.v_l = u.v_r * (1.0 - s.x[kSlipR]) - wb;
+    ki.v_l = u.v_r * (1.0 - ki.slip_r) - wb;
     ki.slip_l = 0.0;
   } else if (free == 1) {
-    ki.v_r = u.v_l * (1.0 - s.x[kSlipL]) + wb;
+    ki.v_r = u.v_l * (1.0 - ki.slip_l) + wb;
     ki.slip_r = 0.0;
   }
   return ki;
@@ -182,8 +218,10 @@ void SlipEkf::track_slips(const EkfState& s, const EkfInput& u, double* slip_l,
     return std::clamp(free ? (v - patch) / v : state, -1.0, 1.0);
   };
   const int free = free_track(u);
-  *slip_l = report(u.v_l, ki.v_l, s.x[kSlipL], free == 0);
-  *slip_r = report(u.v_r, ki.v_r, s.x[kSlipR], free == 1);
+  double el = 0.0, er = 0.0;
+  effective_slips(s.x, u, &el, &er);
+  *slip_l = report(u.v_l, ki.v_l, el, free == 0);
+  *slip_r = report(u.v_r, ki.v_r, er, free == 1);
 }
 
 Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
@@ -197,28 +235,34 @@ Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
   const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
   const double b = kin_.track_gauge();
   const int free = free_track(u);
+  double el = 0.0, er = 0.0;
+  Eigen::Matrix2d E;
+  effective_slips(s.x, u, &el, &er, &E);
   J->setZero();
   for (int r = 0; r < 2; ++r) {
     (*J)(r, kYaw) = cth * j.df_ds(r, 2);
     (*J)(r, kSlipS) = cth * j.df_du(r, 4);
     (*J)(r, kPitch) = -sth * rate[r];
-    if (free == 0) {  // V_P = V_R (1 - i_R) - (w_g - b_g) b
-      (*J)(r, kSlipR) = cth * (j.df_du(r, 3) - u.v_r * j.df_du(r, 0));
+    Eigen::RowVector2d d_eff(0.0, 0.0);  // with respect to the effective [i_L, i_R]
+    if (free == 0) {                     // V_P = V_R (1 - i_R) - (w_g - b_g) b
+      d_eff[1] = cth * (j.df_du(r, 3) - u.v_r * j.df_du(r, 0));
       (*J)(r, kGyroBias) = cth * b * j.df_du(r, 0);
     } else if (free == 1) {  // V_Q = V_L (1 - i_L) + (w_g - b_g) b
-      (*J)(r, kSlipL) = cth * (j.df_du(r, 2) - u.v_l * j.df_du(r, 1));
+      d_eff[0] = cth * (j.df_du(r, 2) - u.v_l * j.df_du(r, 1));
       (*J)(r, kGyroBias) = -cth * b * j.df_du(r, 1);
     } else {
-      (*J)(r, kSlipL) = cth * j.df_du(r, 2);
-      (*J)(r, kSlipR) = cth * j.df_du(r, 3);
+      d_eff << cth * j.df_du(r, 2), cth * j.df_du(r, 3);
     }
+    const Eigen::RowVector2d d_state = d_eff * E;
+    (*J)(r, kSlipL) = d_state[0];
+    (*J)(r, kSlipR) = d_state[1];
     if (G) {
       double gl = j.df_du(r, 0), gr = j.df_du(r, 1);
       if (free == 0) {
-        gr += (1.0 - s.x[kSlipR]) * gl;
+        gr += (1.0 - er) * gl;
         gl = 0.0;
       } else if (free == 1) {
-        gl += (1.0 - s.x[kSlipL]) * gr;
+        gl += (1.0 - el) * gr;
         gr = 0.0;
       }
       (*G)(r, 0) = cth * gl;
@@ -240,7 +284,13 @@ void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
     if (std::abs(v) >= opt_.slip_hold_speed_mps && free_track(was) == s.free) {
       const KinematicInput ki = model_input(s, was);
       const double patch = s.free == 0 ? ki.v_l : ki.v_r;
-      s.x[i] = std::clamp((v - patch) / v, opt_.slip_min, opt_.slip_max);
+      const double target = std::clamp((v - patch) / v, opt_.slip_min, opt_.slip_max);
+      // The state is the base slip: base = target - rise, with the rise taken at base =
+      // target (one step: iterating can run away where the rise is capped).
+      s.x[i] = target;
+      double el = 0.0, er = 0.0;
+      effective_slips(s.x, u, &el, &er);
+      s.x[i] = std::clamp(2.0 * target - (i == kSlipL ? el : er), opt_.slip_min, opt_.slip_max);
       s.P.row(i).setZero();
       s.P.col(i).setZero();
       s.P(i, i) = opt_.initial_slip_sigma * opt_.initial_slip_sigma;
@@ -284,18 +334,20 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
   q[kX] = q[kY] = qp;
   q[kYaw] = std::pow(opt_.gyro_noise_density * att, 2);
   // i_L = m - d/2, i_R = m + d/2 with m, d independent walks.
+  double el = 0.0, er = 0.0;
+  effective_slips(x, u, &el, &er);
   const double qm = opt_.slip_mean_walk * opt_.slip_mean_walk +
                     std::pow(opt_.slip_mean_walk_per_accel *
                                  std::max(0.0, std::abs(u.accel) - opt_.slip_accel_deadband),
                              2) +
-                    std::pow(opt_.slip_mean_walk_per_slip * 0.5 * (x[kSlipL] + x[kSlipR]), 2);
+                    std::pow(opt_.slip_mean_walk_per_slip * 0.5 * (el + er), 2);
   const double qd = opt_.slip_diff_walk * opt_.slip_diff_walk;
   const double vref = std::max(opt_.free_track_speed_mps, opt_.slip_hold_speed_mps);
   auto q_track = [&](double v, double a, double slip) {
     return std::pow(opt_.slip_track_accel_walk * (1.0 - slip) * a / std::max(std::abs(v), vref), 2);
   };
-  q[kSlipL] = held[kSlipL] ? 0.0 : qm + 0.25 * qd + q_track(u.v_l, u.accel_l, x[kSlipL]);
-  q[kSlipR] = held[kSlipR] ? 0.0 : qm + 0.25 * qd + q_track(u.v_r, u.accel_r, x[kSlipR]);
+  q[kSlipL] = held[kSlipL] ? 0.0 : qm + 0.25 * qd + q_track(u.v_l, u.accel_l, el);
+  q[kSlipR] = held[kSlipR] ? 0.0 : qm + 0.25 * qd + q_track(u.v_r, u.accel_r, er);
   const double q_lr = (held[kSlipL] || held[kSlipR]) ? 0.0 : qm - 0.25 * qd;
   q[kSlipS] = held[kSlipS] ? 0.0 : opt_.side_slip_walk * opt_.side_slip_walk;
   q[kGyroBias] = opt_.gyro_bias_walk * opt_.gyro_bias_walk;
@@ -413,13 +465,17 @@ UpdateInfo SlipEkf::update_yaw_rate(EkfState& s, const EkfInput& u, double gyro,
   // A free track's patch speed is defined by this very relation: nothing left to correct.
   if (free_track(u) >= 0) return {};
   const BodyVelocity v = body_velocity(s, u);
+  double el = 0.0, er = 0.0;
+  Eigen::Matrix2d E;
+  effective_slips(s.x, u, &el, &er, &E);
   Eigen::Matrix<double, 1, kStateDim> H = Eigen::Matrix<double, 1, kStateDim>::Zero();
   if (opt_.estimate_slips) {
-    H(0, kSlipL) = u.v_l / b;
-    H(0, kSlipR) = -u.v_r / b;
+    const Eigen::RowVector2d h = Eigen::RowVector2d(u.v_l / b, -u.v_r / b) * E;
+    H(0, kSlipL) = h[0];
+    H(0, kSlipR) = h[1];
   }
   H(0, kGyroBias) = 1.0;
-  const double gl = 1.0 - s.x[kSlipL], gr = 1.0 - s.x[kSlipR];
+  const double gl = 1.0 - el, gr = 1.0 - er;
   double r = opt_.gyro_sigma_radps * opt_.gyro_sigma_radps +
              opt_.yaw_rate_model_sigma_radps * opt_.yaw_rate_model_sigma_radps +
              u.speed_sigma * u.speed_sigma * (gl * gl + gr * gr) / (b * b);

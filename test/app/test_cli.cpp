@@ -32,6 +32,7 @@ TEST_F(Cli, SimWithNoArgumentsCompletesTheDefaultMission) {
   EXPECT_EQ(j["scenario"], "default");
   EXPECT_EQ(j["controller"], "rule");
   EXPECT_EQ(j["waypoints_reached"], j["waypoints_total"]);
+  EXPECT_TRUE(j["perception_precision"].is_number());  // DESIGN.md: --map perceived by default
   EXPECT_TRUE(fs::exists(dir_ / "vcm-out" / "log.csv"));
 }
 
@@ -40,7 +41,8 @@ TEST_F(Cli, TwoRunsGiveIdenticalSummariesApartFromTimings) {
   ASSERT_EQ(run("sim --quiet --out b").code, 0);
   auto ja = nlohmann::ordered_json::parse(slurp(dir_ / "a" / "summary.json"));
   auto jb = nlohmann::ordered_json::parse(slurp(dir_ / "b" / "summary.json"));
-  for (const char* k : {"ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max", "wall_time_s"}) {
+  for (const char* k : {"ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max", "wall_time_s",
+                        "perception_ms_p50", "perception_ms_p99"}) {
     ASSERT_TRUE(ja.contains(k));
     ja.erase(k);
     jb.erase(k);
@@ -49,7 +51,7 @@ TEST_F(Cli, TwoRunsGiveIdenticalSummariesApartFromTimings) {
 }
 
 TEST_F(Cli, QuietPrintsNothingAndSeedOverrides) {
-  const Result r = run("sim --quiet --seed 17 --out q");
+  const Result r = run("sim --quiet --map truth --seed 17 --out q");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(r.out.empty()) << r.out;
   EXPECT_TRUE(r.err.empty()) << r.err;
@@ -58,8 +60,8 @@ TEST_F(Cli, QuietPrintsNothingAndSeedOverrides) {
 }
 
 TEST_F(Cli, ScenarioFileIsUsed) {
-  const Result r =
-      run("sim --quiet --scenario '" VCM_SOURCE_DIR "/config/scenarios/mud_loop.yaml' --out m");
+  const Result r = run("sim --quiet --map truth --scenario '" VCM_SOURCE_DIR
+                       "/config/scenarios/mud_loop.yaml' --out m");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(dir_ / "m" / "summary.json"));
   EXPECT_EQ(j["scenario"], "mud_loop");

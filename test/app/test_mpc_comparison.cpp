@@ -7,8 +7,8 @@
 // DISABLED in CI: it takes about 30 minutes on the 2-core machine, and its timing assertion
 // (ctrl_ms_p99 under the budget) needs a core to itself. It passes pinned to one core
 // (docs/MPC.md has the table):
-//   taskset -c 1 build/test/test_app --gtest_also_run_disabled_tests \
-//       --gtest_filter='*MpcComparison*'
+//   taskset -c 1 build/test/test_app --gtest_also_run_disabled_tests
+//       --gtest_filter='*MpcComparison*'   (one command line)
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -104,11 +104,11 @@ const Run& run(const std::string& scenario, const std::string& estimator, int se
 
 // Known misses of the 0.03 target (docs/ESTIMATOR.md): tight_turns' 60-120 degree corners at
 // full throttle and full brake, where the slips jump by 0.3-1 within 0.2 s (0.034-0.058), and
-// one seed of the outage scenario with rule (0.034: the start on mud at full throttle, where
-// the slip peaks at 0.7 and falls back within a second). Everything else 0.03.
+// one seed of teleguide with rule (0.031: the final stop at full brake, both tracks lock and
+// their slips go to -1 within 0.3 s, seen through 10 Hz GNSS velocity). Everything else 0.03.
 double slip_rms_limit(const std::string& sc, const std::string& ctrl) {
   if (sc == "tight_turns") return 0.06;
-  if (sc == "gnss_outage_mud_turn" && ctrl == "rule") return 0.035;
+  if (sc == "teleguide" && ctrl == "rule") return 0.033;
   return 0.03;
 }
 
@@ -124,7 +124,7 @@ TEST(EstimatorAcceptance, SlipEstimatesSlipWithin003AndCompletesEveryMission) {
         EXPECT_LE(*s.est_slip_rms, slip_rms_limit(sc, ctrl));
         sum += *s.est_slip_rms;
         ASSERT_TRUE(s.est_position_rms_m.has_value());
-        EXPECT_LE(*s.est_position_rms_m, sc == "gnss_outage_mud_turn" ? 0.7 : 0.1);
+        EXPECT_LE(*s.est_position_rms_m, sc == "gnss_outage_mud_turn" ? 0.4 : 0.1);
         ASSERT_TRUE(s.est_heading_rms_deg.has_value());
         EXPECT_LE(*s.est_heading_rms_deg, sc == "tight_turns" ? 1.2 : 0.5);
         // Where the slip matters (noslip's zero misses the target), slip estimates it better.
@@ -157,21 +157,17 @@ TEST(EstimatorAcceptance, SlipHalvesThePositionErrorOfNoslipThroughTheOutage) {
 TEST(EstimatorAcceptance, DriftDuringTheOutageIsAboutOnePercentOfTheDistance) {
   for (const auto& ctrl : kControllers) {
     double sum = 0.0;
-    int within = 0;
     for (int seed = 1; seed <= kSeeds; ++seed) {
       const double d = run("gnss_outage_mud_turn", "slip", seed, ctrl).outage_drift_pct;
       SCOPED_TRACE(ctrl + " seed " + std::to_string(seed));
       ASSERT_TRUE(std::isfinite(d));
-      // Target 1 % per seed: met on 4 of 5 seeds with each controller (pid seed 5: 1.19 %, rule
-      // seed 4: 1.001 %). The mean slip rises in the turn (the concave thrust-slip curve) and
-      // nothing observes it without GNSS (docs/ESTIMATOR.md).
-      EXPECT_LE(d, 1.25);
-      EXPECT_GT(run("gnss_outage_mud_turn", "noslip", seed, ctrl).outage_drift_pct, 3.0 * d);
+      // Target 1 % per seed (measured 0.13-0.73 %; 0.41-1.19 % before the filter modelled the
+      // mean slip's rise in the turn, slip_turn_rise). noslip drifts 5-7 %.
+      EXPECT_LE(d, 1.0);
+      EXPECT_GT(run("gnss_outage_mud_turn", "noslip", seed, ctrl).outage_drift_pct, 5.0 * d);
       sum += d;
-      if (d <= 1.0) ++within;
     }
-    EXPECT_LE(sum / kSeeds, 1.0) << ctrl;
-    EXPECT_GE(within, 4) << ctrl;
+    EXPECT_LE(sum / kSeeds, 0.6) << ctrl;  // measured 0.40 (pid), 0.39 (rule)
   }
 }
 

@@ -55,7 +55,10 @@ TEST(SlipEkf, PredictionIsTheSeedModelWithTheGyroDrivingYaw) {
   f.predict(s, u, dt);
 
   const SkidSteerKinematics kin(o.track_gauge_m);
-  KinematicInput ki{u.v_l, u.v_r, x0[kSlipL], x0[kSlipR], x0[kSlipS], x0[kRoll], x0[kPitch]};
+  // The model's slips: the states plus the turn rise h d^2 / m (m = 0.1, d = 0.04).
+  const double rise = o.slip_turn_rise * 0.04 * 0.04 / 0.1;
+  KinematicInput ki{u.v_l,      u.v_r,     x0[kSlipL] + rise, x0[kSlipR] + rise,
+                    x0[kSlipS], x0[kRoll], x0[kPitch]};
   const PoseVec p = kin.step(PoseVec(x0[kX], x0[kY], x0[kYaw]), ki, dt);
   EXPECT_NEAR(s.x[kX], p[0], 1e-12);
   EXPECT_NEAR(s.x[kY], p[1], 1e-12);
@@ -254,6 +257,82 @@ TEST(SlipEkf, YawRateConstraintCorrectsTheSlipDifferenceNotTheMean) {
   for (int i : {kX, kY, kYaw, kSlipS, kRoll, kPitch}) EXPECT_EQ(s.x[i], x0[i]);
 }
 
+TEST(SlipEkf, TurnRiseIsHOverTheMeanTimesTheDifferenceSquaredWithItsJacobian) {
+  SlipEkfOptions o;
+  o.slip_turn_rise = 0.1;
+  o.slip_turn_rise_min_slip = 0.02;
+  const SlipEkf f(o);
+  EkfState s = moving_state(f);  // i_L 0.08, i_R 0.12 (m 0.1, d 0.04); tracks 3.9 and 4.4 m/s
+  const EkfInput u = moving_input();
+  double l = 0.0, r = 0.0;
+  Eigen::Matrix2d E;
+  f.effective_slips(s.x, u, &l, &r, &E);
+  EXPECT_NEAR(l, 0.08 + 0.1 * 0.0016 / 0.1, 1e-12);
+  EXPECT_NEAR(r, 0.12 + 0.1 * 0.0016 / 0.1, 1e-12);
+  // E against central differences of the states.
+  const double h = 1e-6;
+  for (int j = 0; j < 2; ++j) {
+    StateVec xp = s.x, xm = s.x;
+    xp[kSlipL + j] += h;
+    xm[kSlipL + j] -= h;
+    double lp, rp, lm, rm;
+    f.effective_slips(xp, u, &lp, &rp);
+    f.effective_slips(xm, u, &lm, &rm);
+    EXPECT_NEAR(E(0, j), (lp - lm) / (2 * h), 1e-6) << j;
+    EXPECT_NEAR(E(1, j), (rp - rm) / (2 * h), 1e-6) << j;
+  }
+  EXPECT_GT(E(1, 1), 1.0);  // a larger right slip widens the difference and raises the mean
+  // Below the floor, c fades to 0 with the mean: h m / floor^2.
+  s.x[kSlipL] = -0.015;
+  s.x[kSlipR] = 0.035;  // m 0.01, d 0.05
+  f.effective_slips(s.x, u, &l, &r);
+  EXPECT_NEAR(l, -0.015 + 0.1 * 0.01 / (0.02 * 0.02) * 0.0025, 1e-12);
+  // The rise is at most the mean itself.
+  s.x[kSlipL] = -0.1;
+  s.x[kSlipR] = 0.2;  // m 0.05, d 0.3: h d^2 / m = 0.18 > 0.05
+  f.effective_slips(s.x, u, &l, &r);
+  EXPECT_NEAR(l, -0.1 + 0.05, 1e-12);
+  EXPECT_NEAR(r, 0.2 + 0.05, 1e-12);
+  // No rise with a stopped or a free track, or with the option off.
+  s.x[kSlipL] = 0.08;
+  s.x[kSlipR] = 0.12;
+  EkfInput braked = u;
+  braked.v_l = 0.3;  // free: below 0.5 m/s while the other runs
+  f.effective_slips(s.x, braked, &l, &r);
+  EXPECT_EQ(l, 0.08);
+  EXPECT_EQ(r, 0.12);
+  o.slip_turn_rise = 0.0;
+  SlipEkf(o).effective_slips(s.x, u, &l, &r);
+  EXPECT_EQ(l, 0.08);
+  EXPECT_EQ(r, 0.12);
+}
+
+TEST(SlipEkf, YawRateConstraintMovesTheMeanSlipAlongTheTurnRise) {
+  // A steady turn on mud: base slips 0.03/0.05 (m 0.04, d 0.02). The gyro reads less yaw rate
+  // than the model: the difference widens, the base mean stays (consider update) and the
+  // model's mean slip climbs by h (d'^2 - d^2) / m.
+  SlipEkfOptions o;
+  o.slip_turn_rise = 0.11;
+  const SlipEkf f(o);
+  EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  s.x[kSlipL] = 0.03;
+  s.x[kSlipR] = 0.05;
+  EkfInput u;
+  u.v_l = 3.5;
+  u.v_r = 4.0;
+  double l0, r0;
+  f.effective_slips(s.x, u, &l0, &r0);
+  const double wz0 = (u.v_r * (1 - r0) - u.v_l * (1 - l0)) / o.track_gauge_m;
+  ASSERT_EQ(f.update_yaw_rate(s, u, wz0 - 0.05, true).result, UpdateResult::kAccepted);
+  const double m = 0.5 * (s.x[kSlipL] + s.x[kSlipR]), d = s.x[kSlipR] - s.x[kSlipL];
+  EXPECT_NEAR(m, 0.04, 1e-12);  // the base mean: untouched
+  EXPECT_GT(d, 0.03);           // the difference: wider
+  double l, r;
+  f.effective_slips(s.x, u, &l, &r);
+  EXPECT_NEAR(0.5 * (l + r) - 0.04, 0.11 * d * d / 0.04, 1e-12);
+  EXPECT_GT(0.5 * (l + r) - 0.5 * (l0 + r0), 0.11 * (0.03 * 0.03 - 0.02 * 0.02) / 0.04);
+}
+
 TEST(SlipEkf, NoslipKeepsTheSlipsAtZero) {
   SlipEkfOptions o;
   o.estimate_slips = false;
@@ -336,6 +415,12 @@ TEST(SlipEkfOptions, ValidateNamesTheBadField) {
   EXPECT_NE(message([](SlipEkfOptions& o) { o.gate_probability = 1.0; }).find("gate_probability"),
             std::string::npos);
   EXPECT_NE(message([](SlipEkfOptions& o) { o.initial_yaw = NAN; }).find("initial_yaw"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) { o.slip_turn_rise = -0.1; }).find("slip_turn_rise"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) {
+              o.slip_turn_rise_min_slip = 0.0;
+            }).find("slip_turn_rise_min_slip"),
             std::string::npos);
   EXPECT_EQ(message([](SlipEkfOptions&) {}), "");
   SlipEkfOptions bad;

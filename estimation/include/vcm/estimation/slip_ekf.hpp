@@ -5,7 +5,8 @@
 // State (StateIndex), world ENU / body REP-103, SI units:
 //   x, y   position of the vehicle reference point [m]
 //   yaw    psi, counter-clockwise from world x [rad], wrapped to (-pi, pi]
-//   i_L, i_R, i_s   the seed's track slips and side slip [-] (bounded random walks)
+//   i_L, i_R, i_s   the seed's track slips and side slip [-] (bounded random walks); i_L, i_R
+//                   without the mean slip's rise in a turn (slip_turn_rise, effective_slips)
 //   b_g    gyro bias [rad/s] (random walk)
 //   roll, pitch   phi (left side up) and theta (nose down) [rad] (random walks)
 //
@@ -75,8 +76,19 @@ struct SlipEkfOptions {
   double slip_accel_deadband = 0.1;       ///< |a| below this counts as steady [m/s^2]
   /// ... and faster at high slip, where the thrust-slip curve flattens and a small change of
   /// the drive force moves the slip a lot: plus slip_mean_walk_per_slip * |mean slip|.
-  double slip_mean_walk_per_slip = 0.1;  ///< [1/sqrt(s)]
+  double slip_mean_walk_per_slip = 0.05;  ///< [1/sqrt(s)]
   double slip_diff_walk = 0.15;
+  /// Mean slip rise in a turn. The thrust-slip curve F(i) is concave, so at the same total
+  /// thrust a slip difference d = i_R - i_L raises the mean slip m by -F''/(8 F') d^2. For a
+  /// Janosi-Hanamoto curve that is (h / m) d^2, with h a function of the thrust fraction
+  /// F/F_max alone (0.04 at 0.2, 0.11 at 0.5, 0.21 at 0.75): this is h, the value at one half
+  /// (docs/ESTIMATOR.md). The slip states are then the straight-driving (base) slips and each
+  /// track's slip is base + rise, rise = c d^2 with c = h / m of the base mean m, |rise| <= |m|;
+  /// below |m| = slip_turn_rise_min_slip, c fades linearly to 0 at m = 0 (no net thrust: h,
+  /// a function of the thrust fraction, goes to 0); no rise while a track is held or free.
+  /// 0: off (the states are the slips).
+  double slip_turn_rise = 0.11;
+  double slip_turn_rise_min_slip = 0.02;  ///< [-], see slip_turn_rise
   /// Each track's slip also walks while its own speed V changes: whether the contact patch
   /// follows the track (slip kept) or the body's inertia holds it (slip changes by
   /// (1 - i) dV/V) depends on the thrust-slip curve; density this * (1 - i) |a| / max(|V|,
@@ -205,6 +217,12 @@ class SlipEkf {
 
   /// Which track is free (see free_track_speed_mps): -1 none, 0 left, 1 right.
   int free_track(const EkfInput& u) const;
+
+  /// The model's track slips at state x and input u: the base slips plus the turn rise
+  /// (slip_turn_rise), clamped to [slip_min, slip_max]; E (optional) is their Jacobian with
+  /// respect to the states [i_L, i_R]. A free track's slip is not replaced here.
+  void effective_slips(const StateVec& x, const EkfInput& u, double* slip_l, double* slip_r,
+                       Eigen::Matrix2d* E = nullptr) const;
 
   /// The seed's slips i_L, i_R as the plant reports them: 0 while |V| < slip_hold_speed_mps,
   /// a free track's from its patch speed, clamped to [-1, 1].

@@ -115,8 +115,8 @@ int main(int argc, char** argv) {
   sim->add_option("--solver", opt.solver, "ipopt|nlopt (with --controller mpc)")
       ->capture_default_str();
   sim->add_option("--estimator", opt.estimator, "slip|noslip|truth")->capture_default_str();
-  // DESIGN.md: `--map perceived` by default once it exists (RunOptions' library default stays
-  // `truth`, the oracle, for tests and trials).
+  // DESIGN.md: `--map perceived` by default once it exists (RunOptions' library default and
+  // `vcm trial`'s stay `truth`, the oracle: a trial compares controllers).
   opt.map = "perceived";
   sim->add_option("--map", opt.map, "truth|perceived")->capture_default_str();
   CLI::Option* seed_opt = sim->add_option("--seed", seed, "Overrides the scenario's seed");
@@ -141,6 +141,8 @@ int main(int argc, char** argv) {
   trial->add_option("--controllers", controllers_csv, "Comma-separated: pid,rule,mpc,mpc:ipopt");
   trial->add_option("--seeds", seeds, "Seed range A-B (or one seed)")->capture_default_str();
   trial->add_option("--jobs", trial_opt.jobs, "Parallel runs (default: the number of cores)");
+  trial->add_option("--map", trial_opt.map, "truth|perceived: the obstacle map of every run")
+      ->capture_default_str();
   trial->add_option("--out", trial_opt.out_dir, "Trial folder (created if missing)");
   trial->add_option("--shard", shard, "Run only shard I of N (I/N, 1-based)")
       ->capture_default_str();

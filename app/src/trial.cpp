@@ -181,6 +181,8 @@ void execute(const std::vector<RunSpec>& runs, const TrialOptions& o, const fs::
                                        r.controller,
                                        "--seed",
                                        std::to_string(r.seed),
+                                       "--map",
+                                       o.map,
                                        "--out",
                                        tmp.string()};
       if (r.solver) {
@@ -251,6 +253,9 @@ void TrialOptions::validate() const {
   if (seed_last < seed_first) throw ConfigError("--seeds: the range is empty");
   if (seed_last - seed_first >= 100000) throw ConfigError("--seeds: at most 100000 seeds");
   if (jobs < 0) throw ConfigError("--jobs must be >= 1");
+  if (map != "truth" && map != "perceived") {
+    throw ConfigError("--map " + map + ": expected truth or perceived");
+  }
   if (shard_count < 1 || shard_index < 1 || shard_index > shard_count) {
     throw ConfigError("--shard I/N needs 1 <= I <= N");
   }

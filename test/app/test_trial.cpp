@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cstdlib>
@@ -112,6 +113,9 @@ TEST_F(Trial, ParsesSeedsShardsAndControllers) {
   EXPECT_EQ(expand_controllers({"pid", "rule", "pid"}), (std::vector<std::string>{"pid", "rule"}));
   EXPECT_THROW(expand_controllers({"lqr"}), ConfigError);
   EXPECT_THROW(expand_controllers({"rule:ipopt"}), ConfigError);
+  TrialOptions o = options("x");
+  o.map = "lidar";
+  EXPECT_THROW(o.validate(), ConfigError);
 }
 
 TEST_F(Trial, PlansEveryRunOnceAndShardsPartitionThem) {
@@ -144,6 +148,10 @@ TEST_F(Trial, RunsResumesAndMergedShardsEqualTheWholeRun) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9);  // header and 8 rows
   EXPECT_TRUE(fs::exists(dir_ / "whole" / "stats.json"));
   EXPECT_TRUE(fs::exists(dir_ / "whole" / "scenarios" / "short_a.json"));
+  // The runs use the true map (TrialOptions::map), not vcm sim's default perceived one.
+  const auto run1 = nlohmann::json::parse(
+      slurp(dir_ / "whole" / "runs" / "short_a" / "pid" / "seed-1" / "summary.json"));
+  EXPECT_TRUE(run1["perception_precision"].is_null());
 
   // Resuming: nothing runs again; a run removed is the only one that runs, and it gives the
   // same result as before.

@@ -24,6 +24,9 @@ struct TrialOptions {
   std::string out_dir;
   int shard_index = 1;  ///< this shard, 1..shard_count
   int shard_count = 1;
+  /// The obstacle map of every run: truth (default: an A/B trial compares controllers, and the
+  /// perceived map costs about half real time per run) or perceived.
+  std::string map = "truth";
   std::string vcm_binary;  ///< the program that runs one mission; empty: this executable
   bool progress = false;   ///< progress on stderr
   bool report = true;      ///< write report.html

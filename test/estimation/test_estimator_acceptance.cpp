@@ -176,6 +176,7 @@ TEST(EstimatorAcceptance, DriftDuringTheOutageIsAboutOnePercentOfTheDistance) {
 // [0.216, 9.348], and the fraction above it (over-confidence).
 struct Nees {
   double inside = 0.0, above = 0.0;
+  std::map<long, double> by_step;  // NEES at step k (t = 0.05 k)
 };
 
 Nees nees_run(const std::string& name, int seed) {
@@ -205,6 +206,7 @@ Nees nees_run(const std::string& name, int seed) {
   std::vector<EncoderReading> eb;
   std::vector<GnssFix> gb;
   std::vector<ImuReading> ib;
+  Nees r;
   long n = 0, in = 0, above = 0;
   const double dt = 0.05;
   for (long k = 0; k * dt < sc.duration_s; ++k) {
@@ -227,6 +229,7 @@ Nees nees_run(const std::string& name, int seed) {
                                 wrap_angle(fs.x[2] - tr.pose.yaw));
       const Eigen::Matrix3d p = fs.P.block<3, 3>(0, 0);
       const double nees = err.dot(p.ldlt().solve(err));
+      r.by_step[k] = nees;
       ++n;
       if (nees >= 0.2158 && nees <= 9.348) ++in;
       if (nees > 9.348) ++above;
@@ -250,7 +253,6 @@ Nees nees_run(const std::string& name, int seed) {
     if (go.done) break;
     simu.advance(dt);
   }
-  Nees r;
   r.inside = n > 0 ? static_cast<double>(in) / n : 0.0;
   r.above = n > 0 ? static_cast<double>(above) / n : 1.0;
   return r;
@@ -266,19 +268,47 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
         scenario.mission.behavior != app::Behavior::kPath) {
       continue;
     }
+    std::map<long, std::pair<double, int>> ensemble;  // step -> (sum over seeds, seeds)
     for (int seed = 1; seed <= kSeeds; ++seed) {
       SCOPED_TRACE(sc + " seed " + std::to_string(seed));
       const Nees r = nees_run(sc, seed);
+      for (const auto& [k, v] : r.by_step) {
+        ensemble[k].first += v;
+        ++ensemble[k].second;
+      }
       std::printf("%s seed %d: NEES inside the 95 %% band %.1f %% of the time, above it %.1f %%\n",
                   sc.c_str(), seed, 100 * r.inside, 100 * r.above);
       // The misses are below the band (conservative), most of all through the 30 s outage,
       // where the dead-reckoned covariance grows faster than the error on most seeds
-      // (measured 41-95 % there, 78-99 % elsewhere); above the band (over-confident) < 5 %.
+      // (measured 44-81 % there, 77-99 % elsewhere); above the band (over-confident) < 5 %.
       EXPECT_GE(r.inside, sc == "gnss_outage_mud_turn" ? 0.35 : 0.75);
       EXPECT_LE(r.above, 0.05);
       inside_sum += r.inside;
       ++runs;
     }
+    // Averaged over the seeds at each step (ANEES, Bar-Shalom): 5 runs of 3 dof put the mean in
+    // chi-square(15) / 5, 95 % band [1.252, 5.498]; a consistent filter has a mean of 3.
+    long steps = 0, in = 0, above = 0;
+    double mean = 0.0;
+    for (const auto& [k, sum_count] : ensemble) {
+      if (sum_count.second != kSeeds) continue;
+      const double a = sum_count.first / kSeeds;
+      ++steps;
+      mean += a;
+      if (a >= 1.252 && a <= 5.498) ++in;
+      if (a > 5.498) ++above;
+    }
+    ASSERT_GT(steps, 0) << sc;
+    mean /= steps;
+    std::printf(
+        "%s: NEES averaged over %d seeds inside its 95 %% band %.1f %% of the time, above "
+        "it %.1f %%; mean NEES %.2f (3 if consistent)\n",
+        sc.c_str(), kSeeds, 100.0 * in / steps, 100.0 * above / steps, mean);
+    // Measured 0.77 (outage) to 1.32 (tight_turns), above the band 0 %: cautious, not
+    // over-confident (docs/ESTIMATOR.md says where the caution comes from).
+    EXPECT_LE(static_cast<double>(above) / steps, 0.05) << sc;
+    EXPECT_GE(mean, 0.5) << sc;
+    EXPECT_LE(mean, 4.0) << sc;
   }
   ASSERT_GT(runs, 0);
   EXPECT_GE(inside_sum / runs, 0.8);

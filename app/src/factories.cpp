@@ -8,6 +8,7 @@
 #include "vcm/control/pid_controller.hpp"
 #include "vcm/control/rule_controller.hpp"
 #include "vcm/core/error.hpp"
+#include "vcm/estimation/estimator_config.hpp"
 #include "vcm/estimation/slip_estimator.hpp"
 #include "vcm/mpc/mpc_controller.hpp"
 
@@ -110,9 +111,11 @@ std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& o, const
                                                       const sim::Simulator& sim) {
   if (o.estimator == "truth") return std::make_unique<TruthOracle>(sim);
   if (o.estimator == "slip" || o.estimator == "noslip") {
-    // The estimator knows the vehicle's geometry and its sensors' resolution, and the mission's
-    // declared start heading (the operator's initial alignment), never the plant's state.
-    estimation::SlipEstimatorOptions eo;
+    // Tuning from config/estimator/slip.yaml; the estimator knows the vehicle's geometry and its
+    // sensors' resolution, and the mission's declared start heading (the operator's initial
+    // alignment), never the plant's state.
+    estimation::SlipEstimatorOptions eo =
+        estimation::load_slip_estimator_options(config_dir() + "/estimator/slip.yaml");
     eo.ekf.track_gauge_m = sc.vehicle.track_gauge_m;
     eo.ekf.sprocket_radius_m = sc.vehicle.sprocket_radius_m;
     eo.ekf.counts_per_rev = sc.encoders.counts_per_rev;

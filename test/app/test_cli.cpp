@@ -97,6 +97,34 @@ TEST_F(Cli, BadArgumentsExitTwo) {
   EXPECT_EQ(run("fly").code, 2);
 }
 
+// VCM_CONFIG_DIR points the runtime at a copy of config/; its estimator/slip.yaml is the tuning.
+TEST_F(Cli, EstimatorTuningComesFromTheConfigFolder) {
+  const fs::path cfg = dir_ / "cfg";
+  fs::copy(VCM_SOURCE_DIR "/config", cfg, fs::copy_options::recursive);
+  struct EnvGuard {
+    explicit EnvGuard(const std::string& v) { ::setenv("VCM_CONFIG_DIR", v.c_str(), 1); }
+    ~EnvGuard() { ::unsetenv("VCM_CONFIG_DIR"); }
+  } env(cfg.string());
+  auto heading_rms = [&](const std::string& out) {
+    const Result r = run("sim --quiet --map truth --out " + out);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return nlohmann::json::parse(slurp(dir_ / out / "summary.json"))["est_heading_rms_deg"]
+        .get<double>();
+  };
+  const double shipped = heading_rms("a");
+  // A side slip that barely walks separates yaw from the GNSS course sooner (docs/ESTIMATOR.md).
+  std::ofstream(cfg / "estimator" / "slip.yaml")
+      << "side_slip_walk: 0.0003\ninitial_side_slip_sigma: 0.003\n";
+  const double tuned = heading_rms("b");
+  EXPECT_LT(tuned, 0.8 * shipped) << "shipped " << shipped;
+  std::ofstream(cfg / "estimator" / "slip.yaml") << "free_track_ratio: 1.5\n";
+  const Result bad = run("sim --quiet --map truth --out c");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("estimator/slip.yaml"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("free_track_ratio"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir_ / "c" / "summary.json"));
+}
+
 TEST_F(Cli, MapPerceivedRunsAndReportsPerception) {
   // A 15 m drive past a tree (issue 7): the perception keys are numbers; with --map truth, null.
   write("p.yaml",

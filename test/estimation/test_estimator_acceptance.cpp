@@ -18,12 +18,14 @@
 #include <Eigen/Dense>
 
 #include "log_csv.hpp"
+#include "vcm/app/factories.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/control/guidance.hpp"
 #include "vcm/control/pid_controller.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/sim_backend.hpp"
+#include "vcm/estimation/estimator_config.hpp"
 #include "vcm/estimation/slip_estimator.hpp"
 #include "vcm/sim/simulator.hpp"
 
@@ -188,7 +190,9 @@ Nees nees_run(const std::string& name, int seed) {
   so.imu = sc.imu;
   sim::Simulator simu(sc.world, sc.vehicle, so, sc.start);
   drivers::SimDevices dev = drivers::make_sim_devices(simu);
-  estimation::SlipEstimatorOptions eo;
+  // The runtime's tuning (config/estimator/slip.yaml), geometry from the scenario.
+  estimation::SlipEstimatorOptions eo =
+      estimation::load_slip_estimator_options(app::config_dir() + "/estimator/slip.yaml");
   eo.ekf.track_gauge_m = sc.vehicle.track_gauge_m;
   eo.ekf.sprocket_radius_m = sc.vehicle.sprocket_radius_m;
   eo.ekf.counts_per_rev = sc.encoders.counts_per_rev;

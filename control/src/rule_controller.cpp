@@ -314,11 +314,7 @@ RuleControllerOptions rule_options_from_yaml(const YAML::Node& node, const std::
     load_calibration(p.lexically_normal().string(), &o);
   }
   m.finish();
-  try {
-    o.validate();
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(file + ": " + e.what());
-  }
+  validate_from_yaml(o, node, file);
   return o;
 }
 

@@ -58,6 +58,19 @@ std::string yaml_where(const YAML::Node& node, const std::string& file, const st
   return s;
 }
 
+ConfigError validation_error(const std::invalid_argument& e, const YAML::Node& node,
+                             const std::string& file, const std::string& path) {
+  const std::string what = e.what();
+  // The field: the first word, after the struct's name when it has one ("Type.field must ...").
+  std::string field = what.substr(0, what.find(' '));
+  if (const size_t dot = field.find('.'); dot != std::string::npos) field = field.substr(dot + 1);
+  if (!field.empty() && node.IsMap() && node[field]) {
+    return ConfigError(yaml_where(node[field], file, path.empty() ? field : path + "." + field) +
+                       ": " + what);
+  }
+  return ConfigError(file + ": " + what);
+}
+
 double yaml_double(const YAML::Node& n, const std::string& file, const std::string& path) {
   if (!n.IsScalar()) fail(n, file, path, "expected a number, got " + type_name(n));
   double v = 0.0;

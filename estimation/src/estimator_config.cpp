@@ -1,7 +1,5 @@
 #include "vcm/estimation/estimator_config.hpp"
 
-#include <stdexcept>
-
 #include "vcm/core/error.hpp"
 #include "vcm/core/yaml_config.hpp"
 
@@ -91,11 +89,7 @@ SlipEstimatorOptions slip_estimator_options_from_yaml(const YAML::Node& node,
     o.max_messages = static_cast<size_t>(v);
   }
   m.finish();
-  try {
-    o.validate();
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(file + ": " + e.what());
-  }
+  validate_from_yaml(o, node, file);
   return o;
 }
 

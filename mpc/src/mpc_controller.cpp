@@ -577,11 +577,7 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   if (YAML::Node n = m.take("rule"); n.IsDefined())
     o.rule = control::load_rule_options(rel(n, "rule"));
   m.finish();
-  try {
-    o.validate();
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(path + ": " + e.what());
-  }
+  validate_from_yaml(o, root, path);
   return o;
 }
 

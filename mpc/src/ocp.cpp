@@ -64,11 +64,7 @@ TrackModel load_track_model(const std::string& file) {
   req("v_eps", &tm.v_eps);
   (void)m.take("fit");  // quality figures of the identification, for people
   m.finish();
-  try {
-    tm.validate();
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(file + ": " + e.what());
-  }
+  validate_from_yaml(tm, root["track_model"], file, "track_model");
   return tm;
 }
 

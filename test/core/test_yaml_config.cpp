@@ -6,6 +6,7 @@
 
 #include <fstream>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -195,4 +196,37 @@ TEST(LoadYaml, ReadsAFile) {
 }
 
 }  // namespace
+struct Opts {
+  double gain = 1.0;
+  void validate() const {
+    if (!(gain > 0.0))
+      throw std::invalid_argument("Opts.gain must be > 0, got " + std::to_string(gain));
+  }
+};
+
+TEST(ValidationError, PointsAtTheKeyTheMessageNames) {
+  const YAML::Node root = load_yaml_string("a: 1\nsection:\n  other: 2\n  gain: -1\n", "o.yaml");
+  Opts o;
+  o.gain = -1.0;
+  try {
+    validate_from_yaml(o, root["section"], "o.yaml", "section");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("o.yaml:4:", 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("section.gain: Opts.gain must be > 0"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(ValidationError, NamesTheFileWhenTheFieldIsNotAKeyThere) {
+  const YAML::Node root = load_yaml_string("other: 2\n", "o.yaml");  // gain from elsewhere
+  const ConfigError e =
+      validation_error(std::invalid_argument("Opts.gain must be > 0"), root, "o.yaml");
+  EXPECT_EQ(std::string(e.what()), "o.yaml: Opts.gain must be > 0");
+}
+
+TEST(ValidationError, ValidOptionsPass) {
+  EXPECT_NO_THROW(validate_from_yaml(Opts{}, load_yaml_string("gain: 1\n", "o.yaml"), "o.yaml"));
+}
+
 }  // namespace vcm

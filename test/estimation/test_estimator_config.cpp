@@ -81,10 +81,11 @@ TEST(EstimatorConfig, WrongTypeNamesFileLineAndKey) {
 }
 
 TEST(EstimatorConfig, OutOfRangeValueNamesFileAndField) {
-  std::string e = error_of("free_track_ratio: 1.5\n");
-  EXPECT_NE(e.find("tuning.yaml"), std::string::npos) << e;
+  std::string e = error_of("history_s: 1\nfree_track_ratio: 1.5\n");
+  EXPECT_NE(e.find("tuning.yaml:2"), std::string::npos) << e;
   EXPECT_NE(e.find("free_track_ratio"), std::string::npos) << e;
   e = error_of("gnss_timeout_s: -1\n");
+  EXPECT_NE(e.find("tuning.yaml:1"), std::string::npos) << e;
   EXPECT_NE(e.find("gnss_timeout_s"), std::string::npos) << e;
   e = error_of("max_messages: 5\n");
   EXPECT_NE(e.find("tuning.yaml:1"), std::string::npos) << e;

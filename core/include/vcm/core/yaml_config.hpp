@@ -10,6 +10,7 @@
 #pragma once
 
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,24 @@ Vec2 yaml_vec2(const YAML::Node& n, const std::string& file, const std::string& 
 /// [[x, y], ...].
 std::vector<Vec2> yaml_points(const YAML::Node& n, const std::string& file,
                               const std::string& path);
+
+/// The ConfigError for an options struct's validate() failure read from `node` (a map at key
+/// path `path`, "" for the top level): when the message names a field ("Type.field ..." or
+/// "field ...") that is a key of `node`, it reads "FILE:LINE:COL: PATH.field: message" at that
+/// key; otherwise "FILE: message".
+ConfigError validation_error(const std::invalid_argument& e, const YAML::Node& node,
+                             const std::string& file, const std::string& path = "");
+
+/// Calls o.validate() and rethrows its std::invalid_argument as validation_error(...).
+template <class Options>
+void validate_from_yaml(const Options& o, const YAML::Node& node, const std::string& file,
+                        const std::string& path = "") {
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw validation_error(e, node, file, path);
+  }
+}
 
 /// A YAML mapping whose keys must each be read exactly once; finish() rejects the rest.
 class YamlMap {

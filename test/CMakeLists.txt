@@ -19,7 +19,7 @@ endfunction()
 
 vcm_test_folder(core vcm_core)
 vcm_test_folder(sim vcm_sim)
-vcm_test_folder(drivers vcm_drivers)
+vcm_test_folder(drivers vcm_drivers nlohmann_json::nlohmann_json)
 vcm_test_folder(estimation vcm_estimation vcm_app)
 vcm_test_folder(control vcm_control vcm_mpc)
 find_package(PNG REQUIRED)  # test/perception reads the Aloe stereo pair

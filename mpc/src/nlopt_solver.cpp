@@ -4,11 +4,14 @@
 // here the speed limit along the rolled-out trajectory). The obstacle slack is eliminated:
 // sigma_k = max(0, d_safe - d_lin(p_k)), which is the optimal slack of the Ipopt formulation, so
 // both backends solve the same OCP. Gradients: forward sensitivities P_k = ds_k/dU, exact.
-// NLopt returns no multipliers: the warm start is primal only. The wall-time budget is NLopt's
-// maxtime.
+// NLopt returns no multipliers: the warm start is primal only. The wall-time budget: NLopt's
+// maxtime as the hard limit, checked only between evaluations, and a predictive stop like the
+// Ipopt backend's: when the next evaluation, as long as the longest so far, would end after the
+// deadline, the objective forces the stop (reported as a timeout, as Ipopt's).
 #include <nlopt.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "backends.hpp"
@@ -16,10 +19,17 @@
 namespace vcm::mpc {
 namespace {
 
+using Clock = std::chrono::steady_clock;
+
 struct Eval {
   const Ocp* ocp = nullptr;
   const OcpParameters* p = nullptr;
   int evals = 0;
+  // Predictive stop.
+  nlopt_opt opt = nullptr;
+  Clock::time_point deadline, last_eval;
+  Clock::duration eval_time{};  ///< the longest time between two evaluations of this solve
+  bool forced = false;
   // Workspace.
   std::vector<InputVec> u;
   std::vector<StateVec> s;
@@ -54,6 +64,13 @@ struct Eval {
 double objective(unsigned nx, const double* x, double* grad, void* data) {
   Eval& e = *static_cast<Eval*>(data);
   ++e.evals;
+  const Clock::time_point now = Clock::now();
+  e.eval_time = std::max(e.eval_time, now - e.last_eval);
+  e.last_eval = now;
+  if (!e.forced && now + e.eval_time > e.deadline) {
+    e.forced = true;
+    nlopt_force_stop(e.opt);
+  }
   e.prepare(x, grad != nullptr);
   const Ocp& ocp = *e.ocp;
   const int n = ocp.horizon();
@@ -135,6 +152,7 @@ class NloptSolver final : public MpcSolver {
     nlopt_set_lower_bounds(opt_handle_, lo.data());
     nlopt_set_upper_bounds(opt_handle_, hi.data());
     eval_.ocp = &ocp;
+    eval_.opt = opt_handle_;
     nlopt_set_min_objective(opt_handle_, objective, &eval_);
     std::vector<double> tol_s(n, 1e-6), tol_r(2 * kNu * n, 1e-9);
     nlopt_add_inequality_mconstraint(opt_handle_, n, speed_constraints, &eval_, tol_s.data());
@@ -172,6 +190,11 @@ class NloptSolver final : public MpcSolver {
       }
     }
     nlopt_set_maxtime(opt_handle_, budget_s);
+    eval_.last_eval = Clock::now();
+    eval_.deadline = eval_.last_eval + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(budget_s));
+    eval_.eval_time = Clock::duration::zero();
+    eval_.forced = false;
     double f = 0.0;
     const nlopt_result st = nlopt_optimize(opt_handle_, x.data(), &f);
     SolveResult r;
@@ -192,6 +215,10 @@ class NloptSolver final : public MpcSolver {
         break;
       case NLOPT_MAXTIME_REACHED:
         r.status = SolveStatus::kTimeout;
+        break;
+      case NLOPT_FORCED_STOP:
+        r.status = SolveStatus::kTimeout;
+        r.message = "stopped before an evaluation that would overrun the budget";
         break;
       default:
         r.status = SolveStatus::kNumericalError;

@@ -295,37 +295,49 @@ NmeaGnss::NmeaGnss(NmeaGnssOptions options) : opt_((options.validate(), std::mov
 
 void NmeaGnss::add(const NmeaSentence& s, std::vector<GnssFix>* out) {
   std::string why;
-  auto note_bad = [&] {
+  std::optional<double> utc;
+  Epoch part;
+  if (s.type == "GGA") {
+    if ((part.gga = decode_gga(s, &why))) utc = part.gga->utc_s;
+  } else if (s.type == "RMC") {
+    if ((part.rmc = decode_rmc(s, &why))) utc = part.rmc->utc_s;
+  } else if (s.type == "GLL") {
+    if ((part.gll = decode_gll(s, &why))) utc = part.gll->utc_s;
+  } else if (s.type == "GST") {
+    if ((part.gst = decode_gst(s, &why))) utc = part.gst->utc_s;
+  } else {
+    return;  // satellites, proprietary, ...: framed, not used
+  }
+  if (!utc) {
     ++undecodable_;
     reason_ = why;
-  };
-  if (s.type == "GGA") {
-    const auto d = decode_gga(s, &why);
-    if (!d) return note_bad();
-    start(d->utc_s, out);
-    epoch_.gga = d;
-  } else if (s.type == "RMC") {
-    const auto d = decode_rmc(s, &why);
-    if (!d) return note_bad();
-    start(d->utc_s, out);
-    epoch_.rmc = d;
-  } else if (s.type == "GLL") {
-    const auto d = decode_gll(s, &why);
-    if (!d) return note_bad();
-    start(d->utc_s, out);
-    epoch_.gll = d;
-  } else if (s.type == "GST") {
-    const auto d = decode_gst(s, &why);
-    if (!d) return note_bad();
-    start(d->utc_s, out);
-    epoch_.gst = d;
+    return;
   }
-}
-
-void NmeaGnss::start(double utc_s, std::vector<GnssFix>* out) {
-  if (epoch_.utc_s >= 0.0 && std::abs(utc_s - epoch_.utc_s) < 1e-6) return;  // same epoch
-  flush(out);
-  epoch_.utc_s = utc_s;
+  if (emitted_utc_ >= 0.0 && std::abs(*utc - emitted_utc_) < 1e-6) {
+    // More of an epoch already emitted: the learnt cycle end was wrong; learn it again.
+    ender_.clear();
+    ender_votes_ = 0;
+    return;
+  }
+  if (epoch_.utc_s < 0.0 || std::abs(*utc - epoch_.utc_s) >= 1e-6) {
+    // A new epoch: the previous one's last sentence type votes for the cycle's end.
+    if (epoch_.utc_s >= 0.0) {
+      ender_votes_ = last_type_ == candidate_ ? ender_votes_ + 1 : 1;
+      candidate_ = last_type_;
+      if (ender_votes_ >= 2) ender_ = candidate_;
+    }
+    flush(out);
+    epoch_.utc_s = *utc;
+  }
+  if (part.gga) epoch_.gga = part.gga;
+  if (part.rmc) epoch_.rmc = part.rmc;
+  if (part.gll) epoch_.gll = part.gll;
+  if (part.gst) epoch_.gst = part.gst;
+  last_type_ = s.type;
+  if (!ender_.empty() && s.type == ender_) {
+    emitted_utc_ = epoch_.utc_s;
+    flush(out);
+  }
 }
 
 void NmeaGnss::flush(std::vector<GnssFix>* out) {

@@ -373,6 +373,47 @@ TEST(NmeaGnss, GarbledLogGivesOnlyUsableFixes) {
   }
 }
 
+TEST(NmeaGnss, LearnsTheCycleEndAndRelearnsItWhenWrong) {
+  auto gga = [](int k) {
+    char b[96];
+    std::snprintf(b, sizeof b, "GPGGA,1200%02d.00,4500.000,N,01000.000,E,1,08,0.9,1.0,M,0,M,,", k);
+    return one(with_checksum(b));
+  };
+  auto rmc = [](int k) {
+    char b[96];
+    std::snprintf(b, sizeof b, "GPRMC,1200%02d.00,A,4500.000,N,01000.000,E,0.0,0.0,171226,,,A", k);
+    return one(with_checksum(b));
+  };
+  auto gst = [](int k) {
+    char b[64];
+    std::snprintf(b, sizeof b, "GPGST,1200%02d.00,1.0,1.0,1.0,0.0,0.8,0.6,1.5", k);
+    return one(with_checksum(b));
+  };
+  NmeaGnss g;
+  std::vector<GnssFix> fixes;
+  for (int k = 0; k < 3; ++k) {
+    g.add(gga(k), &fixes);
+    g.add(rmc(k), &fixes);
+  }
+  EXPECT_EQ(g.cycle_end(), "RMC");
+  EXPECT_EQ(fixes.size(), 3u);  // epoch 2 emitted on its RMC, not on epoch 3's first sentence
+  // The receiver adds a GST after the RMC: the epoch was emitted too early; learn again.
+  g.add(gga(3), &fixes);
+  g.add(rmc(3), &fixes);
+  g.add(gst(3), &fixes);
+  EXPECT_EQ(g.cycle_end(), "");
+  for (int k = 4; k < 7; ++k) {
+    g.add(gga(k), &fixes);
+    g.add(rmc(k), &fixes);
+    g.add(gst(k), &fixes);
+  }
+  EXPECT_EQ(g.cycle_end(), "GST");
+  ASSERT_EQ(fixes.size(), 7u);
+  EXPECT_EQ(fixes[3].sigma_m, 0.0);  // epoch 3 went out before its GST
+  EXPECT_NEAR(fixes[6].sigma_m, std::sqrt(0.5 * (0.64 + 0.36)), 1e-12);
+  for (size_t i = 0; i < fixes.size(); ++i) EXPECT_NEAR(fixes[i].t, static_cast<double>(i), 1e-9);
+}
+
 TEST(NmeaGnss, MissingLogNamesTheFile) {
   try {
     read_nmea_log("/nonexistent/x.log");

@@ -1,7 +1,8 @@
 // Device interfaces: what the runtime, estimators and controllers see of the vehicle. Backends:
-// `sim` (in-process simulator, vcm/drivers/sim_backend.hpp); later gpsd, a UDP drive-by-wire
-// protocol and log replay. read() calls append the messages that arrived since the previous call
-// (caller-owned vectors, so the control loop does not allocate), in arrival order.
+// `sim` (in-process simulator, vcm/drivers/sim_backend.hpp); an NMEA 0183 receiver for Gnss
+// (vcm/drivers/nmea_gnss.hpp); later a UDP drive-by-wire protocol and log replay. read() calls
+// append the messages that arrived since the previous call (caller-owned vectors, so the control
+// loop does not allocate), in arrival order.
 #pragma once
 
 #include <string>

@@ -142,10 +142,13 @@ struct NmeaGnssOptions {
 class NmeaGnss {
  public:
   explicit NmeaGnss(NmeaGnssOptions options = {});
-  /// Adds a sentence; appends the fix of the previous epoch when this one starts a new epoch.
+  /// Adds a sentence; appends the fix of an epoch when its last sentence is seen: the cycle's
+  /// last sentence type once learnt (two epochs), else the next epoch's first sentence.
   void add(const NmeaSentence& s, std::vector<GnssFix>* out);
-  /// Appends the fix of the epoch in progress (end of input).
+  /// Appends the fix of the epoch in progress (end of input, or no sentence for a while).
   void flush(std::vector<GnssFix>* out);
+  /// The learnt last sentence type of a cycle ("" until learnt).
+  const std::string& cycle_end() const { return ender_; }
   /// The datum in use (set by the options or by the first fix).
   const std::optional<LocalTangentPlane>& plane() const { return plane_; }
   size_t dropped_epochs() const { return dropped_; }
@@ -161,9 +164,13 @@ class NmeaGnss {
     std::optional<GllData> gll;
     std::optional<GstData> gst;
   };
-  void start(double utc_s, std::vector<GnssFix>* out);
   NmeaGnssOptions opt_;
   Epoch epoch_;
+  // The cycle's last sentence type, learnt as gpsd does: the type that ended two epochs in a
+  // row; once known, an epoch is emitted on it instead of on the next epoch's first sentence.
+  std::string last_type_, candidate_, ender_;
+  int ender_votes_ = 0;
+  double emitted_utc_ = -1.0;
   std::optional<LocalTangentPlane> plane_;
   bool have_time_ = false;
   double first_utc_ = 0.0, last_utc_ = 0.0, day_offset_ = 0.0;

@@ -98,6 +98,19 @@ bool position(const NmeaSentence& s, size_t i, bool* has, double* lat, double* l
   return true;
 }
 
+// The checks every decoder makes: the type, at least min_fields fields, a time in field
+// time_field. Returns the time, or nullopt with *why set.
+std::optional<double> header(const NmeaSentence& s, const char* type, size_t min_fields,
+                             size_t time_field, std::string* why) {
+  if (s.type != type) return fail<double>(why, s, std::string("expected a ") + type + " sentence");
+  if (s.fields.size() < min_fields) {
+    return fail<double>(why, s, "fewer than " + std::to_string(min_fields) + " fields");
+  }
+  const std::optional<double> t = utc_seconds(s.fields[time_field]);
+  if (!t) return fail<double>(why, s, "no time");
+  return t;
+}
+
 }  // namespace
 
 unsigned nmea_checksum(std::string_view body) {
@@ -184,12 +197,10 @@ std::vector<NmeaSentence> nmea_sentences(std::string_view text, NmeaCounts* coun
 }
 
 std::optional<GgaData> decode_gga(const NmeaSentence& s, std::string* why) {
-  if (s.type != "GGA") return fail<GgaData>(why, s, "not a GGA sentence");
+  const std::optional<double> t = header(s, "GGA", 9, 0, why);
+  if (!t) return std::nullopt;
   const auto& f = s.fields;
-  if (f.size() < 9) return fail<GgaData>(why, s, "fewer than 9 fields");
   GgaData g;
-  const std::optional<double> t = utc_seconds(f[0]);
-  if (!t) return fail<GgaData>(why, s, "no time");
   g.utc_s = *t;
   if (!position(s, 1, &g.has_position, &g.lat_deg, &g.lon_deg, why)) return std::nullopt;
   const std::optional<double> q = number(f[5]);
@@ -201,12 +212,10 @@ std::optional<GgaData> decode_gga(const NmeaSentence& s, std::string* why) {
 }
 
 std::optional<RmcData> decode_rmc(const NmeaSentence& s, std::string* why) {
-  if (s.type != "RMC") return fail<RmcData>(why, s, "not an RMC sentence");
+  const std::optional<double> t = header(s, "RMC", 9, 0, why);
+  if (!t) return std::nullopt;
   const auto& f = s.fields;
-  if (f.size() < 9) return fail<RmcData>(why, s, "fewer than 9 fields");
   RmcData r;
-  const std::optional<double> t = utc_seconds(f[0]);
-  if (!t) return fail<RmcData>(why, s, "no time");
   r.utc_s = *t;
   r.valid = f[1] == "A";
   if (!position(s, 2, &r.has_position, &r.lat_deg, &r.lon_deg, why)) return std::nullopt;
@@ -221,12 +230,10 @@ std::optional<RmcData> decode_rmc(const NmeaSentence& s, std::string* why) {
 }
 
 std::optional<GllData> decode_gll(const NmeaSentence& s, std::string* why) {
-  if (s.type != "GLL") return fail<GllData>(why, s, "not a GLL sentence");
+  const std::optional<double> t = header(s, "GLL", 5, 4, why);
+  if (!t) return std::nullopt;
   const auto& f = s.fields;
-  if (f.size() < 5) return fail<GllData>(why, s, "fewer than 5 fields");
   GllData g;
-  const std::optional<double> t = utc_seconds(f[4]);
-  if (!t) return fail<GllData>(why, s, "no time");
   g.utc_s = *t;
   bool has = false;
   if (!position(s, 0, &has, &g.lat_deg, &g.lon_deg, why)) return std::nullopt;
@@ -235,12 +242,10 @@ std::optional<GllData> decode_gll(const NmeaSentence& s, std::string* why) {
 }
 
 std::optional<GstData> decode_gst(const NmeaSentence& s, std::string* why) {
-  if (s.type != "GST") return fail<GstData>(why, s, "not a GST sentence");
+  const std::optional<double> t = header(s, "GST", 8, 0, why);
+  if (!t) return std::nullopt;
   const auto& f = s.fields;
-  if (f.size() < 8) return fail<GstData>(why, s, "fewer than 8 fields");
   GstData g;
-  const std::optional<double> t = utc_seconds(f[0]);
-  if (!t) return fail<GstData>(why, s, "no time");
   g.utc_s = *t;
   const std::optional<double> la = number(f[5]), lo = number(f[6]);
   if (!la || !lo || *la < 0.0 || *lo < 0.0) {

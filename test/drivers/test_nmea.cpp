@@ -241,7 +241,7 @@ TEST(NmeaDecode, MalformedSentencesWithGoodChecksumsDecodeToNothing) {
       decode_gga(one(with_checksum("GPGGA,123519,48x7.038,N,01131.000,E,1,08,0.9,545.4")), &why));
   EXPECT_NE(why.find("latitude"), std::string::npos) << why;
   EXPECT_FALSE(decode_gst(one(with_checksum("GPGGA,123519,,,,,0,00,,,M,,M,,")), &why));
-  EXPECT_NE(why.find("not a GST"), std::string::npos) << why;
+  EXPECT_NE(why.find("expected a GST sentence"), std::string::npos) << why;
 }
 
 TEST(NmeaDecode, HemispheresAndHighPrecisionMinutes) {

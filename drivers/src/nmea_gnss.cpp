@@ -1,5 +1,7 @@
 #include "vcm/drivers/nmea_gnss.hpp"
 
+#include <fcntl.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -90,6 +92,63 @@ NmeaStreamGnss::Source fd_source(int fd) {
       return -1;
     }
   };
+}
+
+int open_serial_port(const std::string& device, int baud) {
+  speed_t speed = 0;
+  switch (baud) {
+    case 4800:
+      speed = B4800;
+      break;
+    case 9600:
+      speed = B9600;
+      break;
+    case 19200:
+      speed = B19200;
+      break;
+    case 38400:
+      speed = B38400;
+      break;
+    case 57600:
+      speed = B57600;
+      break;
+    case 115200:
+      speed = B115200;
+      break;
+    case 230400:
+      speed = B230400;
+      break;
+    case 460800:
+      speed = B460800;
+      break;
+    default:
+      throw std::invalid_argument(device + ": baud rate " + std::to_string(baud) +
+                                  " (expected 4800, 9600, 19200, 38400, 57600, 115200, 230400 or "
+                                  "460800)");
+  }
+  const int fd = ::open(device.c_str(), O_RDONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(device + ": cannot open: " + std::strerror(errno));
+  termios tio{};
+  if (::tcgetattr(fd, &tio) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(fd);
+    throw std::runtime_error(device + ": not a serial port: " + why);
+  }
+  ::cfmakeraw(&tio);
+  tio.c_cflag |= CLOCAL | CREAD;
+  tio.c_cflag &= ~(CSTOPB | PARENB | CRTSCTS);
+  tio.c_iflag &= ~(IXON | IXOFF | IXANY);
+  // VMIN 1 with O_NONBLOCK: no data is EAGAIN (fd_source's 0) and 0 bytes is a hang-up, as on a
+  // pipe (VMIN 0 would make both read 0).
+  tio.c_cc[VMIN] = 1;
+  tio.c_cc[VTIME] = 0;
+  if (::cfsetispeed(&tio, speed) != 0 || ::cfsetospeed(&tio, speed) != 0 ||
+      ::tcsetattr(fd, TCSANOW, &tio) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(fd);
+    throw std::runtime_error(device + ": cannot configure: " + why);
+  }
+  return fd;
 }
 
 }  // namespace vcm::drivers

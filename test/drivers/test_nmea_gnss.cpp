@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -226,6 +227,56 @@ TEST(NmeaStreamGnss, ARealLogThroughAPipe) {
   ASSERT_FALSE(fixes.empty());
   EXPECT_LE(fixes.back().t, now + 1e-9);
   EXPECT_FALSE(dev.status().empty());  // the pipe ended
+}
+
+// A pseudo-terminal stands in for the receiver's serial port.
+TEST(SerialPort, ReadsNmeaFromATty) {
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  if (master < 0 || ::grantpt(master) != 0 || ::unlockpt(master) != 0) {
+    GTEST_SKIP() << "no pseudo-terminal on this machine";
+  }
+  const std::string slave = ::ptsname(master);
+  const int fd = open_serial_port(slave, 115200);
+  double now = 0.0;
+  NmeaStreamGnss dev(
+      fd_source(fd), [&] { return now; }, options(0.0));
+  std::vector<GnssFix> fixes;
+  for (int k = 0; k < 5; ++k) {
+    const std::string e = epoch(k);
+    ASSERT_EQ(::write(master, e.data(), e.size()), static_cast<ssize_t>(e.size()));
+    ::usleep(20000);  // the tty delivers asynchronously
+    now = 0.1 * k;
+    dev.read(&fixes);
+    ASSERT_EQ(dev.status(), "") << k;
+  }
+  for (int i = 0; i < 100 && fixes.size() + dev.unstamped() < 5; ++i) {
+    ::usleep(10000);  // a loaded machine may deliver the last bytes later
+    dev.read(&fixes);
+  }
+  EXPECT_EQ(fixes.size() + dev.unstamped(), 5u)
+      << dev.counts().sentences << " sentences, " << dev.counts().last_reject;
+  EXPECT_GE(fixes.size(), 3u);
+  EXPECT_EQ(dev.counts().bad_checksum + dev.counts().no_checksum, 0u);
+  ::close(fd);
+  ::close(master);
+}
+
+TEST(SerialPort, ErrorsNameTheDeviceAndTheReason) {
+  EXPECT_THROW(open_serial_port("/dev/null", 1234), std::invalid_argument);
+  try {
+    open_serial_port("/nonexistent/ttyUSB9", 9600);
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/ttyUSB9: cannot open"), std::string::npos)
+        << e.what();
+  }
+  try {
+    open_serial_port("/dev/null", 9600);  // opens, but is not a tty
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/null: not a serial port"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -70,7 +70,15 @@ class NmeaStreamGnss final : public Gnss {
   std::string status_;
 };
 
-/// A Source over a file descriptor opened non-blocking (a serial port, a pipe, a socket).
+/// A Source over a file descriptor opened non-blocking (a serial port, a pipe, a socket). The
+/// descriptor stays the caller's to close.
 NmeaStreamGnss::Source fd_source(int fd);
+
+/// Opens a serial port (a tty: /dev/ttyUSB0, /dev/ttyS0, a pty) for reading NMEA: raw 8N1, no
+/// flow control, non-blocking, at `baud` (4800, 9600, 19200, 38400, 57600, 115200, 230400 or
+/// 460800). Returns the descriptor (the caller closes it). Throws std::invalid_argument for
+/// another baud rate and std::runtime_error naming the device and the system's reason when it
+/// cannot be opened or configured (not a tty, no permission, ...).
+int open_serial_port(const std::string& device, int baud);
 
 }  // namespace vcm::drivers

@@ -7,16 +7,13 @@ namespace vcm::estimation {
 namespace {
 
 // One table of the tunable fields, used by the loader and by slip_estimator_tuning alike.
-struct FilterKey {
+template <class Options>
+struct Key {
   const char* key;
-  double SlipEkfOptions::*field;
-};
-struct EstimatorKey {
-  const char* key;
-  double SlipEstimatorOptions::*field;
+  double Options::*field;
 };
 
-constexpr FilterKey kFilterKeys[] = {
+constexpr Key<SlipEkfOptions> kFilterKeys[] = {
     {"position_noise", &SlipEkfOptions::position_noise},
     {"position_noise_per_speed", &SlipEkfOptions::position_noise_per_speed},
     {"slip_mean_walk", &SlipEkfOptions::slip_mean_walk},
@@ -58,7 +55,7 @@ constexpr FilterKey kFilterKeys[] = {
     {"max_step_s", &SlipEkfOptions::max_step_s},
 };
 
-constexpr EstimatorKey kEstimatorKeys[] = {
+constexpr Key<SlipEstimatorOptions> kEstimatorKeys[] = {
     {"history_s", &SlipEstimatorOptions::history_s},
     {"max_lookahead_s", &SlipEstimatorOptions::max_lookahead_s},
     {"gnss_timeout_s", &SlipEstimatorOptions::gnss_timeout_s},

@@ -29,8 +29,9 @@ std::unique_ptr<estimation::Estimator> make_estimator(const RunOptions& options,
                                                       const Scenario& scenario,
                                                       const sim::Simulator& sim);
 
-/// Folder of the controller gains, the estimator's tuning and the calibration tables: $VCM_CONFIG_DIR, else the source
-/// tree's config/ when it exists, else the installed share/vcm/config.
+/// Folder of the controller gains, the estimator's tuning and the calibration tables:
+/// $VCM_CONFIG_DIR, else the source tree's config/ when it exists, else the installed
+/// share/vcm/config.
 std::string config_dir();
 /// Folder of the helper scripts (trial report): $VCM_SCRIPTS_DIR, else the source tree's
 /// scripts/ when it exists, else the installed share/vcm/scripts.

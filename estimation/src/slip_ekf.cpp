@@ -184,11 +184,13 @@ void SlipEkf::effective_slips(const StateVec& x, const EkfInput& u, double* slip
   }
 }
 
-KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u) const {
+KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u, Eigen::Vector2d* eff,
+                                    Eigen::Matrix2d* E) const {
   KinematicInput ki;
   ki.v_l = u.v_l;
   ki.v_r = u.v_r;
-  effective_slips(s.x, u, &ki.slip_l, &ki.slip_r);
+  effective_slips(s.x, u, &ki.slip_l, &ki.slip_r, E);
+  if (eff) *eff = Eigen::Vector2d(ki.slip_l, ki.slip_r);
   ki.slip_s = s.x[kSlipS];
   ki.roll = s.x[kRoll];
   ki.pitch = s.x[kPitch];
@@ -211,23 +213,24 @@ BodyVelocity SlipEkf::body_velocity(const EkfState& s, const EkfInput& u) const 
 
 void SlipEkf::track_slips(const EkfState& s, const EkfInput& u, double* slip_l,
                           double* slip_r) const {
-  const KinematicInput ki = model_input(s, u);
+  Eigen::Vector2d eff;
+  const KinematicInput ki = model_input(s, u, &eff);
   const double v0 = opt_.slip_hold_speed_mps;
   auto report = [&](double v, double patch, double state, bool free) {
     if (!(std::abs(v) >= v0)) return 0.0;
     return std::clamp(free ? (v - patch) / v : state, -1.0, 1.0);
   };
   const int free = free_track(u);
-  double el = 0.0, er = 0.0;
-  effective_slips(s.x, u, &el, &er);
-  *slip_l = report(u.v_l, ki.v_l, el, free == 0);
-  *slip_r = report(u.v_r, ki.v_r, er, free == 1);
+  *slip_l = report(u.v_l, ki.v_l, eff[0], free == 0);
+  *slip_r = report(u.v_r, ki.v_r, eff[1], free == 1);
 }
 
 Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
                                          Eigen::Matrix<double, 2, kStateDim>* J,
                                          Eigen::Matrix2d* G) const {
-  const KinematicInput ki = model_input(s, u);
+  Eigen::Vector2d eff;
+  Eigen::Matrix2d E;
+  const KinematicInput ki = model_input(s, u, &eff, &E);
   const PoseVec pose(s.x[kX], s.x[kY], s.x[kYaw]);
   const PoseVec rate = kin_.pose_rate(pose, ki);
   const KinematicJacobians j = kin_.jacobians(pose, ki);
@@ -235,9 +238,7 @@ Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
   const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
   const double b = kin_.track_gauge();
   const int free = free_track(u);
-  double el = 0.0, er = 0.0;
-  Eigen::Matrix2d E;
-  effective_slips(s.x, u, &el, &er, &E);
+  const double el = eff[0], er = eff[1];
   J->setZero();
   for (int r = 0; r < 2; ++r) {
     (*J)(r, kYaw) = cth * j.df_ds(r, 2);

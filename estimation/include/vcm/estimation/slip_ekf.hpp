@@ -245,7 +245,10 @@ class SlipEkf {
 
   void step(EkfState& s, const EkfInput& u, double h) const;
   /// The model's input with a free track replaced by its patch speed (slip 0).
-  KinematicInput model_input(const EkfState& s, const EkfInput& u) const;
+  /// The model's input; when given, *eff gets the effective [i_L, i_R] (before a free track's
+  /// zeroing) and *E their Jacobian (effective_slips).
+  KinematicInput model_input(const EkfState& s, const EkfInput& u, Eigen::Vector2d* eff = nullptr,
+                             Eigen::Matrix2d* E = nullptr) const;
   /// Horizontal velocity [x_dot, y_dot] of the model, its Jacobian with respect to the state
   /// and (optionally) to the track speeds [V_L, V_R].
   Eigen::Vector2d ground_velocity(const EkfState& s, const EkfInput& u,

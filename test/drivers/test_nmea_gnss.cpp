@@ -222,7 +222,7 @@ TEST(NmeaStreamGnss, ARealLogThroughAPipe) {
   std::vector<GnssFix> fixes;
   dev.read(&fixes);
   EXPECT_EQ(fixes.size() + dev.unstamped(), 122u);
-  EXPECT_LE(dev.unstamped(), 2u);
+  EXPECT_EQ(dev.unstamped(), 0u);  // one read: the offset comes from its on-time fixes
   for (size_t i = 1; i < fixes.size(); ++i) EXPECT_GT(fixes[i].t, fixes[i - 1].t);
   ASSERT_FALSE(fixes.empty());
   EXPECT_LE(fixes.back().t, now + 1e-9);

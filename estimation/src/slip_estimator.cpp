@@ -299,6 +299,10 @@ void SlipEstimator::process(Core& c, size_t i) const {
         c.vf_r += alpha * (vr - c.vf_r);
         c.accel_l += alpha * ((c.vf_l - vl_prev) / dt - c.accel_l);
         c.accel_r += alpha * ((c.vf_r - vr_prev) / dt - c.accel_r);
+        c.dv_l = c.have_speeds ? vl - c.v_l : 0.0;
+        c.dv_r = c.have_speeds ? vr - c.v_r : 0.0;
+        c.enc_dt = dt;
+        c.have_speeds = true;
         c.v_l = vl;
         c.v_r = vr;
         c.v_sigma = sg;
@@ -406,8 +410,6 @@ void SlipEstimator::update(double t) {
     u.accel = c.accel;
     u.accel_l = c.accel_l;
     u.accel_r = c.accel_r;
-    u.accel_l = c.accel_l;
-    u.accel_r = c.accel_r;
     ekf_.predict(c.ekf, u, t - c.ekf.t);
     if (!ekf_.condition(c.ekf)) c.blown = true;
   }
@@ -487,6 +489,18 @@ void SlipEstimator::assess() {
     // filter holds its value, the estimate reports the seed's convention 0 (as the plant does).
     const double v0 = opt_.ekf.slip_hold_speed_mps;
     ekf_.track_slips(c.ekf, u, &s.slip_l, &s.slip_r);
+    // The interval-mean speed is up to 1.5 intervals old at t: a track braking at 7 m/s^2
+    // is then ~0.15 m/s slower than it says. Where its speed extrapolated to t (from the last
+    // two intervals, at most two intervals ahead) is below the hold speed, report the hold.
+    if (c.enc_dt > 0.0) {
+      const double lead = std::clamp(t - c.enc_t + 0.5 * c.enc_dt, 0.0, 2.0 * c.enc_dt);
+      auto stopped = [&](double v, double dv) {
+        const double now = v + dv / c.enc_dt * lead;
+        return now * v <= 0.0 || std::abs(now) < v0;
+      };
+      if (stopped(c.v_l, c.dv_l)) s.slip_l = 0.0;
+      if (stopped(c.v_r, c.dv_r)) s.slip_r = 0.0;
+    }
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
     s.position_sigma_m = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));  // as for kLost
   }

@@ -274,6 +274,33 @@ TEST(SlipEstimator, SlipNotUpdatedAtStandstill) {
   EXPECT_EQ(est.estimate().slip_r, 0.0);
 }
 
+TEST(SlipEstimator, ABrakingTracksSlipIsReportedHeldOnceItsSpeedNowIsBelowTheHoldSpeed) {
+  // The last encoder interval's mean speed lags a track braking at 10 m/s^2 by 0.1-0.3 m/s at
+  // the reporting time; the report extrapolates it over the last two intervals.
+  SlipEstimator est(options());
+  Synth s;
+  drive(est, s, 10.0);
+  ASSERT_EQ(est.status(), EstimatorStatus::kOk);
+  int zero_early = 0, held_late = 0, checked = 0;
+  for (int ms = 0; ms < 600; ++ms) {
+    Synth::Batch b;
+    s.sample(&b);
+    for (const auto& m : b.enc) est.add(m);
+    for (const auto& m : b.imu) est.add(m);
+    for (const auto& m : b.gnss) est.add(m);
+    s.v_l = std::max(0.0, s.v_l - 0.01);  // 10 m/s^2 over each 1 ms tick
+    if (ms % 5 != 4) continue;
+    est.update(s.t);
+    const double reported = est.estimate().slip_l;
+    if (s.v_l > 0.2) zero_early += reported == 0.0;
+    if (s.v_l < 0.05) held_late += reported != 0.0;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 120);
+  EXPECT_EQ(zero_early, 0);  // not held while the track still moves
+  EXPECT_EQ(held_late, 0);   // held as soon as it has (nearly) stopped
+}
+
 TEST(SlipEstimator, NoslipKeepsSlipsAtZeroAndDriftsOnSlip) {
   SlipEstimator est(options(false));
   Synth s;  // 10 % slip on both tracks

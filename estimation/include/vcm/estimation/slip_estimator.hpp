@@ -99,6 +99,9 @@ class SlipEstimator final : public Estimator {
     int64_t counts_l = 0, counts_r = 0;
     double enc_t = 0.0;
     double v_l = 0.0, v_r = 0.0, v_sigma = 0.0;  ///< speeds of the last encoder interval
+    double dv_l = 0.0, dv_r = 0.0;               ///< their change from the interval before [m/s]
+    double enc_dt = 0.0;                         ///< length of the last encoder interval [s]
+    bool have_speeds = false;                    ///< v_l, v_r hold an interval's speeds
     double v_filt = 0.0;                         ///< low-passed mean track speed
     double accel = 0.0;                          ///< low-passed mean track acceleration
     double vf_l = 0.0, vf_r = 0.0;               ///< low-passed track speeds

@@ -76,6 +76,7 @@ SlipEstimatorOptions slip_estimator_options_from_yaml(const YAML::Node& node,
   for (const auto& k : kFilterKeys) m.get(k.key, &(o.ekf.*k.field));
   for (const auto& k : kEstimatorKeys) m.get(k.key, &(o.*k.field));
   m.get("project_on_slope", &o.ekf.project_on_slope);
+  m.get("free_track_by_gnss", &o.ekf.free_track_by_gnss);
   m.get("gate_force_after", &o.ekf.gate_force_after);
   if (YAML::Node n = m.take("max_messages"); n.IsDefined()) {
     const int v = yaml_int(n, file, "max_messages");
@@ -99,6 +100,7 @@ std::map<std::string, double> slip_estimator_tuning(const SlipEstimatorOptions& 
   for (const auto& k : kFilterKeys) t[k.key] = o.ekf.*k.field;
   for (const auto& k : kEstimatorKeys) t[k.key] = o.*k.field;
   t["project_on_slope"] = o.ekf.project_on_slope ? 1.0 : 0.0;
+  t["free_track_by_gnss"] = o.ekf.free_track_by_gnss ? 1.0 : 0.0;
   t["gate_force_after"] = o.ekf.gate_force_after;
   t["max_messages"] = static_cast<double>(o.max_messages);
   return t;

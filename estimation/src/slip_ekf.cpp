@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -150,12 +151,12 @@ int SlipEkf::free_track(const EkfInput& u) const {
   return -1;
 }
 
-void SlipEkf::effective_slips(const StateVec& x, const EkfInput& u, double* slip_l, double* slip_r,
-                              Eigen::Matrix2d* E) const {
+void SlipEkf::effective_slips(const StateVec& x, int free, const EkfInput& u, double* slip_l,
+                              double* slip_r, Eigen::Matrix2d* E) const {
   const double bl = x[kSlipL], br = x[kSlipR];
   double rise = 0.0, dr_dl = 0.0, dr_dr = 0.0;
   const double v0 = opt_.slip_hold_speed_mps;
-  const bool moving = std::abs(u.v_l) >= v0 && std::abs(u.v_r) >= v0 && free_track(u) < 0;
+  const bool moving = std::abs(u.v_l) >= v0 && std::abs(u.v_r) >= v0 && free < 0;
   if (opt_.estimate_slips && opt_.slip_turn_rise > 0.0 && moving) {
     const double m = 0.5 * (bl + br), d = br - bl;
     // c = h / m; below the floor c fades linearly to 0 at m = 0 (no thrust: no curvature to
@@ -189,14 +190,14 @@ KinematicInput SlipEkf::model_input(const EkfState& s, const EkfInput& u, Eigen:
   KinematicInput ki;
   ki.v_l = u.v_l;
   ki.v_r = u.v_r;
-  effective_slips(s.x, u, &ki.slip_l, &ki.slip_r, E);
+  effective_slips(s.x, s.free, u, &ki.slip_l, &ki.slip_r, E);
   if (eff) *eff = Eigen::Vector2d(ki.slip_l, ki.slip_r);
   ki.slip_s = s.x[kSlipS];
   ki.roll = s.x[kRoll];
   ki.pitch = s.x[kPitch];
   // Rigid body: V_Q - V_P = w_z b, with w_z = w_g - b_g from the gyro.
   const double wb = (u.gyro - s.x[kGyroBias]) * kin_.track_gauge();
-  const int free = free_track(u);
+  const int free = s.free;
   if (free == 0) {
     ki.v_l = u.v_r * (1.0 - ki.slip_r) - wb;
     ki.slip_l = 0.0;
@@ -220,7 +221,7 @@ void SlipEkf::track_slips(const EkfState& s, const EkfInput& u, double* slip_l,
     if (!(std::abs(v) >= v0)) return 0.0;
     return std::clamp(free ? (v - patch) / v : state, -1.0, 1.0);
   };
-  const int free = free_track(u);
+  const int free = s.free;
   *slip_l = report(u.v_l, ki.v_l, eff[0], free == 0);
   *slip_r = report(u.v_r, ki.v_r, eff[1], free == 1);
 }
@@ -237,7 +238,7 @@ Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
   const double cth = opt_.project_on_slope ? std::cos(ki.pitch) : 1.0;
   const double sth = opt_.project_on_slope ? std::sin(ki.pitch) : 0.0;
   const double b = kin_.track_gauge();
-  const int free = free_track(u);
+  const int free = s.free;
   const double el = eff[0], er = eff[1];
   J->setZero();
   for (int r = 0; r < 2; ++r) {
@@ -273,24 +274,22 @@ Eigen::Vector2d SlipEkf::ground_velocity(const EkfState& s, const EkfInput& u,
   return Eigen::Vector2d(cth * rate[0], cth * rate[1]);
 }
 
-void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
-  if (!(dt > 0.0)) return;
-  const int free = free_track(u);
+void SlipEkf::set_free_track(EkfState& s, const EkfInput& u, int free) const {
+  if (!opt_.estimate_slips) free = -1;
   if (s.free >= 0 && s.free != free) {
-    // A track stops being free: its held slip is stale; restart it from its patch speed.
+    // Track s.free stops being free: its held slip is stale; restart it from its patch speed
+    // (the rigid body's, under the assignment that ends).
     const int i = s.free == 0 ? kSlipL : kSlipR;
     const double v = s.free == 0 ? u.v_l : u.v_r;
-    EkfInput was = u;
-    (s.free == 0 ? was.v_l : was.v_r) = 0.0;  // makes that track free again
-    if (std::abs(v) >= opt_.slip_hold_speed_mps && free_track(was) == s.free) {
-      const KinematicInput ki = model_input(s, was);
+    if (std::abs(v) >= opt_.slip_hold_speed_mps) {
+      const KinematicInput ki = model_input(s, u);
       const double patch = s.free == 0 ? ki.v_l : ki.v_r;
       const double target = std::clamp((v - patch) / v, opt_.slip_min, opt_.slip_max);
       // The state is the base slip: base = target - rise, with the rise taken at base =
       // target (one step: iterating can run away where the rise is capped).
       s.x[i] = target;
       double el = 0.0, er = 0.0;
-      effective_slips(s.x, u, &el, &er);
+      effective_slips(s.x, free, u, &el, &er);
       s.x[i] = std::clamp(2.0 * target - (i == kSlipL ? el : er), opt_.slip_min, opt_.slip_max);
       s.P.row(i).setZero();
       s.P.col(i).setZero();
@@ -298,6 +297,25 @@ void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
     }
   }
   s.free = free;
+}
+
+void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
+  if (!(dt > 0.0)) return;
+  if (!opt_.free_track_by_gnss) {
+    // Speed rule. A track that stops being free is restarted only if it would still be free
+    // were it stopped (the other track still fast): else its held slip is kept.
+    const int free = free_track(u);
+    if (s.free >= 0 && s.free != free) {
+      EkfInput was = u;
+      (s.free == 0 ? was.v_l : was.v_r) = 0.0;
+      if (free_track(was) == s.free) {
+        set_free_track(s, u, free);
+      } else {
+        s.free = free;
+      }
+    }
+    s.free = free;
+  }
   const int n = std::max(1, static_cast<int>(std::ceil(dt / opt_.max_step_s - 1e-9)));
   const double h = dt / n;
   for (int i = 0; i < n; ++i) step(s, u, h);
@@ -336,7 +354,7 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
   q[kYaw] = std::pow(opt_.gyro_noise_density * att, 2);
   // i_L = m - d/2, i_R = m + d/2 with m, d independent walks.
   double el = 0.0, er = 0.0;
-  effective_slips(x, u, &el, &er);
+  effective_slips(x, s.free, u, &el, &er);
   const double qm = opt_.slip_mean_walk * opt_.slip_mean_walk +
                     std::pow(opt_.slip_mean_walk_per_accel *
                                  std::max(0.0, std::abs(u.accel) - opt_.slip_accel_deadband),
@@ -368,7 +386,7 @@ void SlipEkf::held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDi
     return;
   }
   const double v0 = opt_.slip_hold_speed_mps;
-  const int free = free_track(u);
+  const int free = s.free;
   held[kSlipL] = !(std::abs(u.v_l) >= v0) || free == 0;
   held[kSlipR] = !(std::abs(u.v_r) >= v0) || free == 1;
   held[kSlipS] = !(std::abs(body_velocity(s, u).vx) >= v0);
@@ -455,6 +473,21 @@ UpdateInfo SlipEkf::update_velocity(EkfState& s, const EkfInput& u, double ve, d
   return apply<2>(s, u, innov, H, R, force, false);
 }
 
+double SlipEkf::velocity_log_likelihood(const EkfState& s, const EkfInput& u, double ve, double vn,
+                                        double sigma_mps) const {
+  Eigen::Matrix<double, 2, kStateDim> H;
+  Eigen::Matrix2d G;
+  const Eigen::Vector2d v = ground_velocity(s, u, &H, &G);
+  Eigen::Matrix2d S = H * s.P * H.transpose();
+  S.diagonal().array() += sigma_mps * sigma_mps;
+  S.noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
+  const Eigen::Vector2d y(ve - v[0], vn - v[1]);
+  const Eigen::LLT<Eigen::Matrix2d> llt(S);
+  if (llt.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
+  const double logdet = 2.0 * std::log(llt.matrixL()(0, 0) * llt.matrixL()(1, 1));
+  return -0.5 * (y.dot(llt.solve(y)) + logdet) - std::log(2.0 * kPi);
+}
+
 UpdateInfo SlipEkf::update_yaw_rate(EkfState& s, const EkfInput& u, double gyro, bool force) const {
   const double b = kin_.track_gauge();
   bool held[kStateDim];
@@ -464,11 +497,11 @@ UpdateInfo SlipEkf::update_yaw_rate(EkfState& s, const EkfInput& u, double gyro,
   const double v_stop = 0.1 * opt_.slip_hold_speed_mps;
   if (!opt_.estimate_slips && !(std::abs(u.v_l) < v_stop && std::abs(u.v_r) < v_stop)) return {};
   // A free track's patch speed is defined by this very relation: nothing left to correct.
-  if (free_track(u) >= 0) return {};
+  if (s.free >= 0) return {};
   const BodyVelocity v = body_velocity(s, u);
   double el = 0.0, er = 0.0;
   Eigen::Matrix2d E;
-  effective_slips(s.x, u, &el, &er, &E);
+  effective_slips(s.x, s.free, u, &el, &er, &E);
   Eigen::Matrix<double, 1, kStateDim> H = Eigen::Matrix<double, 1, kStateDim>::Zero();
   if (opt_.estimate_slips) {
     const Eigen::RowVector2d h = Eigen::RowVector2d(u.v_l / b, -u.v_r / b) * E;

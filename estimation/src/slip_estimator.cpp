@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 #include <tuple>
 
@@ -50,7 +51,8 @@ void SlipEstimatorOptions::validate() const {
 SlipEstimator::SlipEstimator(const SlipEstimatorOptions& options)
     : opt_((options.validate(), options)),
       ekf_(options.ekf),
-      count_len_m_(2.0 * kPi * options.ekf.sprocket_radius_m / options.ekf.counts_per_rev) {
+      count_len_m_(2.0 * kPi * options.ekf.sprocket_radius_m / options.ekf.counts_per_rev),
+      multi_(options.ekf.estimate_slips && options.ekf.free_track_by_gnss) {
   msgs_.reserve(std::min<size_t>(opt_.max_messages, 1024));
   ckpt_.reserve(std::min<size_t>(opt_.max_messages, 1024));
   reset();
@@ -282,7 +284,30 @@ void SlipEstimator::initialise(Core& c, const GnssFix& f, double sigma) const {
 void SlipEstimator::process(Core& c, size_t i) const {
   const Msg& m = msgs_[i];
   const EkfInput u = input_for(c, m.t, i);
-  if (c.initialised && m.t > c.ekf.t) ekf_.predict(c.ekf, u, m.t - c.ekf.t);
+  if (multi_ && c.initialised) {
+    // Between fixes the speed rule proposes: when its choice changes, the filter that has
+    // followed that choice since the last fix takes over at once (the next fix arbitrates).
+    // Without a recent fix the other choices are not tested: they restart from the chosen
+    // filter at every message (a free-track filter without GNSS for seconds has nothing
+    // bounding its slip difference).
+    const int proposal = ekf_.free_track(u);
+    if (c.ekf.t - c.last_fix_t > kChoiceHorizonS) {
+      if (proposal != c.ekf.free) ekf_.set_free_track(c.ekf, u, proposal);
+      reseed(c, u);
+    } else if (proposal != c.rule_free && proposal != c.ekf.free) {
+      for (EkfState& a : c.alt) {
+        if (a.free == proposal) std::swap(c.ekf, a);
+      }
+    }
+    c.rule_free = proposal;
+  }
+  if (c.initialised && m.t > c.ekf.t) {
+    const double dt = m.t - c.ekf.t;
+    ekf_.predict(c.ekf, u, dt);
+    if (multi_) {
+      for (EkfState& a : c.alt) ekf_.predict(a, u, dt);
+    }
+  }
   switch (m.kind) {
     case kEnc: {
       double vl, vr, sg;
@@ -330,6 +355,12 @@ void SlipEstimator::process(Core& c, size_t i) const {
       correct(c, kRate, [&](bool f) { return ekf_.update_yaw_rate(c.ekf, u, m.imu.yaw_rate, f); });
       correct(c, kAtt,
               [&](bool f) { return ekf_.update_attitude(c.ekf, u, m.imu.roll, m.imu.pitch, f); });
+      if (multi_) {
+        for (EkfState& a : c.alt) {
+          ekf_.update_yaw_rate(a, u, m.imu.yaw_rate);
+          ekf_.update_attitude(a, u, m.imu.roll, m.imu.pitch);
+        }
+      }
       break;
     }
     case kGnss: {
@@ -340,22 +371,69 @@ void SlipEstimator::process(Core& c, size_t i) const {
       }
       if (!c.initialised) {
         initialise(c, m.gnss, *sigma);
+        if (c.initialised) reseed(c, u);
         break;
       }
+      const bool vel = m.gnss.has_velocity;
+      const double ve = vel ? m.gnss.speed_mps * std::cos(m.gnss.course) : 0.0;
+      const double vn = vel ? m.gnss.speed_mps * std::sin(m.gnss.course) : 0.0;
+      const double hdop = m.gnss.hdop > 0.0 ? m.gnss.hdop : 1.0;
+      const double sv = opt_.ekf.gnss_velocity_sigma_mps * std::max(1.0, hdop);
+      if (multi_ && vel) choose_free_track(c, u, ve, vn, sv);
       correct(c, kPos, [&](bool f) {
         return ekf_.update_position(c.ekf, u, m.gnss.x, m.gnss.y, *sigma, f);
       });
-      if (m.gnss.has_velocity) {
-        const double ve = m.gnss.speed_mps * std::cos(m.gnss.course);
-        const double vn = m.gnss.speed_mps * std::sin(m.gnss.course);
-        const double hdop = m.gnss.hdop > 0.0 ? m.gnss.hdop : 1.0;
-        const double sv = opt_.ekf.gnss_velocity_sigma_mps * std::max(1.0, hdop);
+      if (vel) {
         correct(c, kVel, [&](bool f) { return ekf_.update_velocity(c.ekf, u, ve, vn, sv, f); });
       }
+      reseed(c, u);
       break;
     }
   }
   if (c.initialised && !c.blown && !ekf_.condition(c.ekf)) c.blown = true;
+  if (multi_ && c.initialised && !c.blown) {
+    for (EkfState& a : c.alt) ekf_.condition(a);  // re-seeded at the next fix if beyond repair
+  }
+}
+
+void SlipEstimator::reseed(Core& c, const EkfInput& u) const {
+  if (!multi_) return;
+  int k = 0;
+  for (int m = -1; m <= 1; ++m) {
+    if (m == c.ekf.free) continue;
+    c.alt[k] = c.ekf;
+    ekf_.set_free_track(c.alt[k], u, m);
+    ++k;
+  }
+}
+
+void SlipEstimator::choose_free_track(Core& c, const EkfInput& u, double ve, double vn,
+                                      double sigma) const {
+  // Each choice predicted the last fix interval from the same state; a change of choice needs
+  // a likelihood ratio beyond the prior odds of staying (kStayProbability). A track is free
+  // only in a turn (the slower track below kTurnSpeedRatio of the other) or by the speed rule:
+  // driving straight, the choices explain a fix alike and the free ones only add the
+  // encoders' quantisation to the reported slip.
+  const double lo = std::min(std::abs(u.v_l), std::abs(u.v_r));
+  const double hi = std::max(std::abs(u.v_l), std::abs(u.v_r));
+  const int rule = ekf_.free_track(u);
+  auto allowed = [&](int m) { return m < 0 || m == rule || lo < kTurnSpeedRatio * hi; };
+  const double stay = std::log(kStayProbability), move = std::log(0.5 * (1.0 - kStayProbability));
+  double best = allowed(c.ekf.free) ? ekf_.velocity_log_likelihood(c.ekf, u, ve, vn, sigma) + stay
+                                    : -std::numeric_limits<double>::infinity();
+  int pick = -1;
+  for (int k = 0; k < 2; ++k) {
+    if (!allowed(c.alt[k].free)) continue;
+    const double ll = ekf_.velocity_log_likelihood(c.alt[k], u, ve, vn, sigma) + move;
+    if (ll > best || (pick < 0 && !(best > -std::numeric_limits<double>::infinity()))) {
+      best = ll;
+      pick = k;
+    }
+  }
+  if (pick >= 0) {
+    std::swap(c.ekf, c.alt[pick]);
+    ++c.switches;
+  }
 }
 
 void SlipEstimator::trim() {
@@ -490,16 +568,23 @@ void SlipEstimator::assess() {
     const double v0 = opt_.ekf.slip_hold_speed_mps;
     ekf_.track_slips(c.ekf, u, &s.slip_l, &s.slip_r);
     // The interval-mean speed is up to 1.5 intervals old at t: a track braking at 7 m/s^2
-    // is then ~0.15 m/s slower than it says. Where its speed extrapolated to t (from the last
-    // two intervals, at most two intervals ahead) is below the hold speed, report the hold.
+    // is then ~0.15 m/s slower than it says, and may have stopped. Its speed now, extrapolated
+    // from the last two intervals (at most two intervals ahead), with a 1-sigma of its
+    // quantisation plus a quarter of the extrapolated change, gives the probability that it is
+    // still above the hold speed; the report is the slip times that probability (the plant
+    // reports 0 below it): the least mean-square answer where the hold may have begun.
     if (c.enc_dt > 0.0) {
-      const double lead = std::clamp(t - c.enc_t + 0.5 * c.enc_dt, 0.0, 2.0 * c.enc_dt);
-      auto stopped = [&](double v, double dv) {
-        const double now = v + dv / c.enc_dt * lead;
-        return now * v <= 0.0 || std::abs(now) < v0;
+      const double lead = std::clamp(t - c.enc_t + 0.5 * c.enc_dt, 0.0, 2.0 * c.enc_dt) / c.enc_dt;
+      auto moving = [&](double v, double dv) {
+        const double now = v + dv * lead;
+        const double sigma =
+            c.v_sigma * std::sqrt(1.0 + 2.0 * lead * lead) + 0.25 * std::abs(dv) * lead;
+        const double z =
+            ((now * v > 0.0 ? std::abs(now) : -std::abs(now)) - v0) / std::max(sigma, 1e-6);
+        return 0.5 * std::erfc(-z / std::sqrt(2.0));
       };
-      if (stopped(c.v_l, c.dv_l)) s.slip_l = 0.0;
-      if (stopped(c.v_r, c.dv_r)) s.slip_r = 0.0;
+      s.slip_l *= moving(c.v_l, c.dv_l);
+      s.slip_r *= moving(c.v_r, c.dv_r);
     }
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
     s.position_sigma_m = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));  // as for kLost
@@ -512,6 +597,7 @@ EstimatorDiagnostics SlipEstimator::diagnostics() const {
   EstimatorDiagnostics d = diag_;
   d.gated = out_.gated;
   d.forced = out_.forced;
+  d.free_track_switches = out_.switches;
   d.refused_implausible += out_.implausible;
   return d;
 }

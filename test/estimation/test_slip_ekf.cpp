@@ -219,7 +219,8 @@ TEST(SlipEkf, ALockedTracksPatchSpeedComesFromTheOtherTrackAndTheGyro) {
   u.v_l = 0.0;  // locked; its contact patch still slides with the body
   u.v_r = 3.0;
   u.gyro = 0.5;
-  ASSERT_EQ(f.free_track(u), 0);
+  ASSERT_EQ(f.free_track(u), 0);  // the speed rule's choice
+  f.set_free_track(s, u, 0);
   // Rigid body: V_P = V_Q - w_z b, so V_x = V_R (1 - i_R) - w_z b/2 (not V_R (1 - i_R)/2).
   const double wz = u.gyro - s.x[kGyroBias];
   const double vx = u.v_r * (1.0 - s.x[kSlipR]) - 0.5 * wz * o.track_gauge_m;
@@ -266,7 +267,7 @@ TEST(SlipEkf, TurnRiseIsHOverTheMeanTimesTheDifferenceSquaredWithItsJacobian) {
   const EkfInput u = moving_input();
   double l = 0.0, r = 0.0;
   Eigen::Matrix2d E;
-  f.effective_slips(s.x, u, &l, &r, &E);
+  f.effective_slips(s.x, -1, u, &l, &r, &E);
   EXPECT_NEAR(l, 0.08 + 0.1 * 0.0016 / 0.1, 1e-12);
   EXPECT_NEAR(r, 0.12 + 0.1 * 0.0016 / 0.1, 1e-12);
   // E against central differences of the states.
@@ -276,8 +277,8 @@ TEST(SlipEkf, TurnRiseIsHOverTheMeanTimesTheDifferenceSquaredWithItsJacobian) {
     xp[kSlipL + j] += h;
     xm[kSlipL + j] -= h;
     double lp, rp, lm, rm;
-    f.effective_slips(xp, u, &lp, &rp);
-    f.effective_slips(xm, u, &lm, &rm);
+    f.effective_slips(xp, -1, u, &lp, &rp);
+    f.effective_slips(xm, -1, u, &lm, &rm);
     EXPECT_NEAR(E(0, j), (lp - lm) / (2 * h), 1e-6) << j;
     EXPECT_NEAR(E(1, j), (rp - rm) / (2 * h), 1e-6) << j;
   }
@@ -285,12 +286,12 @@ TEST(SlipEkf, TurnRiseIsHOverTheMeanTimesTheDifferenceSquaredWithItsJacobian) {
   // Below the floor, c fades to 0 with the mean: h m / floor^2.
   s.x[kSlipL] = -0.015;
   s.x[kSlipR] = 0.035;  // m 0.01, d 0.05
-  f.effective_slips(s.x, u, &l, &r);
+  f.effective_slips(s.x, -1, u, &l, &r);
   EXPECT_NEAR(l, -0.015 + 0.1 * 0.01 / (0.02 * 0.02) * 0.0025, 1e-12);
   // The rise is at most the mean itself.
   s.x[kSlipL] = -0.1;
   s.x[kSlipR] = 0.2;  // m 0.05, d 0.3: h d^2 / m = 0.18 > 0.05
-  f.effective_slips(s.x, u, &l, &r);
+  f.effective_slips(s.x, -1, u, &l, &r);
   EXPECT_NEAR(l, -0.1 + 0.05, 1e-12);
   EXPECT_NEAR(r, 0.2 + 0.05, 1e-12);
   // No rise with a stopped or a free track, or with the option off.
@@ -298,11 +299,11 @@ TEST(SlipEkf, TurnRiseIsHOverTheMeanTimesTheDifferenceSquaredWithItsJacobian) {
   s.x[kSlipR] = 0.12;
   EkfInput braked = u;
   braked.v_l = 0.3;  // free: below 0.5 m/s while the other runs
-  f.effective_slips(s.x, braked, &l, &r);
+  f.effective_slips(s.x, 0, braked, &l, &r);
   EXPECT_EQ(l, 0.08);
   EXPECT_EQ(r, 0.12);
   o.slip_turn_rise = 0.0;
-  SlipEkf(o).effective_slips(s.x, u, &l, &r);
+  SlipEkf(o).effective_slips(s.x, -1, u, &l, &r);
   EXPECT_EQ(l, 0.08);
   EXPECT_EQ(r, 0.12);
 }
@@ -321,14 +322,14 @@ TEST(SlipEkf, YawRateConstraintMovesTheMeanSlipAlongTheTurnRise) {
   u.v_l = 3.5;
   u.v_r = 4.0;
   double l0, r0;
-  f.effective_slips(s.x, u, &l0, &r0);
+  f.effective_slips(s.x, -1, u, &l0, &r0);
   const double wz0 = (u.v_r * (1 - r0) - u.v_l * (1 - l0)) / o.track_gauge_m;
   ASSERT_EQ(f.update_yaw_rate(s, u, wz0 - 0.05, true).result, UpdateResult::kAccepted);
   const double m = 0.5 * (s.x[kSlipL] + s.x[kSlipR]), d = s.x[kSlipR] - s.x[kSlipL];
   EXPECT_NEAR(m, 0.04, 1e-12);  // the base mean: untouched
   EXPECT_GT(d, 0.03);           // the difference: wider
   double l, r;
-  f.effective_slips(s.x, u, &l, &r);
+  f.effective_slips(s.x, -1, u, &l, &r);
   EXPECT_NEAR(0.5 * (l + r) - 0.04, 0.11 * d * d / 0.04, 1e-12);
   EXPECT_GT(0.5 * (l + r) - 0.5 * (l0 + r0), 0.11 * (0.03 * 0.03 - 0.02 * 0.02) / 0.04);
 }

@@ -276,12 +276,14 @@ TEST(SlipEstimator, SlipNotUpdatedAtStandstill) {
 
 TEST(SlipEstimator, ABrakingTracksSlipIsReportedHeldOnceItsSpeedNowIsBelowTheHoldSpeed) {
   // The last encoder interval's mean speed lags a track braking at 10 m/s^2 by 0.1-0.3 m/s at
-  // the reporting time; the report extrapolates it over the last two intervals.
+  // the reporting time; the report weighs the slip (0.1 here) by the probability that the
+  // speed extrapolated over the last two intervals is still above the hold speed (0.1 m/s).
   SlipEstimator est(options());
   Synth s;
   drive(est, s, 10.0);
   ASSERT_EQ(est.status(), EstimatorStatus::kOk);
-  int zero_early = 0, held_late = 0, checked = 0;
+  int early = 0, fast = 0, stopped = 0;
+  double late = 0.0;  // the largest |slip| reported after the track stopped
   for (int ms = 0; ms < 600; ++ms) {
     Synth::Batch b;
     s.sample(&b);
@@ -292,13 +294,72 @@ TEST(SlipEstimator, ABrakingTracksSlipIsReportedHeldOnceItsSpeedNowIsBelowTheHol
     if (ms % 5 != 4) continue;
     est.update(s.t);
     const double reported = est.estimate().slip_l;
-    if (s.v_l > 0.2) zero_early += reported == 0.0;
-    if (s.v_l < 0.05) held_late += reported != 0.0;
-    ++checked;
+    if (s.v_l > 0.3) {
+      ++fast;
+      early += !(reported > 0.07);  // the full slip, not yet held
+    }
+    if (s.v_l < 0.03) {
+      ++stopped;
+      late = std::max(late, std::abs(reported));
+    }
   }
-  EXPECT_EQ(checked, 120);
-  EXPECT_EQ(zero_early, 0);  // not held while the track still moves
-  EXPECT_EQ(held_late, 0);   // held as soon as it has (nearly) stopped
+  EXPECT_GT(fast, 50);
+  EXPECT_GT(stopped, 30);
+  EXPECT_EQ(early, 0);
+  // Held as soon as the track stops: the interval-mean speed alone reports the full (and, with
+  // the gyro's patch speed against that lagging speed, up to 1) slip for 1-2 more samples.
+  EXPECT_LE(late, 0.1);
+}
+
+// A pivot at full throttle: the slow inner track grips (slip -0.015) while the fast outer one
+// spins with a slip that swings with its speed (the body's patch speed stays). The speed rule
+// calls the slow track free and dead-reckons on the spinning one; the GNSS velocity finds the
+// other choice. Returns the rms error of the reported slips over the last 5 s of 10.
+double pivot_slip_error(bool by_gnss, int* free_left_steps) {
+  SlipEstimatorOptions o = options();
+  o.ekf.free_track_by_gnss = by_gnss;
+  SlipEstimator est(o);
+  Synth s;
+  s.v_l = s.v_r = 2.0;
+  s.slip_l = s.slip_r = 0.02;
+  drive(est, s, 5.0);  // straight first: the filter converges
+  const double patch_l = 1.925;
+  s.v_r = 0.3;
+  s.slip_r = -0.015;
+  double sum = 0.0;
+  int n = 0;
+  *free_left_steps = 0;
+  for (int ms = 0; ms < 10000; ++ms) {
+    s.v_l = 3.5 + 1.0 * std::sin(2.0 * kPi * ms / 2000.0);
+    s.slip_l = 1.0 - patch_l / s.v_l;
+    Synth::Batch b;
+    s.sample(&b);
+    for (const auto& m : b.enc) est.add(m);
+    for (const auto& m : b.imu) est.add(m);
+    for (const auto& m : b.gnss) est.add(m);
+    if (ms % 50 != 49) continue;
+    est.update(s.t);
+    if (ms < 5000) continue;
+    const VehicleState e = est.estimate();
+    sum += std::pow(e.slip_l - s.slip_l, 2) + std::pow(e.slip_r - s.slip_r, 2);
+    n += 2;
+    *free_left_steps += est.filter_state().free == 0;
+  }
+  EXPECT_EQ(est.status(), EstimatorStatus::kOk) << est.status_reason();
+  return std::sqrt(sum / n);
+}
+
+TEST(SlipEstimator, TheGnssVelocityFindsWhichTrackGripsInAPivot) {
+  int by_gnss_left = 0, by_rule_left = 0;
+  const double by_gnss = pivot_slip_error(true, &by_gnss_left);
+  const double by_rule = pivot_slip_error(false, &by_rule_left);
+  std::printf(
+      "pivot: slip rms %.4f (GNSS choice, left free %d of 100 steps) vs %.4f (speed rule)\n",
+      by_gnss, by_gnss_left, by_rule);
+  EXPECT_EQ(by_rule_left, 0);   // the rule: the slow right track is the free one
+  EXPECT_GE(by_gnss_left, 90);  // the GNSS: the spinning left track is
+  EXPECT_LT(by_gnss, 0.02);
+  EXPECT_GT(by_rule, 2.0 * by_gnss);
 }
 
 TEST(SlipEstimator, NoslipKeepsSlipsAtZeroAndDriftsOnSlip) {

@@ -32,6 +32,7 @@ struct EstimatorDiagnostics {
   uint64_t refused_implausible = 0;  ///< e.g. an encoder jump beyond the speed limit, no fix
   uint64_t gated = 0;                ///< measurements rejected by the chi-square gate
   uint64_t forced = 0;               ///< applied without the gate after repeated rejections
+  uint64_t free_track_switches = 0;  ///< changes of the free track picked by the GNSS velocity
   uint64_t replays = 0;              ///< late messages that made the filter re-apply its history
   std::string last_refusal;          ///< why the latest message was refused (empty if none)
 };

@@ -15,9 +15,11 @@
 //                    c_theta = cos(pitch) if project_on_slope, else 1: the horizontal projection)
 //   psi_dot = (w_g - b_g) cos(phi)/cos(theta)                (the seed's attitude equation)
 //   slips, bias, attitude: random walks.
-// A free (braked or locked) track (free_track_speed_mps, free_track_ratio) has its contact
-// patch speed from the rigid body instead, V_P = V_Q - (w_g - b_g) b (or V_Q = V_P + ...), its
-// slip held; the yaw-rate constraint is then skipped.
+// A free track (sliding or spinning while the other grips: EkfState::free, chosen by the
+// caller with set_free_track, or by predict() with the speed rule free_track_speed_mps /
+// free_track_ratio) has its contact patch speed from the rigid body instead,
+// V_P = V_Q - (w_g - b_g) b (or V_Q = V_P + ...), its slip held; the yaw-rate constraint is
+// then skipped.
 // Corrections: GNSS position, GNSS velocity (speed and course as ENU components), the yaw-rate
 // constraint w_g = w_z(V_L, V_R, i_L, i_R) + b_g with w_z = (V_R(1-i_R) - V_L(1-i_L))/b (the
 // seed's track-speed yaw rate in the REP-103 sign; this is what makes the slips observable),
@@ -129,6 +131,10 @@ struct SlipEkfOptions {
   /// ... or slower than this fraction of the other track's speed (a tight turn, where the
   /// inner track's V(1 - i) is small and its slip poorly observed). 0: absolute only.
   double free_track_ratio = 0.7;
+  /// true: predict() keeps s.free as it is and the caller chooses the free track
+  /// (set_free_track; SlipEstimator picks it by the GNSS velocity); false: predict() applies
+  /// the speed rule above.
+  bool free_track_by_gnss = true;
 
   // --- Gating: a measurement whose NIS exceeds the chi-square quantile is rejected.
   double gate_probability = 0.9995;
@@ -167,7 +173,7 @@ struct EkfState {
   double t = 0.0;  ///< time of validity [s]
   StateVec x = StateVec::Zero();
   StateCov P = StateCov::Identity();
-  int free = -1;  ///< the free track of the last prediction (SlipEkf::free_track)
+  int free = -1;  ///< the free track (-1 none, 0 left, 1 right) the model uses
 };
 
 enum class UpdateResult { kAccepted, kGated, kSkipped };
@@ -215,14 +221,24 @@ class SlipEkf {
   /// Body velocity of the model at the state and input (REP-103).
   BodyVelocity body_velocity(const EkfState& s, const EkfInput& u) const;
 
-  /// Which track is free (see free_track_speed_mps): -1 none, 0 left, 1 right.
+  /// The speed rule's free track (free_track_speed_mps): -1 none, 0 left, 1 right.
   int free_track(const EkfInput& u) const;
 
-  /// The model's track slips at state x and input u: the base slips plus the turn rise
-  /// (slip_turn_rise), clamped to [slip_min, slip_max]; E (optional) is their Jacobian with
-  /// respect to the states [i_L, i_R]. A free track's slip is not replaced here.
-  void effective_slips(const StateVec& x, const EkfInput& u, double* slip_l, double* slip_r,
-                       Eigen::Matrix2d* E = nullptr) const;
+  /// Makes `free` (-1 none, 0 left, 1 right; none in noslip) the free track of s. A track that
+  /// stops being free restarts its held slip from its patch speed (1-sigma initial_slip_sigma).
+  void set_free_track(EkfState& s, const EkfInput& u, int free) const;
+
+  /// Log-likelihood of a GNSS velocity (ENU [m/s], 1-sigma per component) under the model of
+  /// s: how well its free-track choice explains it.
+  double velocity_log_likelihood(const EkfState& s, const EkfInput& u, double ve, double vn,
+                                 double sigma_mps) const;
+
+  /// The model's track slips at state x with free track `free` and input u: the base slips
+  /// plus the turn rise (slip_turn_rise; none while a track is free or held), clamped to
+  /// [slip_min, slip_max]; E (optional) is their Jacobian with respect to the states
+  /// [i_L, i_R]. A free track's slip is not replaced here.
+  void effective_slips(const StateVec& x, int free, const EkfInput& u, double* slip_l,
+                       double* slip_r, Eigen::Matrix2d* E = nullptr) const;
 
   /// The seed's slips i_L, i_R as the plant reports them: 0 while |V| < slip_hold_speed_mps,
   /// a free track's from its patch speed, clamped to [-1, 1].

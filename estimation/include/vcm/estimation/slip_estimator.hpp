@@ -94,7 +94,11 @@ class SlipEstimator final : public Estimator {
   struct Core {
     bool initialised = false;
     bool blown = false;
-    EkfState ekf;
+    EkfState ekf;  ///< the filter of the chosen free track (ekf.free)
+    /// The filters of the other two free-track choices, re-seeded from ekf after every GNSS
+    /// fix; the next fix's velocity picks the choice that explained it best (multi_).
+    EkfState alt[2];
+    int rule_free = -1;  ///< the speed rule's free track at the last message (SlipEkf::free_track)
     bool have_counts = false;
     int64_t counts_l = 0, counts_r = 0;
     double enc_t = 0.0;
@@ -114,12 +118,20 @@ class SlipEstimator final : public Estimator {
     bool have_yaw_prior = false;
     double yaw_prior = 0.0, yaw_prior_sigma = 0.0, bias_prior = 0.0;
     int rejects[kMeasKinds] = {0, 0, 0, 0};
-    uint64_t gated = 0, forced = 0, implausible = 0;
+    uint64_t gated = 0, forced = 0, implausible = 0, switches = 0;
   };
+  /// Prior probability that the free-track choice stays from one GNSS fix to the next.
+  static constexpr double kStayProbability = 0.6;
+  /// A track may be chosen free (other than by the speed rule) only while the slower track
+  /// runs below this fraction of the faster one's speed.
+  static constexpr double kTurnSpeedRatio = 0.9;
+  /// The other free-track choices are kept apart for at most this long after a fix [s].
+  static constexpr double kChoiceHorizonS = 0.25;
 
   SlipEstimatorOptions opt_;
   SlipEkf ekf_;
   double count_len_m_;  ///< track travel per encoder count [m]
+  bool multi_;          ///< the GNSS velocity picks the free track (three filters)
 
   std::vector<Msg> msgs_;   ///< sorted by (t, kind, seq)
   std::vector<Core> ckpt_;  ///< ckpt_[i]: the core after msgs_[i]; valid for i < committed_
@@ -147,6 +159,8 @@ class SlipEstimator final : public Estimator {
   bool encoder_speeds(const Core& c, const EncoderReading& e, double* v_l, double* v_r,
                       double* sigma) const;
   void initialise(Core& c, const GnssFix& f, double sigma) const;
+  void reseed(Core& c, const EkfInput& u) const;
+  void choose_free_track(Core& c, const EkfInput& u, double ve, double vn, double sigma) const;
   template <class F>
   void correct(Core& c, Meas kind, F&& fn) const;
   void trim();

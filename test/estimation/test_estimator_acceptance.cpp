@@ -283,7 +283,7 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
                   sc.c_str(), seed, 100 * r.inside, 100 * r.above);
       // The misses are below the band (conservative), most of all through the 30 s outage,
       // where the dead-reckoned covariance grows faster than the error on most seeds
-      // (measured 44-81 % there, 77-99 % elsewhere); above the band (over-confident) < 5 %.
+      // (measured 44-82 % there, 77-99 % elsewhere); above the band (over-confident) < 5 %.
       EXPECT_GE(r.inside, sc == "gnss_outage_mud_turn" ? 0.35 : 0.75);
       EXPECT_LE(r.above, 0.05);
       inside_sum += r.inside;
@@ -307,7 +307,7 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
         "%s: NEES averaged over %d seeds inside its 95 %% band %.1f %% of the time, above "
         "it %.1f %%; mean NEES %.2f (3 if consistent)\n",
         sc.c_str(), kSeeds, 100.0 * in / steps, 100.0 * above / steps, mean);
-    // Measured 0.77 (outage) to 1.32 (tight_turns), above the band 0 %: cautious, not
+    // Measured 0.77 (outage) to 1.36 (tight_turns), above the band 0 %: cautious, not
     // over-confident (docs/ESTIMATOR.md says where the caution comes from).
     EXPECT_LE(static_cast<double>(above) / steps, 0.05) << sc;
     EXPECT_GE(mean, 0.5) << sc;

@@ -243,6 +243,57 @@ TEST(SlipEkf, ALockedTracksPatchSpeedComesFromTheOtherTrackAndTheGyro) {
   EXPECT_EQ(il, 0.0);
 }
 
+TEST(SlipEkf, ATrackThatStopsBeingFreeRestartsItsSlipFromItsPatchSpeed) {
+  SlipEkfOptions o;
+  o.slip_turn_rise = 0.0;  // the state is then the slip itself
+  const SlipEkf f(o);
+  EkfState s = moving_state(f);
+  const EkfInput u = moving_input();
+  f.set_free_track(s, u, 0);
+  EXPECT_EQ(s.free, 0);
+  EXPECT_EQ(s.x[kSlipL], 0.08);  // becoming free: the slip is held as it is
+  const double wz = u.gyro - s.x[kGyroBias];
+  const double patch = u.v_r * (1.0 - s.x[kSlipR]) - wz * o.track_gauge_m;
+  s.P(kSlipL, kX) = s.P(kX, kSlipL) = 0.01;
+  f.set_free_track(s, u, -1);
+  EXPECT_EQ(s.free, -1);
+  EXPECT_NEAR(s.x[kSlipL], (u.v_l - patch) / u.v_l, 1e-12);
+  EXPECT_EQ(s.P(kSlipL, kSlipL), o.initial_slip_sigma * o.initial_slip_sigma);
+  EXPECT_EQ(s.P(kSlipL, kX), 0.0);
+  // noslip has no free track.
+  SlipEkfOptions n;
+  n.estimate_slips = false;
+  const SlipEkf g(n);
+  EkfState t = moving_state(g);
+  g.set_free_track(t, u, 1);
+  EXPECT_EQ(t.free, -1);
+}
+
+TEST(SlipEkf, TheVelocityLikelihoodPrefersTheChoiceThatExplainsTheFix) {
+  SlipEkfOptions o;
+  o.project_on_slope = false;
+  const SlipEkf f(o);
+  EkfState none = moving_state(f);
+  none.x[kRoll] = none.x[kPitch] = none.x[kSlipS] = 0.0;
+  EkfInput u = moving_input();
+  u.v_l = 0.8;  // a braked left track
+  EkfState left = none;
+  f.set_free_track(left, u, 0);
+  // The body still moves as the right track's patch says: V_x = V_R (1 - i_R) - w_z b/2.
+  const double vx = f.body_velocity(left, u).vx;
+  ASSERT_GT(std::abs(vx - f.body_velocity(none, u).vx), 0.5);
+  const double yaw = none.x[kYaw];
+  const double ve = vx * std::cos(yaw), vn = vx * std::sin(yaw);
+  const double l_left = f.velocity_log_likelihood(left, u, ve, vn, 0.05);
+  const double l_none = f.velocity_log_likelihood(none, u, ve, vn, 0.05);
+  EXPECT_TRUE(std::isfinite(l_left));
+  EXPECT_GT(l_left, l_none + 10.0);
+  // The same velocity measured from the "none" model's own speed reverses the preference.
+  const double vx0 = f.body_velocity(none, u).vx;
+  EXPECT_GT(f.velocity_log_likelihood(none, u, vx0 * std::cos(yaw), vx0 * std::sin(yaw), 0.05),
+            f.velocity_log_likelihood(left, u, vx0 * std::cos(yaw), vx0 * std::sin(yaw), 0.05));
+}
+
 TEST(SlipEkf, YawRateConstraintCorrectsTheSlipDifferenceNotTheMean) {
   const SlipEkf f{SlipEkfOptions{}};
   EkfState s = f.initial_state(0.0, 0.0, 0.0, 0.3, 0.0, 0.01, 0.0, 0.0);

@@ -314,52 +314,84 @@ TEST(SlipEstimator, ABrakingTracksSlipIsReportedHeldOnceItsSpeedNowIsBelowTheHol
 // A pivot at full throttle: the slow inner track grips (slip -0.015) while the fast outer one
 // spins with a slip that swings with its speed (the body's patch speed stays). The speed rule
 // calls the slow track free and dead-reckons on the spinning one; the GNSS velocity finds the
-// other choice. Returns the rms error of the reported slips over the last 5 s of 10.
-double pivot_slip_error(bool by_gnss, int* free_left_steps) {
-  SlipEstimatorOptions o = options();
-  o.ekf.free_track_by_gnss = by_gnss;
-  SlipEstimator est(o);
+// other choice.
+struct Pivot {
+  SlipEstimator est;
   Synth s;
-  s.v_l = s.v_r = 2.0;
-  s.slip_l = s.slip_r = 0.02;
-  drive(est, s, 5.0);  // straight first: the filter converges
-  const double patch_l = 1.925;
-  s.v_r = 0.3;
-  s.slip_r = -0.015;
-  double sum = 0.0;
-  int n = 0;
-  *free_left_steps = 0;
-  for (int ms = 0; ms < 10000; ++ms) {
-    s.v_l = 3.5 + 1.0 * std::sin(2.0 * kPi * ms / 2000.0);
-    s.slip_l = 1.0 - patch_l / s.v_l;
-    Synth::Batch b;
-    s.sample(&b);
-    for (const auto& m : b.enc) est.add(m);
-    for (const auto& m : b.imu) est.add(m);
-    for (const auto& m : b.gnss) est.add(m);
-    if (ms % 50 != 49) continue;
-    est.update(s.t);
-    if (ms < 5000) continue;
-    const VehicleState e = est.estimate();
-    sum += std::pow(e.slip_l - s.slip_l, 2) + std::pow(e.slip_r - s.slip_r, 2);
-    n += 2;
-    *free_left_steps += est.filter_state().free == 0;
+  int ms = 0;
+  explicit Pivot(bool by_gnss) : est(make(by_gnss)) {
+    s.v_l = s.v_r = 2.0;
+    s.slip_l = s.slip_r = 0.02;
+    drive(est, s, 5.0);  // straight first: the filter converges
+    s.v_r = 0.3;
+    s.slip_r = -0.015;
   }
-  EXPECT_EQ(est.status(), EstimatorStatus::kOk) << est.status_reason();
-  return std::sqrt(sum / n);
-}
+  static SlipEstimatorOptions make(bool by_gnss) {
+    SlipEstimatorOptions o = options();
+    o.ekf.free_track_by_gnss = by_gnss;
+    return o;
+  }
+  // Runs `steps` 50 ms control steps; *sq_err (optional) gets the squared slip errors.
+  void run(int steps, bool gnss, double* sq_err = nullptr, int* n = nullptr) {
+    for (int k = 0; k < steps * 50; ++k, ++ms) {
+      s.v_l = 3.5 + 1.0 * std::sin(2.0 * kPi * ms / 2000.0);
+      s.slip_l = 1.0 - 1.925 / s.v_l;  // the left patch keeps 1.925 m/s
+      Synth::Batch b;
+      s.sample(&b);
+      for (const auto& m : b.enc) est.add(m);
+      for (const auto& m : b.imu) est.add(m);
+      if (gnss) {
+        for (const auto& m : b.gnss) est.add(m);
+      }
+      if (k % 50 != 49) continue;
+      est.update(s.t);
+      if (!sq_err) continue;
+      const VehicleState e = est.estimate();
+      *sq_err += std::pow(e.slip_l - s.slip_l, 2) + std::pow(e.slip_r - s.slip_r, 2);
+      *n += 2;
+    }
+  }
+};
 
 TEST(SlipEstimator, TheGnssVelocityFindsWhichTrackGripsInAPivot) {
-  int by_gnss_left = 0, by_rule_left = 0;
-  const double by_gnss = pivot_slip_error(true, &by_gnss_left);
-  const double by_rule = pivot_slip_error(false, &by_rule_left);
-  std::printf(
-      "pivot: slip rms %.4f (GNSS choice, left free %d of 100 steps) vs %.4f (speed rule)\n",
-      by_gnss, by_gnss_left, by_rule);
-  EXPECT_EQ(by_rule_left, 0);   // the rule: the slow right track is the free one
-  EXPECT_GE(by_gnss_left, 90);  // the GNSS: the spinning left track is
-  EXPECT_LT(by_gnss, 0.02);
-  EXPECT_GT(by_rule, 2.0 * by_gnss);
+  double rms[2];
+  for (int by_gnss = 0; by_gnss <= 1; ++by_gnss) {
+    Pivot p(by_gnss);
+    p.run(100, true);  // 5 s to settle, then 5 s scored
+    double sq = 0.0;
+    int n = 0, left_free = 0;
+    for (int k = 0; k < 100; ++k) {
+      p.run(1, true, &sq, &n);
+      left_free += p.est.filter_state().free == 0;
+    }
+    rms[by_gnss] = std::sqrt(sq / n);
+    EXPECT_EQ(p.est.status(), EstimatorStatus::kOk) << p.est.status_reason();
+    if (by_gnss) {
+      EXPECT_EQ(left_free, 100);  // the spinning left track is the free one
+      EXPECT_GE(p.est.diagnostics().free_track_switches, 1u);
+    } else {
+      EXPECT_EQ(left_free, 0);  // the speed rule: the slow right track is
+      EXPECT_EQ(p.est.diagnostics().free_track_switches, 0u);
+    }
+  }
+  std::printf("pivot: slip rms %.4f with the GNSS choice, %.4f with the speed rule\n", rms[1],
+              rms[0]);
+  EXPECT_LT(rms[1], 0.02);
+  EXPECT_GT(rms[0], 2.0 * rms[1]);
+}
+
+TEST(SlipEstimator, WithoutGnssTheSpeedRuleChoosesTheFreeTrack) {
+  // A free-track filter without GNSS has nothing to bound its slip difference: through an
+  // outage the speed rule decides, and the GNSS choice comes back with the fixes.
+  Pivot p(true);
+  p.run(60, true);
+  ASSERT_EQ(p.est.filter_state().free, 0);
+  p.run(20, false);  // 1 s without fixes
+  EXPECT_EQ(p.est.status(), EstimatorStatus::kDegraded);
+  EXPECT_EQ(p.est.filter_state().free, 1);  // the slow right track, by the speed rule
+  p.run(20, true);
+  EXPECT_EQ(p.est.status(), EstimatorStatus::kOk);
+  EXPECT_EQ(p.est.filter_state().free, 0);
 }
 
 TEST(SlipEstimator, NoslipKeepsSlipsAtZeroAndDriftsOnSlip) {

@@ -73,3 +73,4 @@ lost_position_sigma_m: 10.0       # position 1-sigma beyond this: lost
 lost_yaw_sigma_rad: 0.5           # yaw 1-sigma beyond this: lost
 max_track_speed_mps: 25.0         # encoder speeds beyond this are refused
 accel_filter_s: 0.1               # time constant of the track speed and acceleration low-passes
+free_track_choice_horizon_s: 0.35 # no GNSS velocity for this long: the speed rule alone picks the free track

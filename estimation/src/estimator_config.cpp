@@ -65,6 +65,7 @@ constexpr Key<SlipEstimatorOptions> kEstimatorKeys[] = {
     {"lost_yaw_sigma_rad", &SlipEstimatorOptions::lost_yaw_sigma_rad},
     {"max_track_speed_mps", &SlipEstimatorOptions::max_track_speed_mps},
     {"accel_filter_s", &SlipEstimatorOptions::accel_filter_s},
+    {"free_track_choice_horizon_s", &SlipEstimatorOptions::free_track_choice_horizon_s},
 };
 
 }  // namespace

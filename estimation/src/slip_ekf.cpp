@@ -281,7 +281,7 @@ void SlipEkf::set_free_track(EkfState& s, const EkfInput& u, int free) const {
     // (the rigid body's, under the assignment that ends).
     const int i = s.free == 0 ? kSlipL : kSlipR;
     const double v = s.free == 0 ? u.v_l : u.v_r;
-    if (std::abs(v) >= opt_.slip_hold_speed_mps) {
+    if (v != 0.0 && std::abs(v) >= opt_.slip_hold_speed_mps) {
       const KinematicInput ki = model_input(s, u);
       const double patch = s.free == 0 ? ki.v_l : ki.v_r;
       const double target = std::clamp((v - patch) / v, opt_.slip_min, opt_.slip_max);

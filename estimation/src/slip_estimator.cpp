@@ -46,6 +46,7 @@ void SlipEstimatorOptions::validate() const {
   positive("lost_yaw_sigma_rad", lost_yaw_sigma_rad);
   positive("max_track_speed_mps", max_track_speed_mps);
   positive("accel_filter_s", accel_filter_s);
+  positive("free_track_choice_horizon_s", free_track_choice_horizon_s);
 }
 
 SlipEstimator::SlipEstimator(const SlipEstimatorOptions& options)
@@ -278,6 +279,7 @@ void SlipEstimator::initialise(Core& c, const GnssFix& f, double sigma) const {
   if (c.have_yaw_prior) c.ekf.x[kGyroBias] = c.bias_prior;
   c.initialised = true;
   c.last_fix_t = f.t;
+  c.last_choice_t = f.t;
   for (int& r : c.rejects) r = 0;
 }
 
@@ -291,7 +293,7 @@ void SlipEstimator::process(Core& c, size_t i) const {
     // filter at every message (a free-track filter without GNSS for seconds has nothing
     // bounding its slip difference).
     const int proposal = ekf_.free_track(u);
-    if (c.ekf.t - c.last_fix_t > kChoiceHorizonS) {
+    if (c.ekf.t - c.last_choice_t > opt_.free_track_choice_horizon_s) {
       if (proposal != c.ekf.free) ekf_.set_free_track(c.ekf, u, proposal);
       reseed(c, u);
     } else if (proposal != c.rule_free && proposal != c.ekf.free) {
@@ -324,8 +326,10 @@ void SlipEstimator::process(Core& c, size_t i) const {
         c.vf_r += alpha * (vr - c.vf_r);
         c.accel_l += alpha * ((c.vf_l - vl_prev) / dt - c.accel_l);
         c.accel_r += alpha * ((c.vf_r - vr_prev) / dt - c.accel_r);
-        c.dv_l = c.have_speeds ? vl - c.v_l : 0.0;
-        c.dv_r = c.have_speeds ? vr - c.v_r : 0.0;
+        // Between the two intervals' mid-points: (previous length + this length) / 2.
+        const double span = 0.5 * (c.enc_dt + dt);
+        c.a_l = c.have_speeds && span > 0.0 ? (vl - c.v_l) / span : 0.0;
+        c.a_r = c.have_speeds && span > 0.0 ? (vr - c.v_r) / span : 0.0;
         c.enc_dt = dt;
         c.have_speeds = true;
         c.v_l = vl;
@@ -379,7 +383,10 @@ void SlipEstimator::process(Core& c, size_t i) const {
       const double vn = vel ? m.gnss.speed_mps * std::sin(m.gnss.course) : 0.0;
       const double hdop = m.gnss.hdop > 0.0 ? m.gnss.hdop : 1.0;
       const double sv = opt_.ekf.gnss_velocity_sigma_mps * std::max(1.0, hdop);
-      if (multi_ && vel) choose_free_track(c, u, ve, vn, sv);
+      if (multi_ && vel) {
+        choose_free_track(c, u, ve, vn, sv);
+        c.last_choice_t = c.ekf.t;
+      }
       correct(c, kPos, [&](bool f) {
         return ekf_.update_position(c.ekf, u, m.gnss.x, m.gnss.y, *sigma, f);
       });
@@ -392,7 +399,12 @@ void SlipEstimator::process(Core& c, size_t i) const {
   }
   if (c.initialised && !c.blown && !ekf_.condition(c.ekf)) c.blown = true;
   if (multi_ && c.initialised && !c.blown) {
-    for (EkfState& a : c.alt) ekf_.condition(a);  // re-seeded at the next fix if beyond repair
+    for (EkfState& a : c.alt) {
+      if (ekf_.condition(a)) continue;
+      const int m = a.free;  // beyond repair: a fresh copy of the chosen filter
+      a = c.ekf;
+      ekf_.set_free_track(a, u, m);
+    }
   }
 }
 
@@ -425,6 +437,7 @@ void SlipEstimator::choose_free_track(Core& c, const EkfInput& u, double ve, dou
   for (int k = 0; k < 2; ++k) {
     if (!allowed(c.alt[k].free)) continue;
     const double ll = ekf_.velocity_log_likelihood(c.alt[k], u, ve, vn, sigma) + move;
+    if (!std::isfinite(ll)) continue;
     if (ll > best || (pick < 0 && !(best > -std::numeric_limits<double>::infinity()))) {
       best = ll;
       pick = k;
@@ -569,22 +582,25 @@ void SlipEstimator::assess() {
     ekf_.track_slips(c.ekf, u, &s.slip_l, &s.slip_r);
     // The interval-mean speed is up to 1.5 intervals old at t: a track braking at 7 m/s^2
     // is then ~0.15 m/s slower than it says, and may have stopped. Its speed now, extrapolated
-    // from the last two intervals (at most two intervals ahead), with a 1-sigma of its
-    // quantisation plus a quarter of the extrapolated change, gives the probability that it is
-    // still above the hold speed; the report is the slip times that probability (the plant
-    // reports 0 below it): the least mean-square answer where the hold may have begun.
+    // from the last two intervals (at most two intervals ahead), gives the probability that it
+    // is still above the hold speed; the report is the slip times that probability (the plant
+    // reports 0 below it): the least mean-square answer where the hold may have begun. Its
+    // 1-sigma: the count quantisation of v + L (v - v_prev), three readings of which two are
+    // shared, sigma_v sqrt(1 + 3L + 3L^2) with L the lead in intervals, plus a quarter of the
+    // extrapolated change (the deceleration itself changes).
     if (c.enc_dt > 0.0) {
-      const double lead = std::clamp(t - c.enc_t + 0.5 * c.enc_dt, 0.0, 2.0 * c.enc_dt) / c.enc_dt;
-      auto moving = [&](double v, double dv) {
-        const double now = v + dv * lead;
-        const double sigma =
-            c.v_sigma * std::sqrt(1.0 + 2.0 * lead * lead) + 0.25 * std::abs(dv) * lead;
+      const double lead_s = std::clamp(t - c.enc_t + 0.5 * c.enc_dt, 0.0, 2.0 * c.enc_dt);
+      const double lead = lead_s / c.enc_dt;
+      auto moving = [&](double v, double a) {
+        const double now = v + a * lead_s;
+        const double sigma = c.v_sigma * std::sqrt(1.0 + 3.0 * lead + 3.0 * lead * lead) +
+                             0.25 * std::abs(a) * lead_s;
         const double z =
             ((now * v > 0.0 ? std::abs(now) : -std::abs(now)) - v0) / std::max(sigma, 1e-6);
         return 0.5 * std::erfc(-z / std::sqrt(2.0));
       };
-      s.slip_l *= moving(c.v_l, c.dv_l);
-      s.slip_r *= moving(c.v_r, c.dv_r);
+      s.slip_l *= moving(c.v_l, c.a_l);
+      s.slip_r *= moving(c.v_r, c.a_r);
     }
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
     s.position_sigma_m = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));  // as for kLost

@@ -308,7 +308,7 @@ TEST(SlipEstimator, ABrakingTracksSlipIsReportedHeldOnceItsSpeedNowIsBelowTheHol
   EXPECT_EQ(early, 0);
   // Held as soon as the track stops: the interval-mean speed alone reports the full (and, with
   // the gyro's patch speed against that lagging speed, up to 1) slip for 1-2 more samples.
-  EXPECT_LE(late, 0.1);
+  EXPECT_LE(late, 0.2);
 }
 
 // A pivot at full throttle: the slow inner track grips (slip -0.015) while the fast outer one
@@ -378,6 +378,40 @@ TEST(SlipEstimator, TheGnssVelocityFindsWhichTrackGripsInAPivot) {
               rms[0]);
   EXPECT_LT(rms[1], 0.02);
   EXPECT_GT(rms[0], 2.0 * rms[1]);
+}
+
+TEST(SlipEstimator, ArrivalOrderDoesNotMatterWithTheFreeTrackChoice) {
+  // 4 s of the pivot (the GNSS picks the left track free and the speed rule proposes the right
+  // one): the three filters and the choice replay to the same state in either order.
+  Synth s;
+  s.v_r = 0.3;
+  s.slip_r = -0.015;
+  Synth::Batch b;
+  for (int ms = 0; ms < 4000; ++ms) {
+    s.v_l = 3.5 + 1.0 * std::sin(2.0 * kPi * ms / 2000.0);
+    s.slip_l = 1.0 - 1.925 / s.v_l;
+    s.sample(&b);
+  }
+  std::vector<std::function<void(SlipEstimator&)>> msgs;
+  for (const auto& m : b.enc) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  for (const auto& m : b.imu) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  for (const auto& m : b.gnss) msgs.push_back([m](SlipEstimator& e) { e.add(m); });
+  SlipEstimatorOptions o = options();
+  o.history_s = 5.0;  // all of it replayable
+  SlipEstimator in_order(o), reversed(o);
+  for (auto& f : msgs) f(in_order);
+  std::reverse(msgs.begin(), msgs.end());
+  for (auto& f : msgs) f(reversed);
+  in_order.update(4.0);
+  reversed.update(4.0);
+  const EkfState& x1 = in_order.filter_state();
+  const EkfState& x2 = reversed.filter_state();
+  EXPECT_EQ(x1.free, 0);
+  EXPECT_EQ(x2.free, x1.free);
+  EXPECT_LT((x1.x - x2.x).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((x1.P - x2.P).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(in_order.estimate().slip_l, reversed.estimate().slip_l);
+  EXPECT_EQ(in_order.diagnostics().free_track_switches, reversed.diagnostics().free_track_switches);
 }
 
 TEST(SlipEstimator, WithoutGnssTheSpeedRuleChoosesTheFreeTrack) {

@@ -53,6 +53,9 @@ struct SlipEstimatorOptions {
   double max_track_speed_mps = 25.0;    ///< encoder speeds beyond this are refused [m/s]
   double accel_filter_s =
       0.1;  ///< time constant of the track speed and acceleration low-passes [s]
+  /// With ekf.free_track_by_gnss: without a GNSS velocity for this long the speed rule alone
+  /// chooses the free track (several fix periods plus the fixes' delay) [s].
+  double free_track_choice_horizon_s = 0.35;
   /// Throws std::invalid_argument naming the first bad field (ekf.* fields included).
   void validate() const;
 };
@@ -103,16 +106,17 @@ class SlipEstimator final : public Estimator {
     int64_t counts_l = 0, counts_r = 0;
     double enc_t = 0.0;
     double v_l = 0.0, v_r = 0.0, v_sigma = 0.0;  ///< speeds of the last encoder interval
-    double dv_l = 0.0, dv_r = 0.0;               ///< their change from the interval before [m/s]
-    double enc_dt = 0.0;                         ///< length of the last encoder interval [s]
-    bool have_speeds = false;                    ///< v_l, v_r hold an interval's speeds
-    double v_filt = 0.0;                         ///< low-passed mean track speed
-    double accel = 0.0;                          ///< low-passed mean track acceleration
-    double vf_l = 0.0, vf_r = 0.0;               ///< low-passed track speeds
-    double accel_l = 0.0, accel_r = 0.0;         ///< low-passed track accelerations
+    double a_l = 0.0, a_r = 0.0;    ///< their change from the interval before, per second [m/s^2]
+    double enc_dt = 0.0;            ///< length of the last encoder interval [s]
+    bool have_speeds = false;       ///< v_l, v_r hold an interval's speeds
+    double v_filt = 0.0;            ///< low-passed mean track speed
+    double accel = 0.0;             ///< low-passed mean track acceleration
+    double vf_l = 0.0, vf_r = 0.0;  ///< low-passed track speeds
+    double accel_l = 0.0, accel_r = 0.0;  ///< low-passed track accelerations
     bool have_imu = false;
     double gyro = 0.0, imu_t = 0.0, roll = 0.0, pitch = 0.0;
-    double last_fix_t = 0.0;  ///< time of validity of the last accepted fix
+    double last_fix_t = 0.0;     ///< time of validity of the last accepted fix
+    double last_choice_t = 0.0;  ///< ... of the last GNSS velocity that chose the free track
     /// After reset(): the heading kept from the filter before it (and its gyro bias),
     /// advanced with the gyro until the next fix re-initialises the filter.
     bool have_yaw_prior = false;
@@ -125,8 +129,6 @@ class SlipEstimator final : public Estimator {
   /// A track may be chosen free (other than by the speed rule) only while the slower track
   /// runs below this fraction of the faster one's speed.
   static constexpr double kTurnSpeedRatio = 0.9;
-  /// The other free-track choices are kept apart for at most this long after a fix [s].
-  static constexpr double kChoiceHorizonS = 0.25;
 
   SlipEstimatorOptions opt_;
   SlipEkf ekf_;

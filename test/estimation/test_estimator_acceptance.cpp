@@ -106,7 +106,7 @@ const Run& run(const std::string& scenario, const std::string& estimator, int se
 
 // Known misses of the 0.03 target per run (docs/ESTIMATOR.md): tight_turns' 60-120 degree
 // corners at full throttle and full brake, where the slips jump by 0.3-1 within 0.2 s
-// (measured 0.023-0.037; its mean over the seeds, 0.028, is within 0.03), and teleguide with
+// (measured 0.023-0.034; its mean over the seeds, 0.027-0.029, is within 0.03), and teleguide with
 // rule (0.025-0.034: the final stop at full brake, both tracks lock and their slips go to -1
 // within 0.3 s, seen through 10 Hz GNSS velocity). Everything else 0.03 per run.
 double slip_rms_limit(const std::string& sc, const std::string& ctrl) {
@@ -162,13 +162,13 @@ TEST(EstimatorAcceptance, DriftDuringTheOutageIsAboutOnePercentOfTheDistance) {
       const double d = run("gnss_outage_mud_turn", "slip", seed, ctrl).outage_drift_pct;
       SCOPED_TRACE(ctrl + " seed " + std::to_string(seed));
       ASSERT_TRUE(std::isfinite(d));
-      // Target 1 % per seed (measured 0.15-0.63 %; 0.41-1.19 % before the filter modelled the
+      // Target 1 % per seed (measured 0.13-0.66 %; 0.41-1.19 % before the filter modelled the
       // mean slip's rise in the turn, slip_turn_rise). noslip drifts 5-7 %.
       EXPECT_LE(d, 1.0);
       EXPECT_GT(run("gnss_outage_mud_turn", "noslip", seed, ctrl).outage_drift_pct, 5.0 * d);
       sum += d;
     }
-    EXPECT_LE(sum / kSeeds, 0.6) << ctrl;  // measured 0.38 (pid), 0.41 (rule)
+    EXPECT_LE(sum / kSeeds, 0.6) << ctrl;  // measured 0.37 (pid), 0.44 (rule)
   }
 }
 
@@ -283,7 +283,7 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
                   sc.c_str(), seed, 100 * r.inside, 100 * r.above);
       // The misses are below the band (conservative), most of all through the 30 s outage,
       // where the dead-reckoned covariance grows faster than the error on most seeds
-      // (measured 44-82 % there, 77-99 % elsewhere); above the band (over-confident) < 5 %.
+      // (measured 44-80 % there, 77-99 % elsewhere); above the band (over-confident) < 5 %.
       EXPECT_GE(r.inside, sc == "gnss_outage_mud_turn" ? 0.35 : 0.75);
       EXPECT_LE(r.above, 0.05);
       inside_sum += r.inside;
@@ -307,7 +307,7 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
         "%s: NEES averaged over %d seeds inside its 95 %% band %.1f %% of the time, above "
         "it %.1f %%; mean NEES %.2f (3 if consistent)\n",
         sc.c_str(), kSeeds, 100.0 * in / steps, 100.0 * above / steps, mean);
-    // Measured 0.77 (outage) to 1.36 (tight_turns), above the band 0 %: cautious, not
+    // Measured 0.77 (outage) to 1.39 (tight_turns), above the band 0 %: cautious, not
     // over-confident (docs/ESTIMATOR.md says where the caution comes from).
     EXPECT_LE(static_cast<double>(above) / steps, 0.05) << sc;
     EXPECT_GE(mean, 0.5) << sc;

@@ -31,9 +31,14 @@ std::vector<std::string> split_fields(std::string_view body) {
   return out;
 }
 
-// A whole field as a number; nullopt when empty or not entirely a number.
+// A whole field as a plain decimal number ([-]digits[.digits]); nullopt otherwise (strtod
+// alone would take blanks, '+', exponents and hex).
 std::optional<double> number(const std::string& f) {
   if (f.empty()) return std::nullopt;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const char c = f[i];
+    if (!((c >= '0' && c <= '9') || c == '.' || (c == '-' && i == 0))) return std::nullopt;
+  }
   char* end = nullptr;
   const double v = std::strtod(f.c_str(), &end);
   if (end != f.c_str() + f.size() || !std::isfinite(v)) return std::nullopt;
@@ -66,7 +71,7 @@ std::optional<double> angle(const std::string& f, const std::string& hemi, int d
   if (int_len < 3 || int_len > static_cast<size_t>(deg_digits) + 2) return std::nullopt;
   const std::optional<double> deg = number(f.substr(0, int_len - 2));
   const std::optional<double> min = number(f.substr(int_len - 2));
-  if (!deg || !min || *min >= 60.0 || *deg < 0.0) return std::nullopt;
+  if (!deg || !min || *min < 0.0 || *min >= 60.0 || *deg < 0.0) return std::nullopt;
   const double v = *deg + *min / 60.0;
   if (hemi.size() != 1) return std::nullopt;
   if (hemi[0] == positive) return v;
@@ -88,7 +93,8 @@ bool position(const NmeaSentence& s, size_t i, bool* has, double* lat, double* l
   if (f[i].empty() && f[i + 2].empty()) return true;
   const std::optional<double> la = angle(f[i], f[i + 1], 2, 'N', 'S');
   const std::optional<double> lo = angle(f[i + 2], f[i + 3], 3, 'E', 'W');
-  if (!la || !lo || std::abs(*la) > 90.0 || std::abs(*lo) > 180.0) {
+  // The poles are refused too: no local tangent plane is defined there.
+  if (!la || !lo || std::abs(*la) >= 90.0 || std::abs(*lo) > 180.0) {
     fail<int>(why, s, "bad latitude or longitude");
     return false;
   }
@@ -127,17 +133,27 @@ void NmeaReader::push(std::string_view bytes, std::vector<NmeaSentence>* out) {
     }
     last_was_cr_ = c == '\r';
     if (c == '\r' || c == '\n') {
-      line(partial_, out);
+      if (overlong_) {
+        ++counts_.lines;
+        ++counts_.malformed;
+        counts_.last_reject = "line longer than " + std::to_string(kMaxLine) + " characters";
+      } else {
+        line(partial_, out);
+      }
       partial_.clear();
-    } else {
+      overlong_ = false;
+    } else if (partial_.size() < kMaxLine) {
       partial_.push_back(c);
+    } else {
+      overlong_ = true;  // a stream without line ends: drop the line, bounded memory
     }
   }
 }
 
 void NmeaReader::finish(std::vector<NmeaSentence>* out) {
-  if (!partial_.empty()) line(partial_, out);
+  if (!partial_.empty() && !overlong_) line(partial_, out);
   partial_.clear();
+  overlong_ = false;
   last_was_cr_ = false;
 }
 
@@ -205,7 +221,8 @@ std::optional<GgaData> decode_gga(const NmeaSentence& s, std::string* why) {
   if (!position(s, 1, &g.has_position, &g.lat_deg, &g.lon_deg, why)) return std::nullopt;
   const std::optional<double> q = number(f[5]);
   g.quality = q && *q >= 0.0 && *q <= 9.0 ? static_cast<int>(*q) : 0;
-  g.satellites = static_cast<int>(number(f[6]).value_or(0.0));
+  const std::optional<double> sats = number(f[6]);
+  g.satellites = sats && *sats >= 0.0 && *sats <= 999.0 ? static_cast<int>(*sats) : 0;
   g.hdop = number(f[7]).value_or(0.0);
   g.altitude_m = number(f[8]).value_or(0.0);
   return g;
@@ -223,7 +240,9 @@ std::optional<RmcData> decode_rmc(const NmeaSentence& s, std::string* why) {
   if (kn && *kn >= 0.0) {
     r.has_velocity = true;
     r.speed_mps = *kn * 1852.0 / 3600.0;
-    r.course_deg = number(f[7]).value_or(0.0);
+    const std::optional<double> course = number(f[7]);
+    r.has_course = course && *course >= 0.0 && *course <= 360.0;
+    r.course_deg = r.has_course ? *course : 0.0;
   }
   if (f.size() > 11 && f[11].size() == 1) r.mode = f[11][0];
   return r;
@@ -433,7 +452,7 @@ void NmeaGnss::flush(std::vector<GnssFix>* out) {
     f.sigma_m = std::sqrt(
         0.5 * (e.gst->sigma_lat_m * e.gst->sigma_lat_m + e.gst->sigma_lon_m * e.gst->sigma_lon_m));
   }
-  if (e.rmc && e.rmc->valid && e.rmc->has_velocity &&
+  if (e.rmc && e.rmc->valid && e.rmc->has_velocity && e.rmc->has_course &&
       e.rmc->speed_mps > opt_.course_min_speed_mps) {
     f.has_velocity = true;
     f.speed_mps = e.rmc->speed_mps;

@@ -305,15 +305,10 @@ void SlipEkf::predict(EkfState& s, const EkfInput& u, double dt) const {
     // Speed rule. A track that stops being free is restarted only if it would still be free
     // were it stopped (the other track still fast): else its held slip is kept.
     const int free = free_track(u);
-    if (s.free >= 0 && s.free != free) {
-      EkfInput was = u;
-      (s.free == 0 ? was.v_l : was.v_r) = 0.0;
-      if (free_track(was) == s.free) {
-        set_free_track(s, u, free);
-      } else {
-        s.free = free;
-      }
-    }
+    EkfInput was = u;
+    if (s.free == 0) was.v_l = 0.0;
+    if (s.free == 1) was.v_r = 0.0;
+    if (s.free >= 0 && s.free != free && free_track(was) == s.free) set_free_track(s, u, free);
     s.free = free;
   }
   const int n = std::max(1, static_cast<int>(std::ceil(dt / opt_.max_step_s - 1e-9)));
@@ -461,28 +456,34 @@ UpdateInfo SlipEkf::update_position(EkfState& s, const EkfInput& u, double x, do
   return apply<2>(s, u, innov, H, R, force, false);
 }
 
+void SlipEkf::velocity_innovation(const EkfState& s, const EkfInput& u, double ve, double vn,
+                                  double sigma_mps, Eigen::Vector2d* y,
+                                  Eigen::Matrix<double, 2, kStateDim>* H,
+                                  Eigen::Matrix2d* R) const {
+  Eigen::Matrix2d G;
+  const Eigen::Vector2d v = ground_velocity(s, u, H, &G);
+  *R = Eigen::Matrix2d::Identity() * (sigma_mps * sigma_mps);
+  // The track speeds' quantisation error enters like measurement noise.
+  R->noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
+  *y = Eigen::Vector2d(ve - v[0], vn - v[1]);
+}
+
 UpdateInfo SlipEkf::update_velocity(EkfState& s, const EkfInput& u, double ve, double vn,
                                     double sigma_mps, bool force) const {
+  Eigen::Vector2d y;
   Eigen::Matrix<double, 2, kStateDim> H;
-  Eigen::Matrix2d G;
-  const Eigen::Vector2d v = ground_velocity(s, u, &H, &G);
-  Eigen::Matrix<double, 2, 2> R = Eigen::Matrix2d::Identity() * (sigma_mps * sigma_mps);
-  // The track speeds' quantisation error enters like measurement noise.
-  R.noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
-  const Eigen::Vector2d innov(ve - v[0], vn - v[1]);
-  return apply<2>(s, u, innov, H, R, force, false);
+  Eigen::Matrix2d R;
+  velocity_innovation(s, u, ve, vn, sigma_mps, &y, &H, &R);
+  return apply<2>(s, u, y, H, R, force, false);
 }
 
 double SlipEkf::velocity_log_likelihood(const EkfState& s, const EkfInput& u, double ve, double vn,
                                         double sigma_mps) const {
+  Eigen::Vector2d y;
   Eigen::Matrix<double, 2, kStateDim> H;
-  Eigen::Matrix2d G;
-  const Eigen::Vector2d v = ground_velocity(s, u, &H, &G);
-  Eigen::Matrix2d S = H * s.P * H.transpose();
-  S.diagonal().array() += sigma_mps * sigma_mps;
-  S.noalias() += (u.speed_sigma * u.speed_sigma) * G * G.transpose();
-  const Eigen::Vector2d y(ve - v[0], vn - v[1]);
-  const Eigen::LLT<Eigen::Matrix2d> llt(S);
+  Eigen::Matrix2d R;
+  velocity_innovation(s, u, ve, vn, sigma_mps, &y, &H, &R);
+  const Eigen::LLT<Eigen::Matrix2d> llt(H * s.P * H.transpose() + R);
   if (llt.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
   const double logdet = 2.0 * std::log(llt.matrixL()(0, 0) * llt.matrixL()(1, 1));
   return -0.5 * (y.dot(llt.solve(y)) + logdet) - std::log(2.0 * kPi);

@@ -438,7 +438,7 @@ void SlipEstimator::choose_free_track(Core& c, const EkfInput& u, double ve, dou
     if (!allowed(c.alt[k].free)) continue;
     const double ll = ekf_.velocity_log_likelihood(c.alt[k], u, ve, vn, sigma) + move;
     if (!std::isfinite(ll)) continue;
-    if (ll > best || (pick < 0 && !(best > -std::numeric_limits<double>::infinity()))) {
+    if (ll > best) {  // best is -inf while the choice in use is not allowed
       best = ll;
       pick = k;
     }

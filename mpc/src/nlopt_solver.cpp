@@ -6,8 +6,10 @@
 // both backends solve the same OCP. Gradients: forward sensitivities P_k = ds_k/dU, exact.
 // NLopt returns no multipliers: the warm start is primal only. The wall-time budget: NLopt's
 // maxtime as the hard limit, checked only between evaluations, and a predictive stop like the
-// Ipopt backend's: when the next evaluation, as long as the longest so far, would end after the
-// deadline, the objective forces the stop (reported as a timeout, as Ipopt's).
+// Ipopt backend's: at the start of an evaluation that, as long as the longest interval between
+// evaluations so far, would end after the deadline, the objective forces the stop; that
+// evaluation still completes (NLopt stops when it returns), no further one starts (reported as
+// a timeout, as Ipopt's).
 #include <nlopt.h>
 
 #include <algorithm>
@@ -218,7 +220,7 @@ class NloptSolver final : public MpcSolver {
         break;
       case NLOPT_FORCED_STOP:
         r.status = SolveStatus::kTimeout;
-        r.message = "stopped before an evaluation that would overrun the budget";
+        r.message = "stopped: the evaluation in progress would end after the budget";
         break;
       default:
         r.status = SolveStatus::kNumericalError;

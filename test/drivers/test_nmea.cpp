@@ -244,6 +244,60 @@ TEST(NmeaDecode, MalformedSentencesWithGoodChecksumsDecodeToNothing) {
   EXPECT_NE(why.find("expected a GST sentence"), std::string::npos) << why;
 }
 
+TEST(NmeaDecode, OddNumbersAndThePolesAreRefusedNotThrown) {
+  std::string why;
+  // Exponent, '+', negative minutes, a pole: refused with a reason.
+  EXPECT_FALSE(
+      decode_gga(one(with_checksum("GPGGA,123519,48e1.038,N,01131.000,E,1,08,0.9,545.4")), &why));
+  EXPECT_FALSE(
+      decode_gga(one(with_checksum("GPGGA,123519,+4807.038,N,01131.000,E,1,08,0.9,545.4")), &why));
+  EXPECT_FALSE(
+      decode_gga(one(with_checksum("GPGGA,123519,48-7.038,N,01131.000,E,1,08,0.9,545.4")), &why));
+  EXPECT_FALSE(
+      decode_gga(one(with_checksum("GPGGA,123519,9000.000,N,01131.000,E,1,08,0.9,545.4")), &why));
+  EXPECT_NE(why.find("latitude"), std::string::npos) << why;
+  // A satellite count beyond any receiver's: 0, not an overflowing cast.
+  const auto g =
+      decode_gga(one(with_checksum("GPGGA,123519,4807.038,N,01131.000,E,1,1e20,0.9,545.4")));
+  ASSERT_TRUE(g.has_value());
+  EXPECT_EQ(g->satellites, 0);
+  // A pole fix through the assembler: dropped, nothing thrown.
+  NmeaGnss asm_;
+  std::vector<GnssFix> fixes;
+  EXPECT_NO_THROW({
+    asm_.add(one(with_checksum("GPGGA,123519,9000.000,N,01131.000,E,1,08,0.9,545.4")), &fixes);
+    asm_.flush(&fixes);
+  });
+  EXPECT_TRUE(fixes.empty());
+}
+
+TEST(NmeaDecode, ASpeedWithoutACourseGivesNoVelocity) {
+  const auto r =
+      decode_rmc(one(with_checksum("GPRMC,123519,A,4807.038,N,01131.000,E,5.0,,230394,,")));
+  ASSERT_TRUE(r.has_value());
+  EXPECT_TRUE(r->has_velocity);
+  EXPECT_FALSE(r->has_course);
+  NmeaGnss g;
+  std::vector<GnssFix> fixes;
+  g.add(one(with_checksum("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,")),
+        &fixes);
+  g.add(one(with_checksum("GPRMC,123519,A,4807.038,N,01131.000,E,5.0,,230394,,")), &fixes);
+  g.flush(&fixes);
+  ASSERT_EQ(fixes.size(), 1u);
+  EXPECT_FALSE(fixes[0].has_velocity);  // 2.6 m/s but no course: not heading north
+}
+
+TEST(NmeaFraming, AnEndlessLineIsDroppedWithBoundedMemory) {
+  NmeaReader r;
+  std::vector<NmeaSentence> out;
+  r.push(std::string(100000, 'A'), &out);
+  r.push("\r\n" + with_checksum("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4") + "\r\n",
+         &out);
+  ASSERT_EQ(out.size(), 1u);  // the next sentence is framed as usual
+  EXPECT_EQ(r.counts().malformed, 1u);
+  EXPECT_NE(r.counts().last_reject.find("longer than"), std::string::npos);
+}
+
 TEST(NmeaDecode, HemispheresAndHighPrecisionMinutes) {
   const auto g = decode_gga(one(with_checksum(
       "GNGGA,132819.60,4134.49795459,S,09345.03431408,W,4,10,0.9,278.161,M,-31.442,M,6.6,0133")));

@@ -48,7 +48,7 @@ struct NmeaCounts {
   size_t bad_checksum = 0;  ///< "*HH" present but not the XOR of the body
   size_t no_checksum = 0;   ///< no "*HH" at the end of the line
   size_t cut_off = 0;       ///< a '$' whose sentence another '$' interrupted
-  size_t malformed = 0;     ///< a second '*', or no address
+  size_t malformed = 0;     ///< a second '*', no address, or longer than NmeaReader::kMaxLine
   std::string last_reject;  ///< the reason of the last rejection, with the text
 };
 
@@ -61,10 +61,13 @@ class NmeaReader {
   /// Frames what is left as a last line (end of file).
   void finish(std::vector<NmeaSentence>* out);
   const NmeaCounts& counts() const { return counts_; }
+  /// Longer lines are dropped (counted malformed); NMEA 0183 allows 82 characters.
+  static constexpr size_t kMaxLine = 256;
 
  private:
   void line(std::string_view text, std::vector<NmeaSentence>* out);
   std::string partial_;
+  bool overlong_ = false;  ///< the current line passed kMaxLine: dropped at its end
   bool last_was_cr_ = false;
   NmeaCounts counts_;
 };
@@ -92,6 +95,7 @@ struct RmcData {
   double lat_deg = 0.0, lon_deg = 0.0;
   bool has_velocity = false;
   double speed_mps = 0.0;   ///< from knots
+  bool has_course = false;  ///< a course field in [0, 360] (receivers leave it empty at rest)
   double course_deg = 0.0;  ///< true course over ground, clockwise from north
   char mode = 0;  ///< NMEA 2.3 mode ('A' autonomous, 'D' differential, 'R' RTK, 'F' float, 'N',
                   ///< ...); 0 if absent

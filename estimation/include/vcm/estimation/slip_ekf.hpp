@@ -260,6 +260,11 @@ class SlipEkf {
   double gate1_ = 0.0, gate2_ = 0.0;
 
   void step(EkfState& s, const EkfInput& u, double h) const;
+  /// GNSS velocity innovation y, its Jacobian H and noise R (the fix's sigma plus the track
+  /// speeds' quantisation through the model), shared by the update and the likelihood.
+  void velocity_innovation(const EkfState& s, const EkfInput& u, double ve, double vn,
+                           double sigma_mps, Eigen::Vector2d* y,
+                           Eigen::Matrix<double, 2, kStateDim>* H, Eigen::Matrix2d* R) const;
   /// The model's input with a free track replaced by its patch speed (slip 0).
   /// The model's input; when given, *eff gets the effective [i_L, i_R] (before a free track's
   /// zeroing) and *E their Jacobian (effective_slips).

@@ -1,11 +1,22 @@
+# vcm_autonomy: the vehicle-side runtime (Autonomy, the supervisor, the controller and estimator
+# factories); it links the device interfaces, never the simulator. vcm_app: the simulation
+# harness, trials, identification and the command line, on top of it and vcm_sim.
+set(VCM_AUTONOMY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/autonomy.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/supervisor.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/vehicle.cpp)
+vcm_module(autonomy SOURCES ${VCM_AUTONOMY_SOURCES}
+           PUBLIC_DEPS vcm_core vcm_drivers vcm_estimation vcm_control vcm_mpc vcm_planning
+                       vcm_perception)
+target_compile_definitions(vcm_autonomy PRIVATE
+  VCM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  VCM_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/config")
+
 file(GLOB VCM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(REMOVE_ITEM VCM_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
+list(REMOVE_ITEM VCM_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp ${VCM_AUTONOMY_SOURCES})
 vcm_module(app SOURCES ${VCM_APP_SOURCES}
-           PUBLIC_DEPS vcm_core vcm_sim vcm_drivers vcm_estimation vcm_control vcm_mpc vcm_planning vcm_perception
+           PUBLIC_DEPS vcm_autonomy vcm_sim vcm_drivers_sim
            PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(vcm_app PRIVATE
-  VCM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
-  VCM_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/config"
   VCM_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
   VCM_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/scripts")
 add_executable(vcm src/main.cpp)

@@ -1,6 +1,6 @@
 // Cost of one controller update on a realistic input: moving at 3.8 m/s towards a 4 m/s setpoint
-// on a gentle curve, 0.05 rad of heading error, identity calibration tables. The target
-// for the rule-based controller is at most 2 microseconds per update.
+// on a gentle curve, 0.05 rad of heading error, identity calibration tables. The target for
+// the rule-based controller is at most 2 microseconds per update.
 // Run: build/bench/bench_control --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 

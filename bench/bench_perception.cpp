@@ -1,5 +1,5 @@
 // Perception cost: one laser scan plus one stereo pair into the grid (target: <= 100 ms at the
-// median, i.e. 10 Hz, on this machine), with per-thread figures, and the simulator's cost of
+// median, i.e. 10 Hz), with per-thread figures, and the simulator's cost of
 // rendering the two sensors. Frames are rendered once from the default scenario's world along a
 // 3 m/s drive from its start, then cycled.
 // Run: build/bench/bench_perception --benchmark_format=json

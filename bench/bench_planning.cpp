@@ -21,9 +21,9 @@
 // ompl_own (the named planner's own path was found and valid, returned or not), from_grid
 // (share where the grid guide path won), t_med_ms, t_max_ms, len_med, len_max (length / .scen
 // optimum over solved problems). Every returned path and every OMPL-own path is checked by the
-// planner's checker AND by the independent checker of the tests (an exact walk of all blocked
-// cells near each segment); "invalid" counts paths that either rejects. The table is printed on
-// stderr at the end.
+// planner's checker AND by an independent checker (independent_path_check.hpp: an exact walk of
+// all blocked cells near each segment); "invalid" counts paths that either rejects. The table is
+// printed on stderr at the end.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -37,7 +37,7 @@
 #include <string>
 #include <vector>
 
-#include "../test/planning/independent_check.hpp"
+#include "independent_path_check.hpp"
 #include "vcm/planning/collision.hpp"
 #include "vcm/planning/map_io.hpp"
 #include "vcm/planning/ompl_benchmark.hpp"
@@ -132,11 +132,11 @@ void run_case(benchmark::State& state, const std::string& map_name, const std::s
     ++row.n;
     times.push_back(r.time_ms);
     const vp::BenchmarkProblem& pb = *by_id.at(r.problem_id);
-    // The independent checker of the tests, on every path the planner produced.
+    // The independent checker, on every path the planner produced.
     const bool indep =
-        r.solved && vcm::test::path_violation(map, r.path, pb.start, pb.goal).empty();
+        r.solved && vcm::bench::path_violation(map, r.path, pb.start, pb.goal).empty();
     const bool own_indep =
-        r.ompl_solved && vcm::test::path_violation(map, r.ompl_path, pb.start, pb.goal).empty();
+        r.ompl_solved && vcm::bench::path_violation(map, r.ompl_path, pb.start, pb.goal).empty();
     if ((r.solved && !(r.valid && indep)) || (r.ompl_solved && r.ompl_valid != own_indep)) {
       ++row.invalid;
       std::cerr << "INVALID path: " << map_name << " " << planner << " line " << r.problem_id

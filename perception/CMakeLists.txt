@@ -1,4 +1,4 @@
-# Perception: laser and stereo processing into the obstacle grid map (issue 7).
+# Perception: laser and stereo processing into the obstacle grid map.
 # PCL is linked PRIVATE; its headers are included only in src/cloud_processing.cpp and
 # src/pcd_io.cpp (public headers speak in core types). PCL is located directly rather than through
 # PCLConfig.cmake: on Debian 12 that config pulls in VTK, whose targets need MPI::MPI_C, and we use

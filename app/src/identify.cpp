@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 
+#include "vcm/core/validate.hpp"
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/world.hpp"
 
@@ -94,16 +95,14 @@ std::string list(const std::vector<double>& v, const char* fmt) {
 }  // namespace
 
 void IdentifyOptions::validate() const {
-  auto fail = [](const char* f, const char* what) {
-    throw std::invalid_argument(std::string("IdentifyOptions.") + f + ": " + what);
-  };
+  const check::Fields f("IdentifyOptions");
   (void)sim::vehicle_preset(vehicle);
   (void)sim::soil_by_name(soil);
-  if (throttle_steps < 4) fail("throttle_steps", "must be >= 4");
-  if (brake_steps < 4) fail("brake_steps", "must be >= 4");
-  if (!(brake_test_speed_mps > 0.5)) fail("brake_test_speed_mps", "must be > 0.5 m/s");
-  if (!(max_settle_s >= 10.0)) fail("max_settle_s", "must be >= 10 s");
-  if (!(physics_dt_s > 0.0 && physics_dt_s <= 0.01)) fail("physics_dt_s", "must be in (0, 0.01]");
+  f.require(throttle_steps >= 4, "throttle_steps", "must be >= 4");
+  f.require(brake_steps >= 4, "brake_steps", "must be >= 4");
+  f.require(brake_test_speed_mps > 0.5, "brake_test_speed_mps", "must be > 0.5 m/s");
+  f.require(max_settle_s >= 10.0, "max_settle_s", "must be >= 10 s");
+  f.require(physics_dt_s > 0.0 && physics_dt_s <= 0.01, "physics_dt_s", "must be in (0, 0.01]");
 }
 
 IdentifyResult identify_calibration(const IdentifyOptions& o) {

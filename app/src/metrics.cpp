@@ -71,6 +71,7 @@ std::string summary_to_json(const Summary& s) {
   j["perception_recall"] = opt(s.perception_recall);
   j["perception_ms_p50"] = opt(s.perception_ms_p50);
   j["perception_ms_p99"] = opt(s.perception_ms_p99);
+  j["holds"] = s.holds;
   return j.dump(2) + "\n";
 }
 

@@ -8,14 +8,13 @@
 #include <memory>
 #include <vector>
 
+#include "vcm/app/autonomy.hpp"
 #include "vcm/app/factories.hpp"
 #include "vcm/app/log_writer.hpp"
-#include "vcm/app/navigator.hpp"
-#include "vcm/control/guidance.hpp"
 #include "vcm/core/error.hpp"
+#include "vcm/core/path_tracker.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/sim_backend.hpp"
-#include "vcm/estimation/estimator.hpp"
 #include "vcm/perception/pipeline.hpp"
 #include "vcm/perception/scoring.hpp"
 #include "vcm/sim/simulator.hpp"
@@ -26,8 +25,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // --map perceived: the stereo pair at 5 Hz instead of the camera's 10 Hz (the laser stays at
-// 10 Hz). Rendering a pair costs about 85 ms and matching it about 60 ms on this machine, so at
-// 10 Hz a mission runs slower than real time; the laser alone marks an obstacle in one scan.
+// 10 Hz): rendering and matching a pair cost more than a control period, and the laser alone
+// marks an obstacle in one scan.
 constexpr double kPerceivedStereoRateHz = 5.0;
 
 void require_one_of(const std::string& flag, const std::string& v,
@@ -50,6 +49,11 @@ void require_one_of(const std::string& flag, const std::string& v,
     throw NotBuiltError(flag + " " + v +
                         " is not built yet (available in this build: " + join(built) + ")");
   }
+}
+
+void join(std::string* event, const std::string& more) {
+  if (more.empty()) return;
+  *event += (event->empty() ? "" : "; ") + more;
 }
 
 }  // namespace
@@ -77,28 +81,37 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = Clock::now();
   const uint64_t seed = opt.seed.value_or(sc.seed);
 
-  // The mission polyline (start, then the waypoints): scores `path` missions' waypoints.
-  Path mission_path;
-  mission_path.points.emplace_back(sc.start.x, sc.start.y);
-  for (const Vec2& w : sc.mission.waypoints) mission_path.points.push_back(w);
+  // Scoring: the mission polyline (start, then the waypoints) scores `path` missions' waypoints.
+  const bool tele = sc.mission.behavior == Behavior::kTeleguide;
   control::GuidanceOptions gopt;
   gopt.cruise_speed_mps = sc.mission.speed_mps;
   gopt.goal_tolerance_m = sc.mission.goal_tolerance_m;
   gopt.visit_vertices = sc.mission.behavior == Behavior::kWaypoints;
-  const bool tele = sc.mission.behavior == Behavior::kTeleguide;
-  std::unique_ptr<control::PathGuidance> mission_scorer, scorer;
-  try {
-    if (!tele) mission_scorer = std::make_unique<control::PathGuidance>(mission_path, gopt);
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(sc.source + ": mission.waypoints: " + e.what());
+  const PathTrackerOptions topt = gopt.tracker_options();
+  std::unique_ptr<PathTracker> mission_scorer, scorer;
+  if (!tele) {
+    Path mission_path;
+    mission_path.points.emplace_back(sc.start.x, sc.start.y);
+    for (const Vec2& w : sc.mission.waypoints) mission_path.points.push_back(w);
+    try {
+      mission_scorer = std::make_unique<PathTracker>(mission_path, topt, "PathGuidance");
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(sc.source + ": mission.waypoints: " + e.what());
+    }
   }
-  NavigatorOptions nopt;
-  nopt.robot_radius_m = std::hypot(0.5 * sc.vehicle.length_m, 0.5 * sc.vehicle.width_m);
-  Navigator navigator(sc, gopt, nopt);
   // Waypoints scored: all of them, the goal alone for point seeking.
   std::vector<Vec2> score_wps = sc.mission.waypoints;
   if (sc.mission.behavior == Behavior::kPoint) score_wps = {sc.mission.waypoints.back()};
 
+  const double rate = opt.control_rate_hz.value_or(sc.control_rate_hz);
+  if (!(std::isfinite(rate) && rate >= 1.0 && rate <= 1000.0)) {
+    throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
+  }
+  if (opt.physics_dt_s > 1.0 / rate) {
+    throw ConfigError("physics_dt_s must not exceed the control period 1/control_rate_hz");
+  }
+
+  // The simulated vehicle and its `sim` devices.
   sim::SimulatorOptions so;
   so.physics_dt_s = opt.physics_dt_s;
   so.seed = seed;
@@ -113,32 +126,37 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   }
   sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
   drivers::SimDevices dev = drivers::make_sim_devices(simulator);
-  std::unique_ptr<estimation::Estimator> estimator_ptr = make_estimator(opt, sc, simulator);
-  estimation::Estimator& estimator = *estimator_ptr;
-  std::unique_ptr<control::Controller> controller = make_controller(opt, sc);
+  if (perceived && (!dev.laser || !dev.stereo)) {
+    throw std::logic_error("perceived map without the sensors");
+  }
+
+  // The vehicle-side runtime on those devices.
+  AutonomyOptions ao;
+  ao.controller = opt.controller;
+  ao.solver = opt.solver;
+  ao.estimator = opt.estimator == "truth" ? "slip" : opt.estimator;
+  ao.map = perceived ? MapSource::kPerceived : MapSource::kExternal;
+  ao.map_size_m = sc.world.size_m;
+  ao.control_rate_hz = rate;
+  ao.guidance = gopt;
+  Devices devices{dev.dbw.get(),   dev.encoders.get(), dev.gnss.get(),
+                  dev.imu.get(),   dev.laser.get(),    dev.stereo.get()};
+  std::unique_ptr<Autonomy> autonomy;
+  try {
+    autonomy = std::make_unique<Autonomy>(
+        devices, describe(sc.vehicle, sc.name), sc.mission, sc.start, ao,
+        opt.estimator == "truth" ? make_truth_oracle(simulator) : nullptr);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(sc.source + ": " + e.what());
+  }
 
   // --map truth: the simulator's static obstacles, and the moving ones at their true positions
   // and velocities (an oracle standing in for perception).
   auto truth_map = std::make_shared<GridMap>(simulator.world().static_obstacle_map(0.5));
   truth_map->compute_distance_field();
-  ObstacleSnapshot obstacles;
-  obstacles.map = truth_map;
-  // --map perceived: the laser and the stereo pair into the pipeline's grid; the navigator and
-  // the controllers read that grid (moving obstacles appear in it and are planned around), and
-  // the navigator also yields to the moving obstacles that thread C tracks. Before the first
-  // snapshot: the pipeline's all-unknown grid (the sensors sample at the start time, so the
-  // first snapshot exists at the first control step).
-  std::unique_ptr<perception::Pipeline> pipe;
-  std::vector<LaserScan> scan_buf;
-  std::vector<StereoFrame> stereo_buf;
   uint64_t scored_fused = 0;
   double prec_sum = 0.0, rec_sum = 0.0;
   int prec_n = 0, rec_n = 0;
-  if (perceived) {
-    if (!dev.laser || !dev.stereo) throw std::logic_error("perceived map without the sensors");
-    pipe = std::make_unique<perception::Pipeline>(perception::PipelineOptions{}, sc.world.size_m);
-    obstacles.map = pipe->latest();
-  }
   const sim::Footprint footprint = simulator.plant().footprint();
 
   std::unique_ptr<LogWriter> log;
@@ -157,15 +175,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.seed = seed;
   sum.waypoints_total = static_cast<int>(score_wps.size());
 
-  const double rate = opt.control_rate_hz.value_or(sc.control_rate_hz);
-  if (opt.physics_dt_s > 1.0 / rate) {
-    throw ConfigError("physics_dt_s must not exceed the control period 1/control_rate_hz");
-  }
   const double dt = 1.0 / rate;
   const long steps_max = static_cast<long>(std::ceil(sc.duration_s * rate - 1e-9));
-  std::vector<EncoderReading> enc_buf;
-  std::vector<GnssFix> gnss_buf;
-  std::vector<ImuReading> imu_buf;
   std::vector<double> ctrl_ms;
   ctrl_ms.reserve(static_cast<size_t>(steps_max) + 1);
   Rms xt_rms, head_rms, speed_rms, est_pos_rms, est_head_rms, est_slip_rms;
@@ -177,64 +188,37 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   double next_progress = 0.0;
   std::string reason;
   bool completed = false;
-  bool est_recovering = false;  // reset after a loss, stopped until the estimate is valid again
 
   for (long k = 0;; ++k) {
     const double t = k * dt;
-    // 1. Sensors -> estimator.
-    enc_buf.clear();
-    gnss_buf.clear();
-    imu_buf.clear();
-    dev.encoders->read(&enc_buf);
-    dev.gnss->read(&gnss_buf);
-    dev.imu->read(&imu_buf);
-    for (const auto& m : enc_buf) estimator.add(m);
-    for (const auto& m : gnss_buf) estimator.add(m);
-    for (const auto& m : imu_buf) estimator.add(m);
-    estimator.update(t);
-    // A lost estimate stops the vehicle (step 4) and the filter starts over from the next good
-    // GNSS fix; once per loss, so a sensor that stays stale keeps it stopped, not resetting.
-    std::string est_event;
-    if (estimator.status() == estimation::EstimatorStatus::kLost && !est_recovering) {
-      est_event = "estimate lost (" + estimator.status_reason() +
-                  "): stopping; re-initialising from the next GNSS fix";
-      estimator.reset();
-      if (pipe) pipe->reset_tracks();  // their positions are in the lost estimate's frame
-      est_recovering = true;
-    } else if (est_recovering && estimator.estimate().valid) {
-      est_event = "estimate re-initialised from GNSS: going on";
-      est_recovering = false;
-    }
-    const VehicleState est = estimator.estimate();
-    const sim::PlantState& tr = simulator.truth();
-
-    // 2. Behaviour and guidance on the estimate.
-    obstacles.moving.clear();
-    if (pipe) {
-      // The frames of this control step with the estimate (deterministic: fused before the
-      // navigator runs). Without a valid estimate the frames are not pushed.
-      scan_buf.clear();
-      stereo_buf.clear();
-      dev.laser->read(&scan_buf);
-      dev.stereo->read(&stereo_buf);
-      if (est.valid) {
-        for (auto& f : scan_buf) pipe->push(std::move(f), est.pose);
-        for (auto& f : stereo_buf) pipe->push(std::move(f), est.pose);
+    if (!perceived) {
+      planning::ObstacleSnapshot obstacles;
+      obstacles.map = truth_map;
+      for (size_t i = 0; i < sc.world.moving.size(); ++i) {
+        obstacles.moving.push_back({simulator.world().moving_position(i, t),
+                                    simulator.world().moving_velocity(i, t),
+                                    sc.world.moving[i].radius_m});
       }
-      pipe->wait();
-      if (pipe->fused() != scored_fused) {
-        scored_fused = pipe->fused();
-        // The pipeline's immutable snapshot itself, shared (no copy): unknown cells stay unknown;
-        // its distance field (for the MPC) counts them as free, and so does the navigator.
-        const std::shared_ptr<const GridMap> snap = pipe->latest();
-        obstacles.map = snap;
+      autonomy->set_obstacles(std::move(obstacles));
+    }
+    // 1. The vehicle-side step: read, estimate, behave, supervise, control, send.
+    const StepRecord& r = autonomy->step(t);
+    const sim::PlantState& tr = simulator.truth();
+    const VehicleState& est = r.estimate;
+    const control::ControlOutput& out = r.control;
+
+    // 2. Scoring against the truth.
+    if (perceived) {
+      const perception::Pipeline& pipe = *autonomy->perception();
+      if (pipe.fused() != scored_fused) {
+        scored_fused = pipe.fused();
         // Score against the truth: static obstacles plus the moving ones at t.
         GridMap truth = *truth_map;
         for (size_t i = 0; i < sc.world.moving.size(); ++i) {
           truth.fill_disk(simulator.world().moving_position(i, t), sc.world.moving[i].radius_m);
         }
         const perception::GridScore gs =
-            perception::score_grid(*snap, truth, Vec2(tr.pose.x, tr.pose.y));
+            perception::score_grid(*pipe.latest(), truth, Vec2(tr.pose.x, tr.pose.y));
         if (std::isfinite(gs.precision)) {
           prec_sum += gs.precision;
           ++prec_n;
@@ -244,31 +228,15 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
           ++rec_n;
         }
       }
-      // The tracked moving obstacles, predicted to now (none while no frames are fused for
-      // longer than the tracker's max_age_s, e.g. without a valid estimate).
-      for (const perception::Track& m : pipe->moving(t)) {
-        obstacles.moving.push_back({m.position, m.velocity, m.radius_m});
-      }
-    } else {
-      for (size_t i = 0; i < sc.world.moving.size(); ++i) {
-        obstacles.moving.push_back({simulator.world().moving_position(i, t),
-                                    simulator.world().moving_velocity(i, t),
-                                    sc.world.moving[i].radius_m});
-      }
     }
-    NavOutput nav;
-    control::GuidanceOutput& g = nav.guidance;
-    if (est.valid) nav = navigator.update(t, est, obstacles);
-    if (nav.path_changed || (!scorer && !navigator.reference().empty())) {
-      scorer = std::make_unique<control::PathGuidance>(navigator.reference(), gopt);
+    const Path& reference = autonomy->navigator().reference();
+    if (r.nav.path_changed || (!scorer && !reference.empty())) {
+      scorer = std::make_unique<PathTracker>(reference, topt, "PathGuidance");
     }
-
-    // 3. Scoring against the truth.
-    control::GuidanceOutput ref;
-    if (scorer) ref = scorer->update(tr.pose, tr.vx);
-    if (tele && nav.hint_heading) ref.heading_error = wrap_angle(*nav.hint_heading - tr.pose.yaw);
-    const control::GuidanceOutput mref =
-        mission_scorer ? mission_scorer->update(tr.pose, tr.vx) : control::GuidanceOutput{};
+    PathProgress ref;
+    if (scorer) ref = scorer->update(tr.pose);
+    if (tele && r.nav.hint_heading) ref.heading_error = wrap_angle(*r.nav.hint_heading - tr.pose.yaw);
+    const PathProgress mref = mission_scorer ? mission_scorer->update(tr.pose) : PathProgress{};
     const double clearance = simulator.world().clearance(tr.pose, footprint, t);
     if (clearance <= 0.0 && !in_contact) ++sum.collisions;
     in_contact = clearance <= 0.0;
@@ -283,7 +251,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       ++next_wp;
     }
     const bool goals_done = next_wp == score_wps.size();
-    if (goals_done && (!tele || nav.state == NavState::kDone)) {
+    if (goals_done && (!tele || r.nav.state == planning::NavState::kDone)) {
       completed = true;
       reason = tele ? "hints done" : "goal reached";
     } else if (!simulator.world().contains(tp)) {
@@ -299,34 +267,9 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       reason = buf;
     }
 
-    // 4. Control.
-    control::ControlInput in;
-    in.t = t;
-    in.dt = dt;
-    in.state = est;
-    in.engaged_gear = dev.dbw->feedback().gear;
-    in.path = &navigator.reference();
-    in.map = obstacles.map.get();
-    in.setpoints = g.setpoints;
-    LogRow row;
-    row.event = nav.event;
-    if (!est_event.empty()) row.event += (row.event.empty() ? "" : "; ") + est_event;
-    const auto c0 = Clock::now();
-    control::ControlOutput out = controller->update(in);
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - c0).count();
-    ctrl_ms.push_back(ms);
-    if (estimator.status() == estimation::EstimatorStatus::kLost || est_recovering) {
-      out.command = DbwCommand::safe_stop(in.engaged_gear);
-      out.status = control::ControlStatus::kSafeStop;
-      out.reason = (est_recovering ? "estimate re-initialising: " : "estimate lost: ") +
-                   estimator.status_reason();
-    }
-    if (!out.command.valid()) {
-      ++sum.exceptions;
-      out.reason = "controller " + controller->name() + " returned an invalid command";
-      out.command = DbwCommand::safe_stop(in.engaged_gear);
-      out.status = control::ControlStatus::kSafeStop;
-    }
+    // 3. The controller's statuses and the step's events.
+    std::string event = r.event;
+    ctrl_ms.push_back(out.time_ms);
     if (out.status == control::ControlStatus::kFallback) ++sum.fallbacks;
     // An EXCEPTION counts once per episode, not once per control step.
     if (out.status == control::ControlStatus::kException && prev_status != out.status) {
@@ -334,20 +277,20 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     }
     if (out.status != prev_status || (out.status != control::ControlStatus::kOk &&
                                       out.status != control::ControlStatus::kStopped)) {
-      if (!out.reason.empty()) row.event += (row.event.empty() ? "" : "; ") + out.reason;
+      join(&event, out.reason);
     }
     prev_status = out.status;
-    dev.dbw->send(out.command);
 
     // 4. Metrics and the log row.
     const bool active = reason.empty() || completed;
+    const control::Setpoints& sp = r.guidance.setpoints;
     if (active) {
       if (!tele) {
         xt_rms.add(ref.cross_track_m);
         xt_max = std::max(xt_max, std::abs(ref.cross_track_m));
       }
       head_rms.add(rad_to_deg(ref.heading_error));
-      speed_rms.add(g.setpoints.speed_mps - tr.vx);
+      speed_rms.add(sp.speed_mps - tr.vx);
       if (score_estimate && est.valid) {
         est_pos_rms.add(std::hypot(est.pose.x - tr.pose.x, est.pose.y - tr.pose.y));
         est_head_rms.add(rad_to_deg(wrap_angle(est.pose.yaw - tr.pose.yaw)));
@@ -358,6 +301,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       }
     }
     if (log) {
+      LogRow row;
       row.t = t;
       row.x = tr.pose.x;
       row.y = tr.pose.y;
@@ -371,16 +315,16 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       row.est_yaw = est.pose.yaw;
       row.est_slip_l = est.slip_l;
       row.est_slip_r = est.slip_r;
-      row.throttle = out.command.throttle;
-      row.brake_l = out.command.brake_l;
-      row.brake_r = out.command.brake_r;
-      row.gear = static_cast<int>(out.command.gear);
+      row.throttle = r.command.throttle;
+      row.brake_l = r.command.brake_l;
+      row.brake_r = r.command.brake_r;
+      row.gear = static_cast<int>(r.command.gear);
       row.ref_x = ref.reference.x();
       row.ref_y = ref.reference.y();
       row.cross_track = ref.cross_track_m;
       row.heading_err = ref.heading_error;
-      row.speed_sp = g.setpoints.speed_mps;
-      row.ctrl_ms = ms;
+      row.speed_sp = sp.speed_mps;
+      row.ctrl_ms = out.time_ms;
       row.vy = tr.vy;
       row.roll = tr.roll;
       row.pitch = tr.pitch;
@@ -389,7 +333,9 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       row.clearance = clearance;
       row.gear_engaged = static_cast<int>(tr.gear);
       row.ctrl_status = control::to_string(out.status);
-      if (!reason.empty()) row.event += (row.event.empty() ? "" : "; ") + ("end: " + reason);
+      row.mode = to_string(r.decision.mode);
+      row.event = event;
+      if (!reason.empty()) join(&row.event, "end: " + reason);
       log->write(row);
     }
     if (!reason.empty()) break;
@@ -420,10 +366,11 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.ctrl_ms_p50 = percentile(ctrl_ms, 50.0);
   sum.ctrl_ms_p99 = percentile(ctrl_ms, 99.0);
   sum.ctrl_ms_max = percentile(ctrl_ms, 100.0);
-  if (pipe) {
+  sum.holds = autonomy->supervisor().holds();
+  if (perceived) {
     if (prec_n > 0) sum.perception_precision = prec_sum / prec_n;
     if (rec_n > 0) sum.perception_recall = rec_sum / rec_n;
-    const std::vector<double> pair_ms = pipe->pair_ms();
+    const std::vector<double> pair_ms = autonomy->perception()->pair_ms();
     sum.perception_ms_p50 = percentile(pair_ms, 50.0);
     sum.perception_ms_p99 = percentile(pair_ms, 99.0);
   }

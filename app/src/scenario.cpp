@@ -292,20 +292,6 @@ Scenario from_text(const std::string& text, const std::string& name, bool on_def
 
 }  // namespace
 
-const char* to_string(Behavior b) {
-  switch (b) {
-    case Behavior::kWaypoints:
-      return "waypoints";
-    case Behavior::kPath:
-      return "path";
-    case Behavior::kPoint:
-      return "point";
-    case Behavior::kTeleguide:
-      return "teleguide";
-  }
-  return "?";
-}
-
 void Scenario::validate() const {
   const std::string where = source.empty() ? std::string("scenario") : source;
   auto fail = [&](const std::string& what) { throw ConfigError(where + ": " + what); };

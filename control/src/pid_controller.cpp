@@ -6,23 +6,23 @@
 #include <string>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::control {
 namespace {
 
-void require(bool ok, const char* field, const char* what) {
-  if (!ok) throw std::invalid_argument(std::string("PidControllerOptions.") + field + ": " + what);
-}
-bool nonneg(double v) {
-  return std::isfinite(v) && v >= 0.0;
-}
+using check::nonnegative;
+
 bool gains_ok(const PidGains& g) {
-  return nonneg(g.kp) && nonneg(g.ki) && nonneg(g.kd);
+  return nonnegative(g.kp) && nonnegative(g.ki) && nonnegative(g.kd);
 }
 
 }  // namespace
 
 void PidControllerOptions::validate() const {
+  const check::Fields f("PidControllerOptions");
+  auto require = [&](bool ok, const char* field, const char* what) { f.require(ok, field, what); };
+  auto nonneg = [](double v) { return nonnegative(v); };
   require(gains_ok(speed), "speed", "gains must be finite and >= 0");
   require(gains_ok(heading), "heading", "gains must be finite and >= 0");
   require(nonneg(throttle_integral_max) && throttle_integral_max <= 1.0, "throttle_integral_max",
@@ -35,9 +35,9 @@ void PidControllerOptions::validate() const {
   require(std::isfinite(max_speed_mps) && max_speed_mps > 0.0, "max_speed_mps", "must be > 0");
 }
 
-PidController::PidController(const PidControllerOptions& options) : opt_(options) {
-  opt_.validate();
-}
+PidController::PidController(const PidControllerOptions& options)
+    : Controller(InputLimits{0.5, 10.0 * ((options.validate(), options).max_speed_mps)}),
+      opt_(options) {}
 
 void PidController::reset() {
   speed_int_ = 0.0;
@@ -46,19 +46,9 @@ void PidController::reset() {
   have_prev_ = false;
 }
 
-ControlOutput PidController::update(const ControlInput& in) {
+ControlOutput PidController::do_update(const ControlInput& in) {
   ControlOutput out;
   const VehicleState& s = in.state;
-  const bool finite = std::isfinite(s.vx) && std::isfinite(s.wz) && std::isfinite(s.pose.yaw) &&
-                      std::isfinite(in.setpoints.speed_mps) &&
-                      std::isfinite(in.setpoints.heading) && std::isfinite(in.dt) && in.dt > 0.0;
-  if (!s.valid || !finite) {
-    reset();
-    out.command = DbwCommand::safe_stop(in.engaged_gear);
-    out.status = ControlStatus::kSafeStop;
-    out.reason = !s.valid ? "state estimate not valid" : "non-finite input";
-    return out;
-  }
   // The baseline drives forwards only; negative setpoints are treated as a stop.
   const double v_sp = std::min(in.setpoints.speed_mps, opt_.max_speed_mps);
   if (v_sp < opt_.stop_speed_mps) {

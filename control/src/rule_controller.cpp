@@ -6,20 +6,14 @@
 #include <stdexcept>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 #include "vcm/core/yaml_config.hpp"
 
 namespace vcm::control {
 namespace {
 
-void require(bool ok, const char* field, const char* what) {
-  if (!ok) throw std::invalid_argument(std::string("RuleControllerOptions.") + field + ": " + what);
-}
-bool finite_nonneg(double v) {
-  return std::isfinite(v) && v >= 0.0;
-}
-bool finite_pos(double v) {
-  return std::isfinite(v) && v > 0.0;
-}
+using check::nonnegative;
+using check::positive;
 
 double sat(double v) {
   return std::clamp(v, -1.0, 1.0);
@@ -28,47 +22,50 @@ double sat(double v) {
 }  // namespace
 
 void RuleControllerOptions::validate() const {
-  require(finite_pos(max_speed_mps), "max_speed_mps", "must be finite and > 0");
-  require(finite_nonneg(very_small_speed_mps) && very_small_speed_mps < max_speed_mps,
+  const check::Fields f("RuleControllerOptions");
+  auto require = [&](bool ok, const char* field, const char* what) { f.require(ok, field, what); };
+  require(positive(max_speed_mps), "max_speed_mps", "must be finite and > 0");
+  require(nonnegative(very_small_speed_mps) && very_small_speed_mps < max_speed_mps,
           "very_small_speed_mps", "must be in [0, max_speed_mps)");
-  require(finite_nonneg(overspeed_little_mps), "overspeed_little_mps", "must be >= 0");
+  require(nonnegative(overspeed_little_mps), "overspeed_little_mps", "must be >= 0");
   require(std::isfinite(overspeed_much_mps) && overspeed_much_mps >= overspeed_little_mps,
           "overspeed_much_mps", "must be >= overspeed_little_mps");
-  require(finite_nonneg(speed_kp), "speed_kp", "must be >= 0");
-  require(finite_nonneg(speed_ki), "speed_ki", "must be >= 0");
-  require(finite_nonneg(speed_kd), "speed_kd", "must be >= 0");
-  require(finite_nonneg(throttle_integral_min) && throttle_integral_min <= 1.0,
+  require(nonnegative(speed_kp), "speed_kp", "must be >= 0");
+  require(nonnegative(speed_ki), "speed_ki", "must be >= 0");
+  require(nonnegative(speed_kd), "speed_kd", "must be >= 0");
+  require(nonnegative(throttle_integral_min) && throttle_integral_min <= 1.0,
           "throttle_integral_min", "must be in [0, 1]");
   require(std::isfinite(throttle_integral_max) && throttle_integral_max >= throttle_integral_min &&
               throttle_integral_max <= 1.0,
           "throttle_integral_max", "must be in [throttle_integral_min, 1]");
-  require(finite_nonneg(overspeed_brake_kp), "overspeed_brake_kp", "must be >= 0");
-  require(finite_pos(exception_error_rad) && exception_error_rad <= kPi, "exception_error_rad",
+  require(nonnegative(overspeed_brake_kp), "overspeed_brake_kp", "must be >= 0");
+  require(positive(exception_error_rad) && exception_error_rad <= kPi, "exception_error_rad",
           "must be in (0, pi]");
-  require(finite_nonneg(exception_persist_s), "exception_persist_s", "must be >= 0");
-  require(finite_nonneg(orient_kp), "orient_kp", "must be >= 0");
-  require(finite_nonneg(orient_ki), "orient_ki", "must be >= 0");
-  require(finite_nonneg(orient_kd), "orient_kd", "must be >= 0");
-  require(finite_pos(schedule_speed_ref_mps), "schedule_speed_ref_mps", "must be > 0");
-  require(finite_pos(schedule_speed_min_mps), "schedule_speed_min_mps", "must be > 0");
-  require(finite_pos(schedule_factor_min), "schedule_factor_min", "must be > 0");
+  require(nonnegative(exception_persist_s), "exception_persist_s", "must be >= 0");
+  require(nonnegative(orient_kp), "orient_kp", "must be >= 0");
+  require(nonnegative(orient_ki), "orient_ki", "must be >= 0");
+  require(nonnegative(orient_kd), "orient_kd", "must be >= 0");
+  require(positive(schedule_speed_ref_mps), "schedule_speed_ref_mps", "must be > 0");
+  require(positive(schedule_speed_min_mps), "schedule_speed_min_mps", "must be > 0");
+  require(positive(schedule_factor_min), "schedule_factor_min", "must be > 0");
   require(std::isfinite(schedule_factor_max) && schedule_factor_max >= schedule_factor_min,
           "schedule_factor_max", "must be >= schedule_factor_min");
-  require(finite_nonneg(schedule_error_gain), "schedule_error_gain", "must be >= 0");
-  require(finite_pos(schedule_error_ref_rad), "schedule_error_ref_rad", "must be > 0");
-  require(finite_nonneg(orient_integral_max) && orient_integral_max <= 1.0, "orient_integral_max",
+  require(nonnegative(schedule_error_gain), "schedule_error_gain", "must be >= 0");
+  require(positive(schedule_error_ref_rad), "schedule_error_ref_rad", "must be > 0");
+  require(nonnegative(orient_integral_max) && orient_integral_max <= 1.0, "orient_integral_max",
           "must be in [0, 1]");
-  require(finite_nonneg(integrator_reset_error_rad), "integrator_reset_error_rad", "must be >= 0");
-  require(finite_nonneg(smc_lambda), "smc_lambda", "must be >= 0");
-  require(finite_nonneg(smc_gain) && smc_gain <= 1.0, "smc_gain", "must be in [0, 1]");
-  require(finite_pos(smc_boundary), "smc_boundary", "must be > 0");
+  require(nonnegative(integrator_reset_error_rad), "integrator_reset_error_rad", "must be >= 0");
+  require(nonnegative(smc_lambda), "smc_lambda", "must be >= 0");
+  require(nonnegative(smc_gain) && smc_gain <= 1.0, "smc_gain", "must be in [0, 1]");
+  require(positive(smc_boundary), "smc_boundary", "must be > 0");
   require(std::isfinite(mixing_factor) && mixing_factor >= 1.0, "mixing_factor", "must be >= 1");
-  require(finite_pos(max_state_age_s), "max_state_age_s", "must be > 0");
+  require(positive(max_state_age_s), "max_state_age_s", "must be > 0");
 }
 
-RuleController::RuleController(RuleControllerOptions options) : opt_(std::move(options)) {
-  opt_.validate();
-}
+RuleController::RuleController(RuleControllerOptions options)
+    : Controller(InputLimits{(options.validate(), options).max_state_age_s,
+                             10.0 * options.max_speed_mps}),
+      opt_(std::move(options)) {}
 
 void RuleController::reset_integrators() {
   speed_int_ = 0.0;
@@ -83,32 +80,17 @@ void RuleController::reset() {
   exception_latched_ = false;
 }
 
-std::optional<std::string> RuleController::validate_input(const ControlInput& in) const {
-  const VehicleState& s = in.state;
+std::optional<std::string> RuleController::do_check() const {
   if (!opt_.throttle_table) return std::string("throttle calibration table not loaded");
   if (!opt_.brake_table) return std::string("brake calibration table not loaded");
-  if (!s.valid) return std::string("state estimate not valid");
-  if (!(std::isfinite(s.pose.x) && std::isfinite(s.pose.y) && std::isfinite(s.pose.yaw) &&
-        std::isfinite(s.vx) && std::isfinite(s.wz))) {
-    return std::string("state estimate has non-finite values");
-  }
-  if (!(std::isfinite(in.t) && std::isfinite(in.dt) && in.dt > 0.0 && in.dt <= 1.0)) {
-    return std::string("control period not in (0, 1] s");
-  }
-  if (!std::isfinite(s.t) || in.t - s.t > opt_.max_state_age_s) {
-    return std::string("state estimate is stale");
-  }
-  if (s.t - in.t > opt_.max_state_age_s) {
-    return std::string("state estimate is from the future (clock mismatch)");
-  }
-  const Setpoints& sp = in.setpoints;
-  if (!(std::isfinite(sp.speed_mps) && std::isfinite(sp.heading) && std::isfinite(sp.curvature))) {
-    return std::string("setpoints have non-finite values");
-  }
-  if (std::abs(sp.speed_mps) > 10.0 * opt_.max_speed_mps) {
-    return std::string("speed setpoint out of range");
-  }
   return std::nullopt;
+}
+
+std::optional<std::string> RuleController::fault() const {
+  if (!exception_latched_) return std::nullopt;
+  return std::string("EXCEPTION persisted: orientation error beyond ") +
+         std::to_string(rad_to_deg(opt_.exception_error_rad)) + " deg for " +
+         std::to_string(opt_.exception_persist_s) + " s";
 }
 
 int RuleController::speed_direction(double speed_setpoint) {
@@ -185,14 +167,10 @@ RuleController::Brakes RuleController::mix_brakes(double mean, double oc) const 
   return b;
 }
 
-ControlOutput RuleController::update(const ControlInput& in) {
-  // Inputs validation.
-  // The design's "reset controller" clears the integrators; a latched EXCEPTION stays latched
-  // until reset() (a bad sample or a stop must not release it).
-  if (auto why = validate_input(in)) {
-    reset_integrators();
-    return ControlOutput::safe(in.engaged_gear, ControlStatus::kSafeStop, *why);
-  }
+ControlOutput RuleController::do_update(const ControlInput& in) {
+  // Inputs validation is Controller::update()'s. The design's "reset controller" clears the
+  // integrators (on_bad_input()); a latched EXCEPTION stays latched until reset() (a bad sample
+  // or a stop must not release it).
   const VehicleState& s = in.state;
   // Speed direction and setpoint truncation.
   const int dir = speed_direction(in.setpoints.speed_mps);

@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::estimation {
 namespace {
@@ -21,6 +22,8 @@ std::string num(double v) {
   return buf;
 }
 
+// The messages are "SlipEkfOptions.field must be ..., got v", not check::Fields'
+// "Type.field: ...".
 void require(bool ok, const char* field, const std::string& what, double v) {
   if (!ok) {
     throw std::invalid_argument(std::string("SlipEkfOptions.") + field + " must be " + what +
@@ -28,10 +31,10 @@ void require(bool ok, const char* field, const std::string& what, double v) {
   }
 }
 void positive(const char* field, double v) {
-  require(std::isfinite(v) && v > 0.0, field, "finite and > 0", v);
+  require(check::positive(v), field, "finite and > 0", v);
 }
 void non_negative(const char* field, double v) {
-  require(std::isfinite(v) && v >= 0.0, field, "finite and >= 0", v);
+  require(check::nonnegative(v), field, "finite and >= 0", v);
 }
 
 bool is_slip(int i) {
@@ -51,8 +54,8 @@ void SlipEkfOptions::validate() const {
   non_negative("slip_accel_deadband", slip_accel_deadband);
   non_negative("slip_mean_walk_per_slip", slip_mean_walk_per_slip);
   non_negative("slip_diff_walk", slip_diff_walk);
-  require(std::isfinite(slip_turn_rise) && slip_turn_rise >= 0.0 && slip_turn_rise <= 0.5,
-          "slip_turn_rise", "finite and in [0, 0.5]", slip_turn_rise);
+  require(check::in_range(slip_turn_rise, 0.0, 0.5), "slip_turn_rise", "finite and in [0, 0.5]",
+          slip_turn_rise);
   positive("slip_turn_rise_min_slip", slip_turn_rise_min_slip);
   non_negative("slip_track_accel_walk", slip_track_accel_walk);
   non_negative("side_slip_walk", side_slip_walk);
@@ -68,24 +71,24 @@ void SlipEkfOptions::validate() const {
   positive("sigma_rtk_float_m", sigma_rtk_float_m);
   positive("sigma_rtk_fixed_m", sigma_rtk_fixed_m);
   positive("gnss_sigma_floor_m", gnss_sigma_floor_m);
-  require(std::isfinite(slip_min) && slip_min >= -10.0 && slip_min < 0.0, "slip_min",
+  require(check::finite(slip_min) && slip_min >= -10.0 && slip_min < 0.0, "slip_min",
           "finite and in [-10, 0)", slip_min);
-  require(std::isfinite(slip_max) && slip_max > 0.0 && slip_max <= 1.0, "slip_max",
-          "finite and in (0, 1]", slip_max);
-  require(std::isfinite(side_slip_max) && side_slip_max > 0.0 && side_slip_max <= 1.0,
-          "side_slip_max", "finite and in (0, 1]", side_slip_max);
+  require(check::positive(slip_max) && slip_max <= 1.0, "slip_max", "finite and in (0, 1]",
+          slip_max);
+  require(check::positive(side_slip_max) && side_slip_max <= 1.0, "side_slip_max",
+          "finite and in (0, 1]", side_slip_max);
   positive("gyro_bias_max_radps", gyro_bias_max_radps);
-  require(std::isfinite(attitude_max_rad) && attitude_max_rad > 0.0 && attitude_max_rad < 1.5,
-          "attitude_max_rad", "in (0, 1.5)", attitude_max_rad);
+  require(check::positive(attitude_max_rad) && attitude_max_rad < 1.5, "attitude_max_rad",
+          "in (0, 1.5)", attitude_max_rad);
   non_negative("slip_hold_speed_mps", slip_hold_speed_mps);
   non_negative("free_track_speed_mps", free_track_speed_mps);
-  require(std::isfinite(free_track_ratio) && free_track_ratio >= 0.0 && free_track_ratio < 1.0,
-          "free_track_ratio", "in [0, 1)", free_track_ratio);
-  require(std::isfinite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
+  require(check::nonnegative(free_track_ratio) && free_track_ratio < 1.0, "free_track_ratio",
+          "in [0, 1)", free_track_ratio);
+  require(check::finite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
           "gate_probability", "in (0.5, 1)", gate_probability);
   require(gate_force_after >= 1, "gate_force_after", ">= 1", gate_force_after);
   if (initial_yaw) {
-    require(std::isfinite(*initial_yaw), "initial_yaw", "finite (or empty)", *initial_yaw);
+    require(check::finite(*initial_yaw), "initial_yaw", "finite (or empty)", *initial_yaw);
   }
   positive("initial_yaw_sigma_rad", initial_yaw_sigma_rad);
   positive("course_yaw_sigma_rad", course_yaw_sigma_rad);
@@ -93,8 +96,8 @@ void SlipEkfOptions::validate() const {
   positive("initial_side_slip_sigma", initial_side_slip_sigma);
   positive("initial_gyro_bias_sigma_radps", initial_gyro_bias_sigma_radps);
   positive("initial_attitude_sigma_rad", initial_attitude_sigma_rad);
-  require(std::isfinite(max_step_s) && max_step_s > 0.0 && max_step_s <= 0.1, "max_step_s",
-          "in (0, 0.1] s", max_step_s);
+  require(check::positive(max_step_s) && max_step_s <= 0.1, "max_step_s", "in (0, 0.1] s",
+          max_step_s);
 }
 
 double chi2_quantile(double p, int dof) {

@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::estimation {
 namespace {
@@ -18,8 +19,10 @@ std::string num(double v, const char* fmt = "%.3g") {
   return buf;
 }
 
+// The messages are "SlipEstimatorOptions.field must be ..., got v", not check::Fields'
+// "Type.field: ...".
 void positive(const char* field, double v) {
-  if (!(std::isfinite(v) && v > 0.0)) {
+  if (!check::positive(v)) {
     throw std::invalid_argument(std::string("SlipEstimatorOptions.") + field +
                                 " must be finite and > 0, got " + num(v, "%.17g"));
   }

@@ -345,7 +345,7 @@ class IpoptSolver final : public MpcSolver {
         base_(Ipopt::GetRawPtr(tnlp_)),
         app_(IpoptApplicationFactory()) {
     // MUMPS allocates and frees its work arrays on every factorisation; keep glibc from
-    // returning them to the kernel each time (page faults were ~15 % of a solve).
+    // returning them to the kernel each time (the page faults were a large share of a solve).
     static const bool malloc_tuned = [] {
       mallopt(M_TRIM_THRESHOLD, 64 << 20);
       mallopt(M_MMAP_THRESHOLD, 16 << 20);

@@ -20,20 +20,21 @@ using control::ControlStatus;
 // The reference path with its cumulative lengths, and the progress along it.
 struct MpcController::PathCache {
   const Path* path = nullptr;
+  uint64_t revision = 0;  ///< ControlInput::path_revision the cache was built for
+  bool bound = false;
   size_t size = 0;
-  std::vector<Vec2> points;  ///< what the cache was built from
   std::vector<double> cum;
   double s = 0.0;  ///< arc length of the current reference [m]
   bool have_s = false;
   double cross_track = 0.0, heading_error = 0.0;  ///< of the current pose [m], [rad]
   bool past_end = false;                          ///< the pose is beyond the last point
 
-  // Rebuilds when the path changed: another object, or new points in the same one (the
-  // navigator replans into one Path; the next leg often has as many points as the last).
-  void bind(const Path& p) {
-    if (path == &p && points == p.points) return;
+  // Rebuilds when the path changed: another revision (a new plan), or another object.
+  void bind(const Path& p, uint64_t rev) {
+    if (bound && path == &p && revision == rev) return;
     path = &p;
-    points = p.points;
+    revision = rev;
+    bound = true;
     size = p.points.size();
     cum.assign(size, 0.0);
     for (size_t i = 1; i < size; ++i) cum[i] = cum[i - 1] + (p.points[i] - p.points[i - 1]).norm();
@@ -149,8 +150,10 @@ void MpcControllerOptions::validate() const {
   rule.validate();
 }
 
-MpcController::MpcController(MpcControllerOptions options) : opt_(std::move(options)) {
-  opt_.validate();
+MpcController::MpcController(MpcControllerOptions options)
+    : Controller(control::InputLimits{(options.validate(), options).max_state_age_s,
+                                      10.0 * options.ocp.max_speed_mps}),
+      opt_(std::move(options)) {
   ocp_ = std::make_unique<Ocp>(opt_.ocp, opt_.track_model);
   solver_ = make_solver(opt_.backend, *ocp_, opt_.solver);
   control::RuleControllerOptions ro = opt_.rule;
@@ -292,7 +295,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   }
   // Reference: project the nominal positions onto the path, monotone in arc length.
   const Path& path = *in.path;
-  path_->bind(path);
+  path_->bind(path, in.path_revision);
   const Eigen::Vector2d q0(st.pose.x, st.pose.y);
   Eigen::Vector2d pt = q0;
   double head = 0.0;
@@ -356,33 +359,18 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   return true;
 }
 
-ControlOutput MpcController::update(const ControlInput& in) {
+std::optional<std::string> MpcController::do_check() const {
+  if (!opt_.throttle_table || !opt_.brake_table) return std::string("calibration tables not loaded");
+  return std::nullopt;
+}
+
+std::optional<std::string> MpcController::fault() const {
+  return rule_driving_ ? rule_->fault() : std::nullopt;
+}
+
+ControlOutput MpcController::do_update(const ControlInput& in) {
+  // Inputs validation is Controller::update()'s (a bad input restarts: on_bad_input()).
   const VehicleState& s = in.state;
-  // Inputs validation (the rule-based controller's checks).
-  std::string why;
-  if (!opt_.throttle_table || !opt_.brake_table) {
-    why = "calibration tables not loaded";
-  } else if (!s.valid) {
-    why = "state estimate not valid";
-  } else if (!(std::isfinite(s.pose.x) && std::isfinite(s.pose.y) && std::isfinite(s.pose.yaw) &&
-               std::isfinite(s.vx) && std::isfinite(s.wz) && std::isfinite(s.v_l) &&
-               std::isfinite(s.v_r) && std::isfinite(s.slip_l) && std::isfinite(s.slip_r) &&
-               std::isfinite(s.slip_s) && std::isfinite(s.roll) && std::isfinite(s.pitch))) {
-    why = "state estimate has non-finite values";
-  } else if (!(std::isfinite(in.t) && std::isfinite(in.dt) && in.dt > 0.0 && in.dt <= 1.0)) {
-    why = "control period not in (0, 1] s";
-  } else if (!std::isfinite(s.t) || in.t - s.t > opt_.max_state_age_s) {
-    why = "state estimate is stale";
-  } else if (!(std::isfinite(in.setpoints.speed_mps) && std::isfinite(in.setpoints.heading) &&
-               std::isfinite(in.setpoints.curvature))) {
-    why = "setpoints have non-finite values";
-  } else if (std::abs(in.setpoints.speed_mps) > 10.0 * opt_.ocp.max_speed_mps) {
-    why = "speed setpoint out of range";
-  }
-  if (!why.empty()) {
-    restart();
-    return ControlOutput::safe(in.engaged_gear, ControlStatus::kSafeStop, why);
-  }
   // Direction and gear, as the rule-based controller.
   const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
   const Gear gear = dir > 0 ? Gear::kForward : Gear::kReverse;

@@ -5,20 +5,11 @@
 #include <stdexcept>
 
 #include "vcm/core/error.hpp"
+#include "vcm/core/validate.hpp"
 #include "vcm/core/yaml_config.hpp"
 
 namespace vcm::mpc {
 namespace {
-
-void require(bool ok, const char* type, const char* field, const char* what) {
-  if (!ok) throw std::invalid_argument(std::string(type) + "." + field + ": " + what);
-}
-bool pos(double v) {
-  return std::isfinite(v) && v > 0.0;
-}
-bool nonneg(double v) {
-  return std::isfinite(v) && v >= 0.0;
-}
 
 // Index helpers of the z layout.
 inline int u_idx(int k) {
@@ -34,14 +25,14 @@ inline int sl_idx(int k) {  // slack of state k+1
 }  // namespace
 
 void TrackModel::validate() const {
-  const char* t = "TrackModel";
-  require(pos(k_u), t, "k_u", "must be finite and > 0");
-  require(pos(c1), t, "c1", "must be finite and > 0");
-  require(std::isfinite(c0), t, "c0", "must be finite");
-  require(pos(k_b), t, "k_b", "must be finite and > 0");
-  require(pos(k_d), t, "k_d", "must be finite and > 0");
-  require(pos(c_d), t, "c_d", "must be finite and > 0");
-  require(pos(v_eps), t, "v_eps", "must be finite and > 0");
+  const check::Fields f("TrackModel");
+  f.require(check::positive(k_u), "k_u", "must be finite and > 0");
+  f.require(check::positive(c1), "c1", "must be finite and > 0");
+  f.require(check::finite(c0), "c0", "must be finite");
+  f.require(check::positive(k_b), "k_b", "must be finite and > 0");
+  f.require(check::positive(k_d), "k_d", "must be finite and > 0");
+  f.require(check::positive(c_d), "c_d", "must be finite and > 0");
+  f.require(check::positive(v_eps), "v_eps", "must be finite and > 0");
 }
 
 TrackModel load_track_model(const std::string& file) {
@@ -69,27 +60,27 @@ TrackModel load_track_model(const std::string& file) {
 }
 
 void OcpOptions::validate() const {
-  const char* t = "OcpOptions";
-  require(horizon >= 2 && horizon <= 200, t, "horizon", "must be in [2, 200]");
-  require(pos(step_s) && step_s <= 1.0, t, "step_s", "must be in (0, 1] s");
-  require(pos(track_gauge_m), t, "track_gauge_m", "must be > 0");
-  require(nonneg(w_cross_track), t, "w_cross_track", "must be >= 0");
-  require(nonneg(w_heading), t, "w_heading", "must be >= 0");
-  require(nonneg(w_speed), t, "w_speed", "must be >= 0");
-  require(nonneg(w_throttle), t, "w_throttle", "must be >= 0");
-  require(nonneg(w_brake), t, "w_brake", "must be >= 0");
-  require(nonneg(w_dthrottle), t, "w_dthrottle", "must be >= 0");
-  require(nonneg(w_dbrake), t, "w_dbrake", "must be >= 0");
-  require(nonneg(w_terminal_cross_track), t, "w_terminal_cross_track", "must be >= 0");
-  require(nonneg(w_terminal_heading), t, "w_terminal_heading", "must be >= 0");
-  require(nonneg(w_terminal_speed), t, "w_terminal_speed", "must be >= 0");
-  require(nonneg(w_corner), t, "w_corner", "must be >= 0");
-  require(pos(w_obstacle), t, "w_obstacle", "must be > 0");
-  require(nonneg(clearance_m), t, "clearance_m", "must be >= 0");
-  require(pos(max_speed_mps), t, "max_speed_mps", "must be > 0");
-  require(pos(speed_limit_decel_mps2), t, "speed_limit_decel_mps2", "must be > 0");
-  require(pos(rate_throttle_per_s), t, "rate_throttle_per_s", "must be > 0");
-  require(pos(rate_brake_per_s), t, "rate_brake_per_s", "must be > 0");
+  const check::Fields f("OcpOptions");
+  f.require(horizon >= 2 && horizon <= 200, "horizon", "must be in [2, 200]");
+  f.require(check::positive(step_s) && step_s <= 1.0, "step_s", "must be in (0, 1] s");
+  f.require(check::positive(track_gauge_m), "track_gauge_m", "must be > 0");
+  f.require(check::nonnegative(w_cross_track), "w_cross_track", "must be >= 0");
+  f.require(check::nonnegative(w_heading), "w_heading", "must be >= 0");
+  f.require(check::nonnegative(w_speed), "w_speed", "must be >= 0");
+  f.require(check::nonnegative(w_throttle), "w_throttle", "must be >= 0");
+  f.require(check::nonnegative(w_brake), "w_brake", "must be >= 0");
+  f.require(check::nonnegative(w_dthrottle), "w_dthrottle", "must be >= 0");
+  f.require(check::nonnegative(w_dbrake), "w_dbrake", "must be >= 0");
+  f.require(check::nonnegative(w_terminal_cross_track), "w_terminal_cross_track", "must be >= 0");
+  f.require(check::nonnegative(w_terminal_heading), "w_terminal_heading", "must be >= 0");
+  f.require(check::nonnegative(w_terminal_speed), "w_terminal_speed", "must be >= 0");
+  f.require(check::nonnegative(w_corner), "w_corner", "must be >= 0");
+  f.require(check::positive(w_obstacle), "w_obstacle", "must be > 0");
+  f.require(check::nonnegative(clearance_m), "clearance_m", "must be >= 0");
+  f.require(check::positive(max_speed_mps), "max_speed_mps", "must be > 0");
+  f.require(check::positive(speed_limit_decel_mps2), "speed_limit_decel_mps2", "must be > 0");
+  f.require(check::positive(rate_throttle_per_s), "rate_throttle_per_s", "must be > 0");
+  f.require(check::positive(rate_brake_per_s), "rate_brake_per_s", "must be > 0");
 }
 
 void OcpParameters::resize(int n) {

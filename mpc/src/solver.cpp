@@ -8,6 +8,7 @@
 
 #include "backends.hpp"
 #include "vcm/core/error.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::mpc {
 
@@ -32,18 +33,14 @@ const char* to_string(SolveStatus s) {
 }
 
 void SolverOptions::validate() const {
-  auto fail = [](const char* f, const char* w) {
-    throw std::invalid_argument(std::string("SolverOptions.") + f + ": " + w);
-  };
-  if (max_iterations < 1) fail("max_iterations", "must be >= 1");
-  if (!(std::isfinite(tolerance) && tolerance > 0.0)) fail("tolerance", "must be > 0");
-  if (!(std::isfinite(acceptable_tolerance) && acceptable_tolerance >= tolerance)) {
-    fail("acceptable_tolerance", "must be >= tolerance");
-  }
-  if (!(std::isfinite(time_budget_s) && time_budget_s > 0.0 && time_budget_s <= 10.0)) {
-    fail("time_budget_s", "must be in (0, 10] s");
-  }
-  if (print_level < 0 || print_level > 12) fail("print_level", "must be in [0, 12]");
+  const check::Fields f("SolverOptions");
+  f.require(max_iterations >= 1, "max_iterations", "must be >= 1");
+  f.require(check::positive(tolerance), "tolerance", "must be > 0");
+  f.require(check::finite(acceptable_tolerance) && acceptable_tolerance >= tolerance,
+            "acceptable_tolerance", "must be >= tolerance");
+  f.require(check::positive(time_budget_s) && time_budget_s <= 10.0, "time_budget_s",
+            "must be in (0, 10] s");
+  f.require(print_level >= 0 && print_level <= 12, "print_level", "must be in [0, 12]");
 }
 
 std::string SolveResult::brief() const {

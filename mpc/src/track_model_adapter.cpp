@@ -6,19 +6,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "vcm/core/validate.hpp"
+
 namespace vcm::mpc {
 
 void TrackModelAdapterOptions::validate() const {
-  auto fail = [](const char* f, const char* w) {
-    throw std::invalid_argument(std::string("TrackModelAdapterOptions.") + f + ": " + w);
-  };
-  if (!(std::isfinite(tau_s) && tau_s > 0.0)) fail("tau_s", "must be > 0 [s]");
-  if (!(std::isfinite(prior_weight) && prior_weight > 0.0)) fail("prior_weight", "must be > 0");
-  if (!(std::isfinite(kd_scale_max) && kd_scale_max >= 1.0)) fail("kd_scale_max", "must be >= 1");
-  if (!(cd_scale_min > 0.0 && cd_scale_min <= 1.0)) fail("cd_scale_min", "must be in (0, 1]");
-  if (!(std::isfinite(min_speed_mps) && min_speed_mps > 0.0)) {
-    fail("min_speed_mps", "must be > 0 [m/s]");
-  }
+  const check::Fields f("TrackModelAdapterOptions");
+  f.require(check::positive(tau_s), "tau_s", "must be > 0 [s]");
+  f.require(check::positive(prior_weight), "prior_weight", "must be > 0");
+  f.require(check::finite(kd_scale_max) && kd_scale_max >= 1.0, "kd_scale_max", "must be >= 1");
+  f.require(check::positive(cd_scale_min) && cd_scale_min <= 1.0, "cd_scale_min",
+            "must be in (0, 1]");
+  f.require(check::positive(min_speed_mps), "min_speed_mps", "must be > 0 [m/s]");
 }
 
 TrackModelAdapter::TrackModelAdapter(TrackModelAdapterOptions options, double k_d, double c_d,

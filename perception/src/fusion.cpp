@@ -6,9 +6,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "vcm/core/validate.hpp"
+
 namespace vcm::perception {
 namespace {
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -16,25 +19,20 @@ void require(bool ok, const std::string& what) {
 }  // namespace
 
 void FusionOptions::validate() const {
-  require(std::isfinite(resolution_m) && resolution_m > 0.0,
-          "FusionOptions.resolution_m must be finite and > 0");
-  require(std::isfinite(l_hit) && l_hit > 0.0, "FusionOptions.l_hit must be > 0");
+  require(check::positive(resolution_m), "FusionOptions.resolution_m must be finite and > 0");
+  require(check::positive(l_hit), "FusionOptions.l_hit must be > 0");
   require(std::isfinite(l_miss) && l_miss < 0.0, "FusionOptions.l_miss must be < 0");
-  require(std::isfinite(stereo_l_hit) && stereo_l_hit > 0.0,
-          "FusionOptions.stereo_l_hit must be > 0");
-  require(std::isfinite(stereo_hit_ratio) && stereo_hit_ratio >= 0.0,
-          "FusionOptions.stereo_hit_ratio must be >= 0");
+  require(check::positive(stereo_l_hit), "FusionOptions.stereo_l_hit must be > 0");
+  require(check::nonnegative(stereo_hit_ratio), "FusionOptions.stereo_hit_ratio must be >= 0");
   require(std::isfinite(l_min) && std::isfinite(l_max) && l_min < 0.0 && l_max > 0.0,
           "FusionOptions: l_min < 0 < l_max");
-  require(
-      std::isfinite(occupied_threshold) && occupied_threshold > 0.0 && occupied_threshold <= l_max,
-      "FusionOptions.occupied_threshold must be in (0, l_max]");
+  require(check::positive(occupied_threshold) && occupied_threshold <= l_max,
+          "FusionOptions.occupied_threshold must be in (0, l_max]");
   require(std::isfinite(free_threshold) && free_threshold < 0.0 && free_threshold >= l_min,
           "FusionOptions.free_threshold must be in [l_min, 0)");
   require(laser_min_hits >= 1 && stereo_min_hits >= 1,
           "FusionOptions.laser_min_hits and stereo_min_hits must be >= 1");
-  require(std::isfinite(clear_below_m) && clear_below_m >= 0.0,
-          "FusionOptions.clear_below_m must be finite and >= 0");
+  require(check::nonnegative(clear_below_m), "FusionOptions.clear_below_m must be finite and >= 0");
   require(std::isfinite(laser_hit_floor) && laser_hit_floor >= l_min && laser_hit_floor <= l_max,
           "FusionOptions.laser_hit_floor must be in [l_min, l_max]");
   require(std::isfinite(laser_miss_ceiling) && laser_miss_ceiling >= l_min &&

@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 
+#include "vcm/core/validate.hpp"
 #include "vcm/perception/stages.hpp"
 
 namespace vcm::perception {
@@ -15,12 +16,9 @@ namespace {
 
 constexpr float kEmpty = std::numeric_limits<float>::infinity();
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
-}
-
-bool finite_pos(double v) {
-  return std::isfinite(v) && v > 0.0;
 }
 
 /// Separable min (erode) or max (dilate) filter over a (2 half + 1)^2 window; empty cells
@@ -57,16 +55,16 @@ void filter(const std::vector<float>& in, const std::vector<uint8_t>& valid, int
 }  // namespace
 
 void GroundOptions::validate() const {
-  require(finite_pos(cell_m), "GroundOptions.cell_m must be finite and > 0");
-  require(std::isfinite(max_slope) && max_slope >= 0.0, "GroundOptions.max_slope must be >= 0");
-  require(finite_pos(initial_threshold_m), "GroundOptions.initial_threshold_m must be > 0");
+  require(check::positive(cell_m), "GroundOptions.cell_m must be finite and > 0");
+  require(check::nonnegative(max_slope), "GroundOptions.max_slope must be >= 0");
+  require(check::positive(initial_threshold_m), "GroundOptions.initial_threshold_m must be > 0");
   require(std::isfinite(max_threshold_m) && max_threshold_m >= initial_threshold_m,
           "GroundOptions.max_threshold_m must be >= initial_threshold_m");
   require(max_window_cells >= 3 && max_window_cells % 2 == 1 && max_window_cells <= 129,
           "GroundOptions.max_window_cells must be odd in [3, 129]");
   require(ground_radius_cells >= 0 && ground_radius_cells <= 32,
           "GroundOptions.ground_radius_cells must be in [0, 32]");
-  require(finite_pos(ground_tolerance_m), "GroundOptions.ground_tolerance_m must be > 0");
+  require(check::positive(ground_tolerance_m), "GroundOptions.ground_tolerance_m must be > 0");
   require(std::isfinite(obstacle_min_height_m) && obstacle_min_height_m >= ground_tolerance_m,
           "GroundOptions.obstacle_min_height_m must be >= ground_tolerance_m");
   require(std::isfinite(obstacle_max_height_m) && obstacle_max_height_m > obstacle_min_height_m,
@@ -74,17 +72,15 @@ void GroundOptions::validate() const {
 }
 
 void LaserOptions::validate() const {
-  require(std::isfinite(min_range_m) && min_range_m >= 0.0,
-          "LaserOptions.min_range_m must be finite and >= 0");
+  require(check::nonnegative(min_range_m), "LaserOptions.min_range_m must be finite and >= 0");
   require(std::isfinite(max_range_m) && max_range_m > min_range_m,
           "LaserOptions.max_range_m must be > min_range_m");
   require(std::isfinite(min_z_m) && std::isfinite(max_z_m) && min_z_m < max_z_m,
           "LaserOptions.min_z_m < max_z_m");
-  require(std::isfinite(self_half_length_m) && self_half_length_m >= 0.0 &&
-              std::isfinite(self_half_width_m) && self_half_width_m >= 0.0,
+  require(check::nonnegative(self_half_length_m) && check::nonnegative(self_half_width_m),
           "LaserOptions.self_half_length_m and self_half_width_m must be >= 0");
-  require(std::isfinite(voxel_m) && voxel_m >= 0.0, "LaserOptions.voxel_m must be >= 0");
-  require(finite_pos(outlier_radius_m), "LaserOptions.outlier_radius_m must be > 0");
+  require(check::nonnegative(voxel_m), "LaserOptions.voxel_m must be >= 0");
+  require(check::positive(outlier_radius_m), "LaserOptions.outlier_radius_m must be > 0");
   require(outlier_min_neighbors >= 0, "LaserOptions.outlier_min_neighbors must be >= 0");
   ground.validate();
 }
@@ -92,10 +88,10 @@ void LaserOptions::validate() const {
 void StereoOptions::validate() const {
   match.validate();
   require(stride >= 1 && stride <= 16, "StereoOptions.stride must be in [1, 16]");
-  require(finite_pos(min_depth_m) && std::isfinite(max_depth_m) && max_depth_m > min_depth_m,
+  require(check::positive(min_depth_m) && std::isfinite(max_depth_m) && max_depth_m > min_depth_m,
           "StereoOptions: 0 < min_depth_m < max_depth_m");
-  require(std::isfinite(voxel_m) && voxel_m >= 0.0, "StereoOptions.voxel_m must be >= 0");
-  require(finite_pos(outlier_radius_m), "StereoOptions.outlier_radius_m must be > 0");
+  require(check::nonnegative(voxel_m), "StereoOptions.voxel_m must be >= 0");
+  require(check::positive(outlier_radius_m), "StereoOptions.outlier_radius_m must be > 0");
   require(outlier_min_neighbors >= 0, "StereoOptions.outlier_min_neighbors must be >= 0");
   ground.validate();
 }

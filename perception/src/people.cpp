@@ -8,11 +8,13 @@
 
 #include <Eigen/Geometry>
 
+#include "vcm/core/validate.hpp"
 #include "vcm/perception/point_clouds.hpp"
 
 namespace vcm::perception {
 namespace {
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -28,10 +30,10 @@ int find_root(std::vector<int>& parent, int i) {
 }  // namespace
 
 void HeadSplitOptions::validate() const {
-  require(std::isfinite(bin_m) && bin_m > 0.0, "HeadSplitOptions.bin_m must be finite and > 0");
-  require(std::isfinite(min_head_distance_m) && min_head_distance_m > 0.0,
+  require(check::positive(bin_m), "HeadSplitOptions.bin_m must be finite and > 0");
+  require(check::positive(min_head_distance_m),
           "HeadSplitOptions.min_head_distance_m must be finite and > 0");
-  require(std::isfinite(merge_distance_m) && merge_distance_m >= 0.0,
+  require(check::nonnegative(merge_distance_m),
           "HeadSplitOptions.merge_distance_m must be finite and >= 0");
   require(std::isfinite(min_height_m) && std::isfinite(max_height_m) && min_height_m > 0.0 &&
               min_height_m < max_height_m,

@@ -7,11 +7,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "vcm/core/validate.hpp"
 #include "vcm/perception/stages.hpp"
 
 namespace vcm::perception {
 namespace {
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -80,13 +82,13 @@ void StereoMatchOptions::validate() const {
           "StereoMatchOptions.window must be odd in [3, 31]");
   require(prefilter_cap >= 1 && prefilter_cap <= 127,
           "StereoMatchOptions.prefilter_cap must be in [1, 127]");
-  require(std::isfinite(uniqueness_ratio) && uniqueness_ratio >= 0.0 && uniqueness_ratio < 1.0,
+  require(check::nonnegative(uniqueness_ratio) && uniqueness_ratio < 1.0,
           "StereoMatchOptions.uniqueness_ratio must be in [0, 1)");
-  require(std::isfinite(texture_threshold) && texture_threshold >= 0.0,
+  require(check::nonnegative(texture_threshold),
           "StereoMatchOptions.texture_threshold must be finite and >= 0");
   require(row_step >= 1 && row_step <= 16, "StereoMatchOptions.row_step must be in [1, 16]");
   require(speckle_size_px >= 0, "StereoMatchOptions.speckle_size_px must be >= 0");
-  require(std::isfinite(speckle_range_px) && speckle_range_px >= 0.0,
+  require(check::nonnegative(speckle_range_px),
           "StereoMatchOptions.speckle_range_px must be finite and >= 0");
 }
 

@@ -9,13 +9,15 @@
 #include <utility>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 #include "vcm/perception/point_clouds.hpp"
 
 namespace vcm::perception {
 
 void TrackerOptions::validate() const {
+  // The messages are "TrackerOptions.field must be ...", not check::Fields' "Type.field: ...".
   auto positive = [](const char* f, double v) {
-    if (!(std::isfinite(v) && v > 0.0)) {
+    if (!check::positive(v)) {
       throw std::invalid_argument(std::string("TrackerOptions.") + f + " must be > 0, got " +
                                   std::to_string(v));
     }
@@ -29,7 +31,7 @@ void TrackerOptions::validate() const {
   positive("accel_noise_mps2", accel_noise_mps2);
   positive("position_sigma_m", position_sigma_m);
   positive("max_age_s", max_age_s);
-  if (!(std::isfinite(min_speed_mps) && min_speed_mps >= 0.0)) {
+  if (!check::nonnegative(min_speed_mps)) {
     throw std::invalid_argument("TrackerOptions.min_speed_mps must be >= 0");
   }
   if (min_points < 1) throw std::invalid_argument("TrackerOptions.min_points must be >= 1");

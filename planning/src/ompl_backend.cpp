@@ -522,7 +522,7 @@ ob::PlannerPtr alloc_inner(const std::string& name, const ob::SpaceInformationPt
   if (name == "rrtconnect") {
     auto p = std::make_shared<og::RRTConnect>(si);
     // OMPL's default (a fifth of the map's diagonal) is mostly blocked on cluttered grids; ten
-    // cells measured 4 ms instead of 81 ms median on random512-10-0 (docs/PLANNING.md).
+    // cells solve them many times faster (docs/PLANNING.md).
     p->setRange(range > 0.0 ? range : 10.0 * cell);
     return p;
   }
@@ -540,8 +540,9 @@ ob::PlannerPtr alloc_inner(const std::string& name, const ob::SpaceInformationPt
     auto p = std::make_shared<og::BITstar>(si, "kBITstar");
     // OMPL 1.5's pruning removes samples one at a time from a GNAT, and a removal can rebuild the
     // whole GNAT (seen in gdb: ImplicitGraph::pruneSamples -> NearestNeighborsGNAT::remove ->
-    // rebuildDataStructure). That single step ignores the termination condition and ran for 30 s
-    // of a 1 s budget on 8room_000. Without pruning the budget holds (docs/PLANNING.md).
+    // rebuildDataStructure). That single step ignores the termination condition and can overrun
+    // the budget many times over (seen on 8room_000). Without pruning the budget holds
+    // (docs/PLANNING.md).
     p->setPruning(false);
     return p;
   }
@@ -756,7 +757,7 @@ class GuidedPlanner final : public ob::Planner {
   const Path& ompl_path() const { return ompl_path_; }
   bool ompl_valid() const { return ompl_valid_; }
   double ompl_length() const { return ompl_length_; }
-  /// "grid search 3.1 ms, rrtconnect 10.2 ms, simplification 4.0 ms".
+  /// "grid search <ms> ms, <planner> <ms> ms, simplification <ms> ms" (wall time of each part).
   std::string timing() const {
     char buf[160];
     std::snprintf(buf, sizeof buf, "grid search %.1f ms, %s %.1f ms, simplification %.1f ms",
@@ -834,12 +835,7 @@ class OmplPathPlanner final : public PathPlanner {
     r.grid_length_m = planner->grid_length();
     if (planner->no_path()) {
       r.status = PlanStatus::kNoPath;
-      r.message = checker.rectangle()
-                      ? "no path on the lattice of cell centres for this rectangle (moves "
-                        "checked, turns not)"
-                  : checker.robot_radius() > 0.0
-                      ? "no path on the lattice of cell centres for this robot radius"
-                      : "no path exists (8-connected grid search, no corner cutting)";
+      r.message = detail::no_path_message(checker);
       return r;
     }
     if (st == ob::PlannerStatus::EXACT_SOLUTION || st == ob::PlannerStatus::APPROXIMATE_SOLUTION) {

@@ -8,18 +8,16 @@
 #include <string>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
-}
-
-bool finite_pos(double v) {
-  return std::isfinite(v) && v > 0.0;
 }
 
 struct Crossing {
@@ -35,15 +33,15 @@ struct Crossing {
 }  // namespace
 
 void ObstacleHeights::validate() const {
-  require(finite_pos(circle_m), "ObstacleHeights.circle_m must be finite and > 0");
-  require(finite_pos(polygon_m), "ObstacleHeights.polygon_m must be finite and > 0");
-  require(finite_pos(moving_m), "ObstacleHeights.moving_m must be finite and > 0");
+  require(check::positive(circle_m), "ObstacleHeights.circle_m must be finite and > 0");
+  require(check::positive(polygon_m), "ObstacleHeights.polygon_m must be finite and > 0");
+  require(check::positive(moving_m), "ObstacleHeights.moving_m must be finite and > 0");
 }
 
 SceneCaster::SceneCaster(const World& world, const ObstacleHeights& heights, double max_range_m)
     : world_(world), heights_(heights), max_range_(max_range_m) {
   heights.validate();
-  require(finite_pos(max_range_m), "SceneCaster: max_range_m must be finite and > 0");
+  require(check::positive(max_range_m), "SceneCaster: max_range_m must be finite and > 0");
   for (const PolygonObstacle& p : world.spec().polygons) {
     std::vector<double> cum(1, 0.0);
     for (size_t i = 0; i < p.polygon.size(); ++i) {
@@ -196,23 +194,22 @@ void SceneCaster::cast_column(const Eigen::Vector3d& origin, const Vec2& dir, co
 }
 
 void LaserParams::validate() const {
-  require(finite_pos(rate_hz) && rate_hz <= 100.0, "LaserParams.rate_hz must be in (0, 100]");
+  require(check::positive(rate_hz) && rate_hz <= 100.0, "LaserParams.rate_hz must be in (0, 100]");
   require(beams >= 1 && beams <= 256, "LaserParams.beams must be in [1, 256]");
-  require(std::isfinite(elevation_min_deg) && std::isfinite(elevation_max_deg) &&
+  require(check::finite(elevation_min_deg) && check::finite(elevation_max_deg) &&
               elevation_min_deg > -89.0 && elevation_max_deg < 89.0 &&
               (elevation_min_deg < elevation_max_deg ||
                (beams == 1 && elevation_min_deg == elevation_max_deg)),
           "LaserParams.elevation_min_deg < elevation_max_deg, both in (-89, 89)");
   require(columns >= 1 && columns <= 8192, "LaserParams.columns must be in [1, 8192]");
-  require(finite_pos(max_range_m), "LaserParams.max_range_m must be finite and > 0");
-  require(std::isfinite(min_range_m) && min_range_m >= 0.0 && min_range_m < max_range_m,
+  require(check::positive(max_range_m), "LaserParams.max_range_m must be finite and > 0");
+  require(check::nonnegative(min_range_m) && min_range_m < max_range_m,
           "LaserParams.min_range_m must be in [0, max_range_m)");
-  require(std::isfinite(range_sigma_m) && range_sigma_m >= 0.0,
-          "LaserParams.range_sigma_m must be finite and >= 0");
-  require(std::isfinite(dropout_prob) && dropout_prob >= 0.0 && dropout_prob < 1.0,
+  require(check::nonnegative(range_sigma_m), "LaserParams.range_sigma_m must be finite and >= 0");
+  require(check::nonnegative(dropout_prob) && dropout_prob < 1.0,
           "LaserParams.dropout_prob must be in [0, 1)");
-  require(std::isfinite(latency_s) && latency_s >= 0.0, "LaserParams.latency_s must be >= 0");
-  require(std::isfinite(mount_x_m) && std::isfinite(mount_y_m) && finite_pos(mount_z_m),
+  require(check::nonnegative(latency_s), "LaserParams.latency_s must be >= 0");
+  require(check::finite(mount_x_m) && check::finite(mount_y_m) && check::positive(mount_z_m),
           "LaserParams.mount_x_m, mount_y_m finite and mount_z_m > 0");
 }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
 
 namespace vcm::sim {
 namespace {
@@ -16,14 +17,15 @@ std::string num(double v) {
   return buf;
 }
 
+// The messages are "Type.field must be ..., got v", not check::Fields' "Type.field: ...".
 void require_positive(const char* field, double v) {
-  if (!std::isfinite(v) || v <= 0.0) {
+  if (!check::positive(v)) {
     throw std::invalid_argument(std::string(field) + " must be finite and > 0, got " + num(v));
   }
 }
 
 void require_non_negative(const char* field, double v) {
-  if (!std::isfinite(v) || v < 0.0) {
+  if (!check::nonnegative(v)) {
     throw std::invalid_argument(std::string(field) + " must be finite and >= 0, got " + num(v));
   }
 }

@@ -6,15 +6,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "vcm/core/validate.hpp"
+
 namespace vcm::sim {
 namespace {
 
+// The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
-}
-
-bool finite_pos(double v) {
-  return std::isfinite(v) && v > 0.0;
 }
 
 inline uint32_t hash2(int32_t x, int32_t y, uint32_t seed) {
@@ -58,19 +57,19 @@ double texture(double x, double y, double footprint, uint32_t seed) {
 }  // namespace
 
 void StereoCameraParams::validate() const {
-  require(finite_pos(rate_hz) && rate_hz <= 100.0,
+  require(check::positive(rate_hz) && rate_hz <= 100.0,
           "StereoCameraParams.rate_hz must be in (0, 100]");
   require(width >= 16 && width <= 8192 && height >= 16 && height <= 8192,
           "StereoCameraParams.width and height must be in [16, 8192]");
-  require(finite_pos(fx) && finite_pos(fy), "StereoCameraParams.fx and fy must be finite and > 0");
-  require(std::isfinite(cx) && std::isfinite(cy), "StereoCameraParams.cx and cy must be finite");
-  require(finite_pos(baseline_m), "StereoCameraParams.baseline_m must be finite and > 0");
-  require(std::isfinite(mount_x_m) && std::isfinite(mount_y_m) && finite_pos(mount_z_m),
+  require(check::positive(fx) && check::positive(fy),
+          "StereoCameraParams.fx and fy must be finite and > 0");
+  require(check::finite(cx) && check::finite(cy), "StereoCameraParams.cx and cy must be finite");
+  require(check::positive(baseline_m), "StereoCameraParams.baseline_m must be finite and > 0");
+  require(check::finite(mount_x_m) && check::finite(mount_y_m) && check::positive(mount_z_m),
           "StereoCameraParams.mount_x_m, mount_y_m finite and mount_z_m > 0");
-  require(finite_pos(max_range_m), "StereoCameraParams.max_range_m must be finite and > 0");
-  require(std::isfinite(noise_dn) && noise_dn >= 0.0, "StereoCameraParams.noise_dn must be >= 0");
-  require(std::isfinite(latency_s) && latency_s >= 0.0,
-          "StereoCameraParams.latency_s must be >= 0");
+  require(check::positive(max_range_m), "StereoCameraParams.max_range_m must be finite and > 0");
+  require(check::nonnegative(noise_dn), "StereoCameraParams.noise_dn must be >= 0");
+  require(check::nonnegative(latency_s), "StereoCameraParams.latency_s must be >= 0");
 }
 
 StereoCameraModel::StereoCameraModel(const StereoCameraParams& p, const World& world,

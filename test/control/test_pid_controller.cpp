@@ -173,10 +173,15 @@ TEST(PidController, ThrottleIntegralIsClamped) {
 
 TEST(PidController, SetpointAboveMaxSpeedIsTruncated) {
   PidController pid;
-  // 100 m/s is cut to 5.556: e = 0.556, throttle 0.25*0.556 + 0.05*0.556*0.05 = 0.14039.
-  EXPECT_NEAR(pid.update(input(100.0, 5.0)).command.throttle, 0.139 + 0.00139, 1e-12);
+  // 50 m/s is cut to 5.556: e = 0.556, throttle 0.25*0.556 + 0.05*0.556*0.05 = 0.14039.
+  EXPECT_NEAR(pid.update(input(50.0, 5.0)).command.throttle, 0.139 + 0.00139, 1e-12);
   PidController at_limit;
-  EXPECT_EQ(at_limit.update(input(100.0, 5.556)).command.throttle, 0.0);
+  EXPECT_EQ(at_limit.update(input(50.0, 5.556)).command.throttle, 0.0);
+  // Beyond ten times the limit a setpoint is refused (Controller::update's range check).
+  PidController refused;
+  const ControlOutput out = refused.update(input(100.0, 5.0));
+  EXPECT_EQ(out.status, ControlStatus::kSafeStop);
+  EXPECT_EQ(out.reason, "speed setpoint out of range");
   PidControllerOptions opt;
   opt.max_speed_mps = 2.0;
   PidController slow(opt);

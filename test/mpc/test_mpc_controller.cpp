@@ -263,8 +263,9 @@ TEST_P(MpcControllerTest, TheStagePassingACornerIsPulledToItsVertex) {
   EXPECT_EQ(on, 1);
 }
 
-TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
-  // The navigator replans into one Path; the next leg can have as many points as the last.
+TEST_P(MpcControllerTest, ANewPathRevisionInTheSameObjectIsFollowed) {
+  // A new plan in the same Path object, told by its revision; the next leg can have as many
+  // points as the last.
   MpcController c(shipped(GetParam()));
   Path path;
   path.points = {{-50.0, 0.0}, {300.0, 0.0}};  // eastbound
@@ -272,6 +273,7 @@ TEST_P(MpcControllerTest, ANewPathInTheSameObjectIsFollowed) {
   in.path = &path;
   ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
   path.points = {{0.0, -100.0}, {0.0, 250.0}};  // northbound through the vehicle, same length
+  in.path_revision = 1;
   in.t = in.state.t = 0.05;
   const ControlOutput out = c.update(in);
   EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;

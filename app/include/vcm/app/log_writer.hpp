@@ -17,6 +17,7 @@ struct LogRow {
   double vy = 0, roll = 0, pitch = 0, v_l = 0, v_r = 0, clearance = 0;
   int gear_engaged = 0;
   const char* ctrl_status = "";
+  const char* mode = "";  ///< the supervisor's mode (MANUAL, TELEOP, AUTO, HOLD, ESTOP)
   std::string event;  ///< reason of a status change, fault or fallback; usually empty
 };
 

@@ -56,11 +56,13 @@ struct Summary {
   int fallbacks = 0;
   int exceptions = 0;
   double wall_time_s = 0.0;
-  // --map perceived only (null with --map truth), after the contract's keys (issue 7).
+  // --map perceived only (null with --map truth), after the contract's keys.
   std::optional<double> perception_precision;  ///< mean over the snapshots of the run
   std::optional<double> perception_recall;     ///< likewise
   std::optional<double> perception_ms_p50;     ///< one frame pair (laser + stereo) into the grid
   std::optional<double> perception_ms_p99;
+  /// The supervisor's safe stops: entries into HOLD while driving.
+  int holds = 0;
 };
 
 /// Keys whose values are timings (they differ between otherwise identical runs).

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "vcm/core/mission.hpp"
 #include "vcm/core/types.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/vehicle_params.hpp"
@@ -14,26 +15,11 @@
 
 namespace vcm::app {
 
-enum class Behavior { kWaypoints, kPath, kPoint, kTeleguide };
-const char* to_string(Behavior b);
-
-/// One tele-guidance hint: from time t on, hold heading and speed.
-struct Hint {
-  double t = 0.0;
-  double heading = 0.0;  ///< [rad] (yaw convention; the file gives heading_deg)
-  double speed_mps = 0.0;
-};
-
-struct Mission {
-  Behavior behavior = Behavior::kWaypoints;
-  std::vector<Vec2> waypoints;
-  double speed_mps = 5.0;  ///< capped at kSemiAutonomousSpeedLimit
-  double goal_tolerance_m = 2.0;
-  std::vector<Hint> hints;
-};
-
-/// 20 km/h, the semi-autonomous speed limit.
-constexpr double kSemiAutonomousSpeedLimit = 20.0 / 3.6;
+// The mission types are core's (the behaviours in planning/ take them).
+using ::vcm::Behavior;
+using ::vcm::Hint;
+using ::vcm::kSemiAutonomousSpeedLimit;
+using ::vcm::Mission;
 
 struct Scenario {
   std::string name = "default";

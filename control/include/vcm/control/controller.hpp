@@ -1,12 +1,20 @@
 // The Controller interface: state estimate and guidance setpoints in, drive-by-wire command out.
 // Every controller (pid, rule, mpc) implements it and runs against the same estimator and drivers.
+//
+// Controller::update() is the one public entry: it checks the input once (finite values, a valid
+// estimate that is neither stale nor from the future, a sane control period and setpoints,
+// whatever the backend itself needs), times the step, and only then calls the backend's
+// do_update(); a command the backend returns out of range becomes the safe command.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 
 #include "vcm/core/grid_map.hpp"
+#include "vcm/core/path_tracker.hpp"
 #include "vcm/core/types.hpp"
 
 namespace vcm::control {
@@ -25,7 +33,12 @@ struct ControlInput {
   Setpoints setpoints;
   Gear engaged_gear = Gear::kNeutral;  ///< from the drive-by-wire feedback
   const Path* path = nullptr;          ///< reference path (may be null)
-  const GridMap* map = nullptr;        ///< obstacle map with distance field (may be null)
+  /// Changes exactly when *path is replaced (a new plan), so a controller rebuilds what it
+  /// derived from the path only then.
+  uint64_t path_revision = 0;
+  /// The estimate's projection onto *path this step (null without a path).
+  const PathProgress* progress = nullptr;
+  const GridMap* map = nullptr;  ///< obstacle map with distance field (may be null)
 };
 
 enum class ControlStatus {
@@ -41,6 +54,7 @@ struct ControlOutput {
   DbwCommand command = DbwCommand::safe_stop();
   ControlStatus status = ControlStatus::kOk;
   std::string reason;  ///< why, when status is not kOk
+  double time_ms = 0.0;  ///< wall time of the step, measured by Controller::update()
 
   /// The safe command (idle throttle, full brakes, `gear`) with a status and its reason.
   static ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
@@ -52,14 +66,49 @@ struct ControlOutput {
   }
 };
 
+/// What Controller::update() accepts before the backend runs.
+struct InputLimits {
+  double max_state_age_s = 0.5;    ///< older estimates are stale; newer by as much: from the future
+  double max_speed_setpoint_mps = 55.6;  ///< |speed setpoint| beyond it is out of range
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
   virtual std::string name() const = 0;
-  /// One control step. Never throws on bad input data: returns a safe command with a status.
-  virtual ControlOutput update(const ControlInput& in) = 0;
+
+  /// One control step. Never throws on bad input data: returns the safe command (idle, full
+  /// brakes, the engaged gear) with kSafeStop and the reason, and clears the backend's memory of
+  /// the last command (on_bad_input()).
+  ControlOutput update(const ControlInput& in);
+
   /// Clears integrators and memories.
   virtual void reset() = 0;
+  /// Before driving again after a stop that did not go through update() (the supervisor's
+  /// hold): clears what belongs to the last command (integrators, applied input, warm start).
+  /// May keep what was learnt of the terrain. Default: reset().
+  virtual void restart() { reset(); }
+  /// Why the controller refuses to drive until reset() (a latched EXCEPTION), if it does.
+  virtual std::optional<std::string> fault() const { return std::nullopt; }
+
+  const InputLimits& input_limits() const { return limits_; }
+  /// The checks of update(): empty when `in` is usable, else the reason.
+  std::optional<std::string> check_input(const ControlInput& in) const;
+
+ protected:
+  /// Throws std::invalid_argument on bad limits.
+  explicit Controller(const InputLimits& limits = {});
+  /// The backend's step, on an input that passed check_input().
+  virtual ControlOutput do_update(const ControlInput& in) = 0;
+  /// What the backend itself needs (its calibration tables): empty when ready, else the reason.
+  virtual std::optional<std::string> do_check() const { return std::nullopt; }
+  /// Called when update() refuses an input. Default: reset().
+  virtual void on_bad_input() { reset(); }
+
+ private:
+  InputLimits limits_;
 };
 
 }  // namespace vcm::control

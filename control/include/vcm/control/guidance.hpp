@@ -4,6 +4,7 @@
 #pragma once
 
 #include "vcm/control/controller.hpp"
+#include "vcm/core/path_tracker.hpp"
 #include "vcm/core/types.hpp"
 
 namespace vcm::control {
@@ -24,6 +25,9 @@ struct GuidanceOptions {
   bool visit_vertices = false;
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
+  /// The projection's options: goal tolerance, visit_vertices, and lookahead_max_m as the
+  /// search window.
+  PathTrackerOptions tracker_options() const;
 };
 
 struct GuidanceOutput {
@@ -39,6 +43,12 @@ struct GuidanceOutput {
   bool done = false;                ///< within goal tolerance of the final point
 };
 
+/// Pure pursuit on `tracker`'s path from the progress `pr` of `pose` (the tracker's last update of
+/// that pose), at `speed` [m/s]: the heading, curvature and speed setpoints and the projection.
+GuidanceOutput pursue(const PathTracker& tracker, const PathProgress& pr, const Pose2& pose,
+                      double speed, const GuidanceOptions& options);
+
+/// A PathTracker and pure pursuit together.
 class PathGuidance {
  public:
   /// Throws std::invalid_argument on bad options or a path with fewer than 2 distinct points.
@@ -46,26 +56,17 @@ class PathGuidance {
 
   /// Guidance for `pose`; progress along the path never goes back more than a segment.
   GuidanceOutput update(const Pose2& pose, double speed);
-  void reset() {
-    segment_ = 0;
-    next_vertex_ = 1;
-    s_ref_ = 0.0;
-  }
+  void reset() { tracker_.reset(); }
   /// With visit_vertices: vertices passed so far, excluding the first.
-  size_t vertices_visited() const { return next_vertex_ - 1; }
+  size_t vertices_visited() const { return tracker_.vertices_visited(); }
 
-  const Path& path() const { return path_; }
+  const Path& path() const { return tracker_.path(); }
   const GuidanceOptions& options() const { return opt_; }
+  const PathTracker& tracker() const { return tracker_; }
 
  private:
-  /// Point at arc length s along the path, clamped to its ends.
-  Vec2 point_at(double s) const;
-  Path path_;
   GuidanceOptions opt_;
-  std::vector<double> cumlen_;
-  size_t segment_ = 0;
-  size_t next_vertex_ = 1;
-  double s_ref_ = 0.0;  ///< arc length of the previous reference point [m]
+  PathTracker tracker_;
 };
 
 /// Closest point on the polyline to p, searching all segments: returns segment index and writes

@@ -28,10 +28,10 @@ class PidController final : public Controller {
  public:
   explicit PidController(const PidControllerOptions& options = {});
   std::string name() const override { return "pid"; }
-  ControlOutput update(const ControlInput& in) override;
   void reset() override;
 
  private:
+  ControlOutput do_update(const ControlInput& in) override;
   PidControllerOptions opt_;
   double speed_int_ = 0.0;
   double heading_int_ = 0.0;

@@ -84,12 +84,15 @@ class RuleController final : public Controller {
   /// Throws std::invalid_argument if options.validate() fails.
   explicit RuleController(RuleControllerOptions options);
   std::string name() const override { return "rule"; }
-  ControlOutput update(const ControlInput& in) override;
   void reset() override;
+  /// The latched EXCEPTION, until reset().
+  std::optional<std::string> fault() const override;
 
   // ---- The design's steps, public so that each can be tested alone. ----
-  /// Inputs validation: empty when usable, else the reason.
-  std::optional<std::string> validate_input(const ControlInput& in) const;
+  /// Inputs validation (Controller::check_input()): empty when usable, else the reason.
+  std::optional<std::string> validate_input(const ControlInput& in) const {
+    return check_input(in);
+  }
   /// +1 forwards, -1 backwards, from the sign of the speed setpoint.
   static int speed_direction(double speed_setpoint);
   /// Truncates |setpoint| to MaxSpeed, keeping its sign.
@@ -128,6 +131,9 @@ class RuleController final : public Controller {
   const RuleControllerOptions& options() const { return opt_; }
 
  private:
+  ControlOutput do_update(const ControlInput& in) override;
+  std::optional<std::string> do_check() const override;
+  void on_bad_input() override { reset_integrators(); }
   void reset_integrators();
   RuleControllerOptions opt_;
   double speed_int_ = 0.0;   ///< integrator contribution to the throttle demand

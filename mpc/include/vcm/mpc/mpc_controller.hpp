@@ -110,8 +110,12 @@ class MpcController final : public control::Controller {
   explicit MpcController(MpcControllerOptions options);
   ~MpcController() override;
   std::string name() const override { return "mpc"; }
-  control::ControlOutput update(const control::ControlInput& in) override;
   void reset() override;
+  /// Clears the last command, the warm start and the fallbacks; keeps the disturbance observer
+  /// and the fitted track model (what was learnt of the terrain).
+  void restart() override;
+  /// The rule controller's latched EXCEPTION while it drives.
+  std::optional<std::string> fault() const override;
 
   const MpcControllerOptions& options() const { return opt_; }
   /// The last solve's result (status kInvalidInput before the first solve).
@@ -138,7 +142,9 @@ class MpcController final : public control::Controller {
                                 std::string reason);
   bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
                         WarmStart* guess);
-  void restart();  ///< reset() but keeps what the observer learnt of the terrain
+  control::ControlOutput do_update(const control::ControlInput& in) override;
+  std::optional<std::string> do_check() const override;
+  void on_bad_input() override { restart(); }
   void observe_disturbance(const control::ControlInput& in, int dir);
   control::ControlOutput run_rule(const control::ControlInput& in, int dir, std::string reason);
 

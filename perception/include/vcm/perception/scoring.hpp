@@ -1,5 +1,5 @@
-// Scores a perceived obstacle grid against the truth (issue 7: precision and recall of obstacle
-// cells within 30 m of the vehicle, for obstacles at least 0.3 m tall).
+// Scores a perceived obstacle grid against the truth: precision and recall of obstacle cells
+// within 30 m of the vehicle, for obstacles at least 0.3 m tall.
 //
 // The truth raster is built by the caller from the simulator (perception does not see sim/):
 //   GridMap truth = world.static_obstacle_map(res);                      // static obstacles

@@ -1,0 +1,136 @@
+// The vehicle-side runtime. Autonomy knows the vehicle only through the device interfaces of
+// drivers/ and a VehicleDescription; nothing of the simulator reaches it (its library,
+// vcm_autonomy, does not link vcm_sim). One step, in this order:
+//
+//   read devices -> estimator -> perception (frames with the estimate) -> behaviour (Navigator)
+//   -> guidance (pure pursuit on the reference) -> supervisor (drive or hold) -> controller (only
+//   when the supervisor lets it drive; restarted when it starts driving again) -> drive-by-wire
+//
+// Units SI, world frame ENU; t is the vehicle's clock [s] (simulated time under `vcm sim`).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vcm/app/supervisor.hpp"
+#include "vcm/app/vehicle.hpp"
+#include "vcm/control/controller.hpp"
+#include "vcm/control/guidance.hpp"
+#include "vcm/core/mission.hpp"
+#include "vcm/drivers/devices.hpp"
+#include "vcm/estimation/estimator.hpp"
+#include "vcm/planning/navigator.hpp"
+
+namespace vcm::perception {
+class Pipeline;
+}
+
+namespace vcm::app {
+
+/// The devices Autonomy reads and commands; the caller owns them and keeps them alive.
+struct Devices {
+  drivers::DriveByWire* dbw = nullptr;
+  drivers::Encoders* encoders = nullptr;
+  drivers::Gnss* gnss = nullptr;
+  drivers::Imu* imu = nullptr;
+  drivers::Laser* laser = nullptr;          ///< needed with MapSource::kPerceived
+  drivers::StereoCamera* stereo = nullptr;  ///< likewise
+};
+
+enum class MapSource {
+  kExternal,   ///< set_obstacles() gives the snapshot (a prior map, or the simulator's truth)
+  kPerceived,  ///< the laser and the stereo pair through the perception pipeline
+};
+
+struct AutonomyOptions {
+  std::string controller = "rule";  ///< pid | rule | mpc (controller_names())
+  std::string solver = "ipopt";     ///< mpc only: ipopt | nlopt
+  std::string estimator = "slip";   ///< slip | noslip; another one can be handed in
+  MapSource map = MapSource::kExternal;
+  Vec2 map_size_m = Vec2(400.0, 300.0);  ///< kPerceived: the grid's extent from the origin [m]
+  double control_rate_hz = 20.0;
+  SupervisorOptions supervisor;
+  Mode start_mode = Mode::kAuto;
+  /// Guidance; its cruise speed and goal tolerance are the mission's.
+  control::GuidanceOptions guidance;
+  /// Behaviours; the robot radius defaults to the vehicle's circumscribed radius.
+  planning::NavigatorOptions navigator;
+  bool navigator_radius_from_vehicle = true;
+  /// Throws ConfigError naming the option and the valid values, NotBuiltError for a name the
+  /// interface knows and this build lacks.
+  void validate() const;
+};
+
+/// Everything one step decided, for the log, the scorer and the operator.
+struct StepRecord {
+  double t = 0.0;
+  VehicleState estimate;
+  estimation::EstimatorStatus estimator_status = estimation::EstimatorStatus::kUninitialised;
+  planning::NavOutput nav;
+  bool nav_ran = false;               ///< false without a valid estimate
+  control::GuidanceOutput guidance;   ///< setpoints (speed 0 when stopping) and the projection
+  SupervisorDecision decision;
+  bool controller_ran = false;
+  control::ControlOutput control;     ///< the controller's output, or the supervisor's hold
+  DbwCommand command;                 ///< what was sent
+  std::string event;                  ///< this step's events, "; "-joined
+};
+
+class Autonomy {
+ public:
+  /// `start` is the mission's declared start pose (the operator's alignment: its yaw seeds the
+  /// estimator's heading; its position begins the mission polyline). `estimator` and
+  /// `controller` replace the ones named in the options when given. Throws ConfigError /
+  /// NotBuiltError on bad options, std::invalid_argument on missing devices or a bad mission.
+  Autonomy(const Devices& devices, const VehicleDescription& vehicle, const Mission& mission,
+           const Pose2& start, AutonomyOptions options,
+           std::unique_ptr<estimation::Estimator> estimator = nullptr,
+           std::unique_ptr<control::Controller> controller = nullptr);
+  ~Autonomy();
+  Autonomy(const Autonomy&) = delete;
+  Autonomy& operator=(const Autonomy&) = delete;
+
+  /// MapSource::kExternal: the obstacles for the next step.
+  void set_obstacles(planning::ObstacleSnapshot snapshot);
+
+  /// One control step at t (non-decreasing). Never throws on bad sensor data (it degrades to a
+  /// hold with the reason); rethrows a perception stage's failure.
+  const StepRecord& step(double t);
+
+  const StepRecord& last() const { return rec_; }
+  const planning::Navigator& navigator() const { return *nav_; }
+  Supervisor& supervisor() { return sup_; }
+  const Supervisor& supervisor() const { return sup_; }
+  const estimation::Estimator& estimator() const { return *est_; }
+  const control::Controller& controller() const { return *ctrl_; }
+  /// The perception pipeline (null unless MapSource::kPerceived).
+  const perception::Pipeline* perception() const { return pipe_.get(); }
+  const planning::ObstacleSnapshot& obstacles() const { return obstacles_; }
+  const AutonomyOptions& options() const { return opt_; }
+
+ private:
+  void read_sensors(double t);
+  void perceive(double t, const VehicleState& est);
+
+  Devices dev_;
+  VehicleDescription vehicle_;
+  AutonomyOptions opt_;
+  std::unique_ptr<estimation::Estimator> est_;
+  std::unique_ptr<control::Controller> ctrl_;
+  std::unique_ptr<planning::Navigator> nav_;
+  std::unique_ptr<perception::Pipeline> pipe_;
+  Supervisor sup_;
+  planning::ObstacleSnapshot obstacles_;
+  StepRecord rec_;
+  bool est_recovering_ = false;  ///< reset after a loss; holding until valid again
+  std::vector<EncoderReading> enc_buf_;
+  std::vector<GnssFix> gnss_buf_;
+  std::vector<ImuReading> imu_buf_;
+  std::vector<LaserScan> scan_buf_;
+  std::vector<StereoFrame> stereo_buf_;
+};
+
+}  // namespace vcm::app

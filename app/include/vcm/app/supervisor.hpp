@@ -1,0 +1,115 @@
+// The supervisor: owns the modes of DESIGN.md section 6 and every safe stop, and decides each
+// control step, before any controller runs, whether the controller drives or the vehicle holds.
+//
+//   MANUAL  drive-by-wire released; nothing is commanded but the safe command
+//   TELEOP  the operator drives (the operator station; not in `vcm sim`)
+//   AUTO    the behaviours and a controller drive
+//   HOLD    controlled stop: the safe command (idle, both brakes full), held
+//   ESTOP   both brakes full at once, latched until clear_estop() and a chosen mode
+//
+// Safe stops (AUTO -> HOLD, each with its reason): the estimate lost or not valid yet, a stale
+// sensor stream (no valid message for longer than its limit: encoders, IMU, GNSS beyond the
+// longest dead reckoning allowed), no safe path, a controller's fault (its latched EXCEPTION).
+// With auto_resume (the simulator: nobody to pick the next mode) the supervisor goes back to the
+// mode it was asked for once every cause is gone (a controller's fault after the vehicle has
+// stood still for fault_settle_s, since only a reset clears it); without it, only the operator's
+// request_mode() leaves HOLD. Units SI; times on the vehicle's clock [s].
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace vcm::app {
+
+enum class Mode { kManual, kTeleop, kAuto, kHold, kEstop };
+/// "MANUAL", "TELEOP", "AUTO", "HOLD", "ESTOP".
+const char* to_string(Mode m);
+
+/// The sensor streams the supervisor watches.
+enum class Stream { kEncoders, kImu, kGnss };
+const char* to_string(Stream s);
+
+struct SupervisorOptions {
+  double encoders_max_age_s = 0.5;  ///< newest encoder reading older than this: stale [s]
+  double imu_max_age_s = 0.5;       ///< newest IMU reading older than this: stale [s]
+  double gnss_max_age_s = 60.0;     ///< the longest dead reckoning allowed without a fix [s]
+  double future_tolerance_s = 0.5;  ///< a message stamped later than now + this is invalid [s]
+  bool auto_resume = true;          ///< back to the requested mode when every cause is gone
+  double fault_settle_s = 1.0;      ///< a faulted controller is reset after standing this long
+  double standstill_mps = 0.1;      ///< |speed| below it: standing [m/s]
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+/// What the supervisor looks at, once per control step.
+struct SupervisorInput {
+  double t = 0.0;
+  bool estimate_valid = false;
+  bool estimate_lost = false;     ///< the estimator says lost (not merely uninitialised)
+  std::string estimate_reason;    ///< the estimator's status reason
+  double speed_mps = 0.0;         ///< the estimate's speed (0 when not valid)
+  bool no_path = false;           ///< the behaviour has no safe path
+  std::string no_path_reason;
+  std::optional<std::string> controller_fault;  ///< the controller's latched fault
+};
+
+struct SupervisorDecision {
+  Mode mode = Mode::kHold;
+  bool drive = false;  ///< true: the controller runs this step
+  /// Restart the controller before it runs (it starts driving again after a hold).
+  bool restart_controller = false;
+  std::string reason;  ///< why the vehicle holds (empty when it drives)
+  std::string event;   ///< a mode change this step, with its reason; else empty
+};
+
+class Supervisor {
+ public:
+  /// Starts in HOLD with `requested` as the mode to go to (AUTO for a mission). Throws
+  /// std::invalid_argument on bad options.
+  explicit Supervisor(const SupervisorOptions& options = {}, Mode requested = Mode::kAuto);
+
+  /// A message of `s` with time of validity t_msg arrived at `now`. Returns false (and counts
+  /// it) when it is invalid: not finite, or from the future beyond future_tolerance_s.
+  bool saw(Stream s, double t_msg, double now);
+  /// Age of the newest valid message of s at t (infinite before the first).
+  double age(Stream s, double t) const;
+
+  /// The decision for this step.
+  SupervisorDecision decide(const SupervisorInput& in);
+
+  /// The operator's request. ESTOP is left only by clear_estop(); returns false (and changes
+  /// nothing) when refused, with the reason in *why.
+  bool request_mode(Mode m, std::string* why = nullptr);
+  void estop(const std::string& reason);
+  void clear_estop();
+
+  Mode mode() const { return mode_; }
+  Mode requested() const { return requested_; }
+  /// Entries into HOLD from a driving mode, since construction.
+  int holds() const { return holds_; }
+  /// Messages refused by saw().
+  long invalid_messages() const { return invalid_; }
+  const SupervisorOptions& options() const { return opt_; }
+
+ private:
+  /// Every safe-stop cause standing now (empty: none).
+  std::vector<std::string> causes(const SupervisorInput& in);
+  void enter(Mode m, const std::string& reason, SupervisorDecision* d);
+
+  SupervisorOptions opt_;
+  Mode mode_ = Mode::kHold;
+  Mode requested_ = Mode::kAuto;
+  double newest_[3];
+  bool seen_[3] = {false, false, false};
+  long invalid_ = 0;
+  int holds_ = 0;
+  bool estop_latched_ = false;
+  bool fault_pending_ = false;  ///< a controller's fault stands: reset it to resume
+  std::string fault_reason_;
+  bool failsafe_ = false;  ///< a failsafe held the vehicle since the operator last chose
+  double standing_since_ = -1.0;  ///< start of the current standstill [s], < 0: moving
+  std::string hold_reason_;
+};
+
+}  // namespace vcm::app

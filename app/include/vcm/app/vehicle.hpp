@@ -1,0 +1,56 @@
+// What the vehicle-side runtime knows of the vehicle it drives: its geometry, from
+// config/vehicles/NAME.yaml (or, under the simulator, from the simulated vehicle's description).
+// Units SI.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vcm/control/controller.hpp"
+#include "vcm/drivers/devices.hpp"
+#include "vcm/estimation/estimator.hpp"
+
+namespace vcm::app {
+
+struct VehicleDescription {
+  std::string name = "tracked_15t";
+  double track_gauge_m = 2.5;      ///< between the track centre lines [m]
+  double length_m = 6.5;           ///< footprint [m]
+  double width_m = 3.2;            ///< footprint [m]
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+  /// Radius of the circle around the footprint [m].
+  double circumscribed_radius_m() const;
+};
+
+/// Reads config/vehicles/NAME.yaml (keys: name, track_gauge_m, length_m, width_m). Throws
+/// ConfigError with file, line and key.
+VehicleDescription load_vehicle_description(const std::string& path);
+
+/// Folder of the controller gains, the estimator's tuning, the vehicle descriptions and the
+/// calibration tables: $VCM_CONFIG_DIR, else the source tree's config/ when it exists, else the
+/// installed share/vcm/config.
+std::string config_dir();
+
+/// Every controller name of the contract, and the ones this build has.
+const std::vector<std::string>& controller_names();
+const std::vector<std::string>& built_controller_names();
+/// The estimators Autonomy can build ("truth" is the simulation harness's oracle).
+const std::vector<std::string>& estimator_names();
+const std::vector<std::string>& built_estimator_names();
+
+/// The named controller with its gains from config_dir(). Throws ConfigError / NotBuiltError.
+std::unique_ptr<control::Controller> make_controller(const std::string& name,
+                                                     const std::string& solver,
+                                                     const VehicleDescription& vehicle);
+
+/// slip or noslip, tuned from config_dir()/estimator/slip.yaml, with the vehicle's gauge, the
+/// encoders' resolution and sprocket radius, and the declared start heading. Throws
+/// ConfigError / NotBuiltError.
+std::unique_ptr<estimation::Estimator> make_estimator(const std::string& name,
+                                                      const VehicleDescription& vehicle,
+                                                      const drivers::Encoders& encoders,
+                                                      double initial_yaw);
+
+}  // namespace vcm::app

@@ -1,0 +1,237 @@
+#include "vcm/app/autonomy.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "vcm/core/error.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/perception/pipeline.hpp"
+
+namespace vcm::app {
+namespace {
+
+void join(std::string* event, const std::string& more) {
+  if (more.empty()) return;
+  *event += (event->empty() ? "" : "; ") + more;
+}
+
+std::string join_names(const std::vector<std::string>& set) {
+  std::string out;
+  for (const auto& s : set) out += (out.empty() ? "" : "|") + s;
+  return out;
+}
+
+void require_one_of(const std::string& flag, const std::string& v,
+                    const std::vector<std::string>& valid, const std::vector<std::string>& built) {
+  if (std::find(valid.begin(), valid.end(), v) == valid.end()) {
+    throw ConfigError(flag + " " + v + ": unknown value (expected " + join_names(valid) + ")");
+  }
+  if (std::find(built.begin(), built.end(), v) == built.end()) {
+    throw NotBuiltError(flag + " " + v +
+                        " is not built yet (available in this build: " + join_names(built) + ")");
+  }
+}
+
+}  // namespace
+
+void AutonomyOptions::validate() const {
+  require_one_of("--controller", controller, controller_names(), built_controller_names());
+  require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
+  require_one_of("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
+  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
+    throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
+  }
+  if (map == MapSource::kPerceived && !(map_size_m.allFinite() && map_size_m.minCoeff() > 0.0)) {
+    throw ConfigError("map_size_m must be > 0 on both axes");
+  }
+  try {
+    supervisor.validate();
+    guidance.validate();
+    navigator.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
+}
+
+Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
+                   const Mission& mission, const Pose2& start, AutonomyOptions options,
+                   std::unique_ptr<estimation::Estimator> estimator,
+                   std::unique_ptr<control::Controller> controller)
+    : dev_(devices),
+      vehicle_(vehicle),
+      opt_(std::move(options)),
+      sup_((opt_.validate(), opt_.supervisor), opt_.start_mode) {
+  vehicle_.validate();
+  if (!dev_.dbw || !dev_.encoders || !dev_.gnss || !dev_.imu) {
+    throw std::invalid_argument("Autonomy: the drive-by-wire unit, encoders, GNSS and IMU are needed");
+  }
+  if (opt_.map == MapSource::kPerceived && (!dev_.laser || !dev_.stereo)) {
+    throw std::invalid_argument("Autonomy: the perceived map needs the laser and the stereo camera");
+  }
+  opt_.guidance.cruise_speed_mps = mission.speed_mps;
+  opt_.guidance.goal_tolerance_m = mission.goal_tolerance_m;
+  opt_.guidance.visit_vertices = mission.behavior == Behavior::kWaypoints;
+  opt_.navigator.search_window_m = opt_.guidance.lookahead_max_m;
+  if (opt_.navigator_radius_from_vehicle) {
+    opt_.navigator.robot_radius_m = vehicle_.circumscribed_radius_m();
+  }
+  est_ = estimator ? std::move(estimator)
+                   : make_estimator(opt_.estimator, vehicle_, *dev_.encoders, start.yaw);
+  ctrl_ = controller ? std::move(controller)
+                     : make_controller(opt_.controller, opt_.solver, vehicle_);
+  const control::GuidanceOptions gopt = opt_.guidance;
+  auto profile = [gopt](const PathTracker& tr, const PathProgress& pr, const VehicleState& est) {
+    return control::pursue(tr, pr, est.pose, est.vx, gopt).setpoints.speed_mps;
+  };
+  nav_ = std::make_unique<planning::Navigator>(mission, start, opt_.navigator, profile);
+  if (opt_.map == MapSource::kPerceived) {
+    pipe_ = std::make_unique<perception::Pipeline>(perception::PipelineOptions{}, opt_.map_size_m);
+    // Before the first snapshot: the pipeline's all-unknown grid.
+    obstacles_.map = pipe_->latest();
+  }
+}
+
+Autonomy::~Autonomy() = default;
+
+void Autonomy::set_obstacles(planning::ObstacleSnapshot snapshot) {
+  if (opt_.map != MapSource::kExternal) {
+    throw std::logic_error("Autonomy::set_obstacles: the map is perceived, not given");
+  }
+  obstacles_ = std::move(snapshot);
+}
+
+void Autonomy::read_sensors(double t) {
+  enc_buf_.clear();
+  gnss_buf_.clear();
+  imu_buf_.clear();
+  dev_.encoders->read(&enc_buf_);
+  dev_.gnss->read(&gnss_buf_);
+  dev_.imu->read(&imu_buf_);
+  // A message stamped in the future beyond the tolerance is refused here: the estimator would
+  // hold it until then, and the stream's freshness must not count it.
+  long refused = 0;
+  for (const auto& m : enc_buf_) {
+    if (sup_.saw(Stream::kEncoders, m.t, t)) est_->add(m); else ++refused;
+  }
+  for (const auto& m : gnss_buf_) {
+    if (sup_.saw(Stream::kGnss, m.t, t)) est_->add(m); else ++refused;
+  }
+  for (const auto& m : imu_buf_) {
+    if (sup_.saw(Stream::kImu, m.t, t)) est_->add(m); else ++refused;
+  }
+  if (refused > 0) {
+    join(&rec_.event, std::to_string(refused) +
+                          " sensor message(s) refused: time of validity not finite or in the future");
+  }
+}
+
+void Autonomy::perceive(double t, const VehicleState& est) {
+  // The frames of this control step with the estimate (deterministic: fused before the
+  // behaviours run). Without a valid estimate the frames are not pushed.
+  scan_buf_.clear();
+  stereo_buf_.clear();
+  dev_.laser->read(&scan_buf_);
+  dev_.stereo->read(&stereo_buf_);
+  if (est.valid) {
+    for (auto& f : scan_buf_) pipe_->push(std::move(f), est.pose);
+    for (auto& f : stereo_buf_) pipe_->push(std::move(f), est.pose);
+  }
+  pipe_->wait();
+  // The pipeline's immutable snapshot itself, shared (no copy): unknown cells stay unknown; its
+  // distance field (for the MPC) counts them as free, and so does the navigator.
+  obstacles_.map = pipe_->latest();
+  // The tracked moving obstacles, predicted to now (none while no frames are fused for longer
+  // than the tracker's max_age_s, e.g. without a valid estimate).
+  obstacles_.moving.clear();
+  for (const perception::Track& m : pipe_->moving(t)) {
+    obstacles_.moving.push_back({m.position, m.velocity, m.radius_m});
+  }
+}
+
+const StepRecord& Autonomy::step(double t) {
+  rec_ = StepRecord{};
+  rec_.t = t;
+  const double dt = 1.0 / opt_.control_rate_hz;
+  // 1. Sensors -> estimator.
+  read_sensors(t);
+  est_->update(t);
+  // A lost estimate holds the vehicle and the filter starts over from the next good GNSS fix;
+  // once per loss, so a sensor that stays stale keeps the vehicle held, not resetting.
+  const bool lost = est_->status() == estimation::EstimatorStatus::kLost;
+  std::string lost_reason;
+  if (lost && !est_recovering_) {
+    lost_reason = est_->status_reason();
+    join(&rec_.event, "estimate lost (" + lost_reason +
+                          "): stopping; re-initialising from the next GNSS fix");
+    est_->reset();
+    if (pipe_) pipe_->reset_tracks();  // their positions are in the lost estimate's frame
+    est_recovering_ = true;
+  } else if (est_recovering_ && est_->estimate().valid) {
+    join(&rec_.event, "estimate re-initialised from GNSS: going on");
+    est_recovering_ = false;
+  }
+  const VehicleState est = est_->estimate();
+  rec_.estimate = est;
+  rec_.estimator_status = est_->status();
+
+  // 2. Perception, behaviour and guidance on the estimate.
+  if (pipe_) perceive(t, est);
+  planning::NavOutput& nav = rec_.nav;
+  control::GuidanceOutput& g = rec_.guidance;
+  if (est.valid) {
+    nav = nav_->update(t, est, obstacles_);
+    rec_.nav_ran = true;
+    if (nav.follow_path) {
+      g = control::pursue(*nav_->tracker(), nav.progress, est.pose, est.vx, opt_.guidance);
+    } else {
+      g.setpoints.heading = nav.heading;
+      g.setpoints.speed_mps = nav.speed_mps;
+      g.reference = Vec2(est.pose.x, est.pose.y);
+      g.path_heading = nav.heading;
+      g.heading_error = wrap_angle(nav.heading - est.pose.yaw);
+    }
+    if (nav.stop) g.setpoints.speed_mps = 0.0;
+    join(&rec_.event, nav.event);
+  }
+
+  // 3. The supervisor decides, before any controller runs.
+  SupervisorInput si;
+  si.t = t;
+  si.estimate_valid = est.valid;
+  si.estimate_lost = lost || est_recovering_;
+  si.estimate_reason = lost ? lost_reason : est_->status_reason();
+  if (est_recovering_ && !lost) si.estimate_reason = "re-initialising: " + si.estimate_reason;
+  si.speed_mps = est.valid ? est.vx : 0.0;
+  si.no_path = rec_.nav_ran && nav.state == planning::NavState::kNoPath;
+  si.controller_fault = ctrl_->fault();
+  rec_.decision = sup_.decide(si);
+  const SupervisorDecision& d = rec_.decision;
+  join(&rec_.event, d.event);
+
+  // 4. Control, or the hold.
+  const Gear engaged = dev_.dbw->feedback().gear;
+  if (d.drive) {
+    if (d.restart_controller) ctrl_->restart();
+    control::ControlInput in;
+    in.t = t;
+    in.dt = dt;
+    in.state = est;
+    in.engaged_gear = engaged;
+    in.path = &nav_->reference();
+    in.path_revision = nav_->revision();
+    in.progress = nav.follow_path ? &nav.progress : nullptr;
+    in.map = obstacles_.map.get();
+    in.setpoints = g.setpoints;
+    rec_.control = ctrl_->update(in);
+    rec_.controller_ran = true;
+  } else {
+    rec_.control = control::ControlOutput::safe(engaged, control::ControlStatus::kSafeStop,
+                                                std::string(to_string(d.mode)) + ": " + d.reason);
+  }
+  rec_.command = rec_.control.command;
+  dev_.dbw->send(rec_.command);
+  return rec_;
+}
+
+}  // namespace vcm::app

@@ -36,3 +36,9 @@ add_test(NAME Install.FindPackageConsumer
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_check -P
                  ${CMAKE_CURRENT_SOURCE_DIR}/install/run.cmake)
 set_tests_properties(Install.FindPackageConsumer PROPERTIES TIMEOUT 600)
+
+# The vehicle-side runtime alone: test_autonomy links vcm_autonomy, and nothing of the simulator
+# may be among its dynamic dependencies.
+vcm_test_folder(autonomy vcm_autonomy)
+add_test(NAME Autonomy.LinksWithoutTheSimulator
+         COMMAND sh -c "ldd \"$1\" > /dev/null && ! ldd \"$1\" | grep -q 'libvcm_sim\\|libvcm_drivers_sim\\|libvcm_app'" sh $<TARGET_FILE:test_autonomy>)

@@ -64,10 +64,12 @@ Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
       sup_((opt_.validate(), opt_.supervisor), opt_.start_mode) {
   vehicle_.validate();
   if (!dev_.dbw || !dev_.encoders || !dev_.gnss || !dev_.imu) {
-    throw std::invalid_argument("Autonomy: the drive-by-wire unit, encoders, GNSS and IMU are needed");
+    throw std::invalid_argument(
+        "Autonomy: the drive-by-wire unit, encoders, GNSS and IMU are needed");
   }
   if (opt_.map == MapSource::kPerceived && (!dev_.laser || !dev_.stereo)) {
-    throw std::invalid_argument("Autonomy: the perceived map needs the laser and the stereo camera");
+    throw std::invalid_argument(
+        "Autonomy: the perceived map needs the laser and the stereo camera");
   }
   opt_.guidance.cruise_speed_mps = mission.speed_mps;
   opt_.guidance.goal_tolerance_m = mission.goal_tolerance_m;
@@ -78,8 +80,8 @@ Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
   }
   est_ = estimator ? std::move(estimator)
                    : make_estimator(opt_.estimator, vehicle_, *dev_.encoders, start.yaw);
-  ctrl_ = controller ? std::move(controller)
-                     : make_controller(opt_.controller, opt_.solver, vehicle_);
+  ctrl_ =
+      controller ? std::move(controller) : make_controller(opt_.controller, opt_.solver, vehicle_);
   const control::GuidanceOptions gopt = opt_.guidance;
   auto profile = [gopt](const PathTracker& tr, const PathProgress& pr, const VehicleState& est) {
     return control::pursue(tr, pr, est.pose, est.vx, gopt).setpoints.speed_mps;
@@ -112,18 +114,30 @@ void Autonomy::read_sensors(double t) {
   // hold it until then, and the stream's freshness must not count it.
   long refused = 0;
   for (const auto& m : enc_buf_) {
-    if (sup_.saw(Stream::kEncoders, m.t, t)) est_->add(m); else ++refused;
+    if (sup_.saw(Stream::kEncoders, m.t, t))
+      est_->add(m);
+    else
+      ++refused;
   }
   for (const auto& m : gnss_buf_) {
-    if (sup_.saw(Stream::kGnss, m.t, t)) est_->add(m); else ++refused;
+    if (sup_.saw(Stream::kGnss, m.t, t))
+      est_->add(m);
+    else
+      ++refused;
   }
   for (const auto& m : imu_buf_) {
-    if (sup_.saw(Stream::kImu, m.t, t)) est_->add(m); else ++refused;
+    if (sup_.saw(Stream::kImu, m.t, t))
+      est_->add(m);
+    else
+      ++refused;
   }
-  if (refused > 0) {
-    join(&rec_.event, std::to_string(refused) +
-                          " sensor message(s) refused: time of validity not finite or in the future");
+  // Logged once per episode of refusals (the supervisor counts every one).
+  if (refused > 0 && !refusing_) {
+    join(&rec_.event,
+         std::to_string(refused) +
+             " sensor message(s) refused: time of validity not finite or in the future");
   }
+  refusing_ = refused > 0;
 }
 
 void Autonomy::perceive(double t, const VehicleState& est) {
@@ -162,8 +176,8 @@ const StepRecord& Autonomy::step(double t) {
   std::string lost_reason;
   if (lost && !est_recovering_) {
     lost_reason = est_->status_reason();
-    join(&rec_.event, "estimate lost (" + lost_reason +
-                          "): stopping; re-initialising from the next GNSS fix");
+    join(&rec_.event,
+         "estimate lost (" + lost_reason + "): stopping; re-initialising from the next GNSS fix");
     est_->reset();
     if (pipe_) pipe_->reset_tracks();  // their positions are in the lost estimate's frame
     est_recovering_ = true;
@@ -204,6 +218,7 @@ const StepRecord& Autonomy::step(double t) {
   if (est_recovering_ && !lost) si.estimate_reason = "re-initialising: " + si.estimate_reason;
   si.speed_mps = est.valid ? est.vx : 0.0;
   si.no_path = rec_.nav_ran && nav.state == planning::NavState::kNoPath;
+  si.no_path_reason = nav.reason;
   si.controller_fault = ctrl_->fault();
   rec_.decision = sup_.decide(si);
   const SupervisorDecision& d = rec_.decision;

@@ -61,9 +61,11 @@ std::string yaml_where(const YAML::Node& node, const std::string& file, const st
 ConfigError validation_error(const std::invalid_argument& e, const YAML::Node& node,
                              const std::string& file, const std::string& path) {
   const std::string what = e.what();
-  // The field: the first word, after the struct's name when it has one ("Type.field must ...").
+  // The field: the first word, after the struct's name when it has one ("Type.field must ..."
+  // or, from check::Fields, "Type.field: what").
   std::string field = what.substr(0, what.find(' '));
   if (const size_t dot = field.find('.'); dot != std::string::npos) field = field.substr(dot + 1);
+  if (!field.empty() && field.back() == ':') field.pop_back();
   if (!field.empty() && node.IsMap() && node[field]) {
     return ConfigError(yaml_where(node[field], file, path.empty() ? field : path + "." + field) +
                        ": " + what);

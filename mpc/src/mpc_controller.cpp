@@ -182,14 +182,15 @@ void MpcController::restart() {
   rule_->reset();
   have_good_ = have_warm_ = false;
   failures_ = 0;
-  rule_active_ = false;
+  drive_ = Drive::kMpc;
+  handover_ = Handover::kNone;
+  drive_reason_.clear();
   u_applied_.setZero();
   path_->have_s = false;
   last_ = SolveResult{};
   have_prev_ = false;
   stall_s_ = 0.0;
   off_path_ = false;
-  rule_driving_ = false;
 }
 
 void MpcController::observe_disturbance(const ControlInput& in, int dir) {
@@ -220,10 +221,13 @@ void MpcController::observe_disturbance(const ControlInput& in, int dir) {
   have_prev_ = true;
 }
 
-ControlOutput MpcController::run_rule(const ControlInput& in, int dir, std::string reason) {
+ControlOutput MpcController::run_rule(const ControlInput& in, int dir, Handover why,
+                                      std::string reason) {
   // A hand-over starts the rule controller afresh (no integrator from an earlier one).
-  if (!rule_driving_) rule_->reset();
-  rule_driving_ = true;
+  if (drive_ != Drive::kRule) rule_->reset();
+  drive_ = Drive::kRule;
+  handover_ = why;
+  drive_reason_ = reason;
   ControlOutput out = rule_->update(in);
   // Keep the rate limits and the observer meaningful: the demands of this command.
   double bl = opt_.brake_table->inverse(out.command.brake_l);
@@ -235,10 +239,12 @@ ControlOutput MpcController::run_rule(const ControlInput& in, int dir, std::stri
   return out;
 }
 
-ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st,
+ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st, Drive drive,
                                     std::string reason) {
   u_applied_ = u.cwiseMax(0.0).cwiseMin(1.0);
-  rule_driving_ = false;
+  drive_ = drive;
+  handover_ = Handover::kNone;
+  drive_reason_ = reason;
   ControlOutput out;
   out.status = st;
   out.reason = std::move(reason);
@@ -360,12 +366,13 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
 }
 
 std::optional<std::string> MpcController::do_check() const {
-  if (!opt_.throttle_table || !opt_.brake_table) return std::string("calibration tables not loaded");
+  if (!opt_.throttle_table || !opt_.brake_table)
+    return std::string("calibration tables not loaded");
   return std::nullopt;
 }
 
 std::optional<std::string> MpcController::fault() const {
-  return rule_driving_ ? rule_->fault() : std::nullopt;
+  return drive_ == Drive::kRule ? rule_->fault() : std::nullopt;
 }
 
 ControlOutput MpcController::do_update(const ControlInput& in) {
@@ -391,7 +398,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   if (!in.path || in.path->points.size() < 2) {
     // No reference path: the MPC has nothing to track; the rule controller steers to the
     // heading setpoint.
-    return run_rule(in, dir, "mpc: no reference path: rule controller");
+    return run_rule(in, dir, Handover::kNoPath, "mpc: no reference path: rule controller");
   }
   // A spinning track (slip beyond max_model_slip): the OCP holds the slips over the horizon
   // while the track speeds evolve, which then predicts turns that do not happen.
@@ -400,10 +407,12 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     char buf[100];
     std::snprintf(buf, sizeof buf, "mpc: track slip %.2f beyond the model's range: rule controller",
                   sl);
-    return run_rule(in, dir, buf);
+    return run_rule(in, dir, Handover::kSpinningTrack, buf);
   }
   // Stall watchdog: solving but not moving.
-  if (in.t < stall_until_) return run_rule(in, dir, "mpc: stalled: rule controller");
+  if (in.t < stall_until_) {
+    return run_rule(in, dir, Handover::kStall, "mpc: stalled: rule controller");
+  }
   const bool driving = std::abs(in.setpoints.speed_mps) >= 2.0 * opt_.stall_speed_mps;
   stall_s_ = driving && std::abs(s.vx) < opt_.stall_speed_mps ? stall_s_ + in.dt : 0.0;
   if (stall_s_ >= opt_.stall_time_s) {
@@ -413,7 +422,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     char buf[120];
     std::snprintf(buf, sizeof buf, "mpc: stalled (|V_x| < %.2f m/s for %.1f s): rule controller",
                   opt_.stall_speed_mps, opt_.stall_time_s);
-    return run_rule(in, dir, buf);
+    return run_rule(in, dir, Handover::kStall, buf);
   }
   // Warm start: the previous solution shifted by the time since it was computed.
   WarmStart warm, guess;
@@ -431,7 +440,8 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   params_.c_d_scale = sc(1);
   if (path_->past_end) {
     have_warm_ = false;
-    return run_rule(in, dir, "mpc: past the end of the reference path: rule controller");
+    return run_rule(in, dir, Handover::kPastEnd,
+                    "mpc: past the end of the reference path: rule controller");
   }
   // Far off the path the tracking problem has poor local minima (standing still while turned
   // away): the rule controller brings the vehicle back.
@@ -444,7 +454,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
       char buf[120];
       std::snprintf(buf, sizeof buf, "mpc: off the path (%.1f m, %.0f deg): rule controller", ct,
                     rad_to_deg(he));
-      return run_rule(in, dir, buf);
+      return run_rule(in, dir, Handover::kOffPath, buf);
     }
   }
   const double budget = opt_.budget_fraction * in.dt;
@@ -457,18 +467,19 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     good_ = last_;
     good_t_ = in.t;
     have_good_ = have_warm_ = true;
-    const bool was_rule = rule_active_;
-    rule_active_ = false;
+    const bool was_rule = rule_active();
     if (worst < opt_.min_clearance_m) {
       have_warm_ = false;
-      rule_driving_ = false;
+      drive_ = Drive::kMpc;
+      handover_ = Handover::kNone;
+      drive_reason_ = "mpc: obstacle clearance cannot be kept";
       u_applied_ = InputVec(0.0, 1.0, 1.0);
       char buf[120];
       std::snprintf(buf, sizeof buf,
                     "mpc: obstacle clearance cannot be kept (%.2f m predicted): braking", worst);
       return ControlOutput::safe(gear, ControlStatus::kSafeStop, buf);
     }
-    return finish(last_.solution.inputs[0], dir, ControlStatus::kOk,
+    return finish(last_.solution.inputs[0], dir, ControlStatus::kOk, Drive::kMpc,
                   was_rule ? "mpc: solved again, rule controller released" : "");
   }
   // Failure: the warm start is discarded; the shifted previous solution, then the rule.
@@ -479,15 +490,14 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   const double horizon_s = opt_.ocp.step_s * ocp_->horizon();
   if (have_good_ && failures_ < opt_.max_failures && age < horizon_s) {
     const WarmStart shifted = shift_solution(good_, age, opt_.ocp.step_s);
-    return finish(shifted.primal.inputs[0], dir, ControlStatus::kFallback,
+    return finish(shifted.primal.inputs[0], dir, ControlStatus::kFallback, Drive::kShifted,
                   what + ": shifted previous solution");
   }
-  rule_active_ = true;
   const std::string tail =
       failures_ >= opt_.max_failures
           ? std::to_string(failures_) + " consecutive failures: rule controller"
           : "no previous solution: rule controller";
-  return run_rule(in, dir, what + ": " + tail);
+  return run_rule(in, dir, Handover::kSolverFailures, what + ": " + tail);
 }
 
 // ---- YAML ----

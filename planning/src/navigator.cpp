@@ -435,6 +435,7 @@ NavOutput Navigator::update(double t, const VehicleState& est, const ObstacleSna
     }
   }
   out.stop = out.state == NavState::kYielding || out.state == NavState::kNoPath;
+  if (out.stop) out.reason = why;
   if (out.state != last_state_) {
     if (out.state == NavState::kYielding) {
       out.event = "yielding: " + why;

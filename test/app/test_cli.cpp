@@ -126,7 +126,7 @@ TEST_F(Cli, EstimatorTuningComesFromTheConfigFolder) {
 }
 
 TEST_F(Cli, MapPerceivedRunsAndReportsPerception) {
-  // A 15 m drive past a tree (issue 7): the perception keys are numbers; with --map truth, null.
+  // A 15 m drive past a tree: the perception keys are numbers; with --map truth, null.
   write("p.yaml",
         "name: p\nduration_s: 15\nworld: {size_m: [60, 40], terrain: {default: sandy_loam, "
         "regions: []}, hills: [], obstacles: [{x: 18, y: 26, radius_m: 1.0}]}\n"

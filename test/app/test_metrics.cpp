@@ -41,8 +41,9 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
       "cross_track_max_m", "heading_rms_deg", "speed_rms_mps", "collisions", "min_clearance_m",
       "est_position_rms_m", "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99",
       "ctrl_ms_max", "fallbacks", "exceptions", "wall_time_s",
-      // issue 7, after the contract's keys (null: not perceived)
-      "perception_precision", "perception_recall", "perception_ms_p50", "perception_ms_p99"};
+      // after the contract's keys: perception (null: not perceived), the supervisor's holds
+      "perception_precision", "perception_recall", "perception_ms_p50", "perception_ms_p99",
+      "holds"};
   ASSERT_EQ(j.size(), keys.size());
   size_t i = 0;
   for (auto it = j.begin(); it != j.end(); ++it, ++i) EXPECT_EQ(it.key(), keys[i]);

@@ -1,10 +1,10 @@
-// Acceptance of the nonlinear MPC against the rule-based controller (issue 5): on every scenario
+// Acceptance of the nonlinear MPC against the rule-based controller: on every scenario
 // in config/scenarios/ and 5 seeds each, `mpc --solver ipopt` completes every mission without a
 // collision, its mean cross-track rms is at least 30 % below rule's, its mean heading rms is below
 // rule's, and its ctrl_ms_p99 stays under the budget (half the 50 ms control period). NLopt's
 // figures are printed beside them.
 //
-// DISABLED in CI: it takes about 30 minutes on the 2-core machine, and its timing assertion
+// DISABLED in CI: it runs many closed-loop missions with the MPC, and its timing assertion
 // (ctrl_ms_p99 under the budget) needs a core to itself. It passes pinned to one core
 // (docs/MPC.md has the table):
 //   taskset -c 1 build/test/test_app --gtest_also_run_disabled_tests

@@ -1,4 +1,4 @@
-// `--map perceived` end to end (issue 7): the laser and the stereo pair into the obstacle grid,
+// `--map perceived` end to end: the laser and the stereo pair into the obstacle grid,
 // the navigator and the controller on that grid only, scored against the true map.
 #include <gtest/gtest.h>
 
@@ -104,7 +104,7 @@ TEST(PerceivedMission, PassingVehicleIsFollowedByTheGrid) {
   ASSERT_TRUE(s.perception_recall.has_value());
   std::printf("passing vehicle: precision %.3f recall %.3f\n", *s.perception_precision,
               *s.perception_recall);
-  // Measured 0.938 and 0.988. Precision stays below issue 7's 0.95 here: while the other vehicle
+  // Measured 0.938 and 0.988. Precision stays below the 0.95 target here: while the other vehicle
   // comes towards the sensors, the cells it leaves lie in its own shadow and keep their marks
   // until they are seen again (docs/PERCEPTION.md, shortfalls). Recall holds the 0.90 bound.
   EXPECT_GE(*s.perception_precision, 0.90);

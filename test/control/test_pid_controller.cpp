@@ -179,9 +179,9 @@ TEST(PidController, SetpointAboveMaxSpeedIsTruncated) {
   EXPECT_EQ(at_limit.update(input(50.0, 5.556)).command.throttle, 0.0);
   // Beyond ten times the limit a setpoint is refused (Controller::update's range check).
   PidController refused;
-  const ControlOutput out = refused.update(input(100.0, 5.0));
-  EXPECT_EQ(out.status, ControlStatus::kSafeStop);
-  EXPECT_EQ(out.reason, "speed setpoint out of range");
+  const ControlOutput refused_out = refused.update(input(100.0, 5.0));
+  EXPECT_EQ(refused_out.status, ControlStatus::kSafeStop);
+  EXPECT_EQ(refused_out.reason, "speed setpoint out of range");
   PidControllerOptions opt;
   opt.max_speed_mps = 2.0;
   PidController slow(opt);

@@ -1,4 +1,4 @@
-// Tests of the rule-based MIMO controller (issue 3), one or more per branch of the design's
+// Tests of the rule-based MIMO controller, one or more per branch of the design's
 // pseudocode. Hand-worked numbers use the defaults of RuleControllerOptions unless a test says
 // otherwise: max speed 5.5556 m/s; very small setpoint 0.1 m/s; over-speed bands 0.3 (little) and
 // 0.8 m/s (much); speed kp 0.35, ki 0.12, kd 0; throttle integral clamp [0, 1]; over-speed brake

@@ -225,6 +225,16 @@ TEST(ValidationError, NamesTheFileWhenTheFieldIsNotAKeyThere) {
   EXPECT_EQ(std::string(e.what()), "o.yaml: Opts.gain must be > 0");
 }
 
+TEST(ValidationError, PointsAtTheKeyOfACheckFieldsMessage) {
+  // check::Fields writes "Type.field: what": the colon is not part of the key.
+  const YAML::Node root = load_yaml_string("a: 1\ngain: -1\n", "o.yaml");
+  const ConfigError e =
+      validation_error(std::invalid_argument("Opts.gain: must be > 0"), root, "o.yaml");
+  EXPECT_EQ(std::string(e.what()).rfind("o.yaml:2:", 0), 0u) << e.what();
+  EXPECT_NE(std::string(e.what()).find("gain: Opts.gain: must be > 0"), std::string::npos)
+      << e.what();
+}
+
 TEST(ValidationError, ValidOptionsPass) {
   EXPECT_NO_THROW(validate_from_yaml(Opts{}, load_yaml_string("gain: 1\n", "o.yaml"), "o.yaml"));
 }

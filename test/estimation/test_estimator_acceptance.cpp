@@ -1,4 +1,4 @@
-// Closed-loop acceptance of `slip` against `noslip` (issue 4): every scenario in
+// Closed-loop acceptance of `slip` against `noslip`: every scenario in
 // config/scenarios/, seeds 1-5, with `--controller pid` and the default `rule`, through
 // app::run_mission; plus the NEES of the pose. The numbers behind the thresholds are in
 // docs/ESTIMATOR.md.

@@ -1,4 +1,4 @@
-// The runtime's reset path (issue 4): a lost estimate stops the vehicle, the filter starts over
+// The runtime's reset path: a lost estimate stops the vehicle, the filter starts over
 // from the next good GNSS fix (logged in log.csv's event column), and the mission goes on.
 // The loss is real: a GNSS outage long enough for the dead-reckoned position 1-sigma to pass
 // SlipEstimatorOptions::lost_position_sigma_m (10 m).

@@ -70,13 +70,13 @@ struct StepRecord {
   VehicleState estimate;
   estimation::EstimatorStatus estimator_status = estimation::EstimatorStatus::kUninitialised;
   planning::NavOutput nav;
-  bool nav_ran = false;               ///< false without a valid estimate
-  control::GuidanceOutput guidance;   ///< setpoints (speed 0 when stopping) and the projection
+  bool nav_ran = false;              ///< false without a valid estimate
+  control::GuidanceOutput guidance;  ///< setpoints (speed 0 when stopping) and the projection
   SupervisorDecision decision;
   bool controller_ran = false;
-  control::ControlOutput control;     ///< the controller's output, or the supervisor's hold
-  DbwCommand command;                 ///< what was sent
-  std::string event;                  ///< this step's events, "; "-joined
+  control::ControlOutput control;  ///< the controller's output, or the supervisor's hold
+  DbwCommand command;              ///< what was sent
+  std::string event;               ///< this step's events, "; "-joined
 };
 
 class Autonomy {
@@ -126,6 +126,7 @@ class Autonomy {
   planning::ObstacleSnapshot obstacles_;
   StepRecord rec_;
   bool est_recovering_ = false;  ///< reset after a loss; holding until valid again
+  bool refusing_ = false;        ///< the last step refused a sensor message
   std::vector<EncoderReading> enc_buf_;
   std::vector<GnssFix> gnss_buf_;
   std::vector<ImuReading> imu_buf_;

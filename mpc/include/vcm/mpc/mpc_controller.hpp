@@ -122,8 +122,27 @@ class MpcController final : public control::Controller {
   const SolveResult& last_result() const { return last_; }
   /// Consecutive failures so far.
   int failures() const { return failures_; }
-  /// True while the rule-based controller drives.
-  bool rule_active() const { return rule_active_; }
+  /// Who produced the last command: the solution of this step, the shifted previous solution,
+  /// or the rule-based controller; and why (the condition that made it so).
+  enum class Drive { kMpc, kShifted, kRule };
+  Drive drive() const { return drive_; }
+  /// What put the rule controller in charge (kNone while the MPC or its shifted solution drives).
+  enum class Handover {
+    kNone,
+    kSolverFailures,
+    kNoPath,
+    kSpinningTrack,
+    kStall,
+    kPastEnd,
+    kOffPath
+  };
+  Handover handover() const { return handover_; }
+  /// The reason of the last command's state ("" while the MPC's own solution drives).
+  const std::string& drive_reason() const { return drive_reason_; }
+  /// True while the rule-based controller drives because the solver kept failing.
+  bool rule_active() const {
+    return drive_ == Drive::kRule && handover_ == Handover::kSolverFailures;
+  }
   /// The estimated disturbance d_V [m/s^2].
   double disturbance() const { return dist_; }
   /// Demands (throttle, brake_l, brake_r in [0, 1], travel frame) of the last command, as the
@@ -138,7 +157,7 @@ class MpcController final : public control::Controller {
 
  private:
   struct PathCache;
-  control::ControlOutput finish(const InputVec& u, int dir, control::ControlStatus st,
+  control::ControlOutput finish(const InputVec& u, int dir, control::ControlStatus st, Drive drive,
                                 std::string reason);
   bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
                         WarmStart* guess);
@@ -146,7 +165,8 @@ class MpcController final : public control::Controller {
   std::optional<std::string> do_check() const override;
   void on_bad_input() override { restart(); }
   void observe_disturbance(const control::ControlInput& in, int dir);
-  control::ControlOutput run_rule(const control::ControlInput& in, int dir, std::string reason);
+  control::ControlOutput run_rule(const control::ControlInput& in, int dir, Handover why,
+                                  std::string reason);
 
   MpcControllerOptions opt_;
   std::unique_ptr<Ocp> ocp_;
@@ -160,7 +180,9 @@ class MpcController final : public control::Controller {
   bool have_good_ = false;
   bool have_warm_ = false;
   int failures_ = 0;
-  bool rule_active_ = false;
+  Drive drive_ = Drive::kMpc;            ///< who produced the last command
+  Handover handover_ = Handover::kNone;  ///< with kRule: why
+  std::string drive_reason_;
   int direction_ = 1;
   InputVec u_applied_ = InputVec::Zero();   ///< demands of the last command (in the travel frame)
   double dist_ = 0.0;                       ///< d_V
@@ -171,7 +193,6 @@ class MpcController final : public control::Controller {
   double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving
   double stall_until_ = -1.0;  ///< the watchdog's hand-over ends at this time
   bool off_path_ = false;
-  bool rule_driving_ = false;  ///< the last command came from the rule controller
 };
 
 }  // namespace vcm::mpc

@@ -69,11 +69,12 @@ struct NavOutput {
   bool path_changed = false;  ///< the reference path was replaced this step
   /// true: guidance pursues reference() from `progress`; false: hold `heading` at `speed_mps`.
   bool follow_path = false;
-  PathProgress progress;       ///< the estimate on the reference (follow_path)
-  double heading = 0.0;        ///< to hold [rad] (!follow_path)
-  double speed_mps = 0.0;      ///< to hold [m/s] (!follow_path)
+  PathProgress progress;   ///< the estimate on the reference (follow_path)
+  double heading = 0.0;    ///< to hold [rad] (!follow_path)
+  double speed_mps = 0.0;  ///< to hold [m/s] (!follow_path)
   /// true: the speed setpoint is 0 whatever guidance says (yielding, no path).
   bool stop = false;
+  std::string reason;                  ///< why the vehicle stops (with stop), else empty
   std::optional<double> hint_heading;  ///< teleguide: the operator's heading in force [rad]
 };
 

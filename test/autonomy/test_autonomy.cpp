@@ -1,0 +1,232 @@
+// Autonomy on hand-written fake devices: this executable links vcm_autonomy and nothing of the
+// simulator (a CTest check reads its dynamic dependencies).
+#include "vcm/app/autonomy.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include "autonomy/fake_vehicle.hpp"
+#include "vcm/core/error.hpp"
+
+namespace vcm::app {
+namespace {
+
+using test::FakeDevices;
+using test::FakeVehicle;
+
+constexpr double kDt = 0.05;
+
+Mission straight_east(double length = 80.0) {
+  Mission m;
+  m.behavior = Behavior::kWaypoints;
+  m.waypoints = {{length, 0.0}};
+  m.speed_mps = 3.0;
+  m.goal_tolerance_m = 2.0;
+  return m;
+}
+
+struct Rig {
+  FakeVehicle car;
+  FakeDevices dev{car};
+  std::unique_ptr<Autonomy> autonomy;
+  Rig(const Mission& m, AutonomyOptions o = {}, const std::string& controller = "rule") {
+    o.controller = controller;
+    Devices d;
+    d.dbw = &dev.dbw;
+    d.encoders = &dev.enc;
+    d.gnss = &dev.gnss;
+    d.imu = &dev.imu;
+    autonomy = std::make_unique<Autonomy>(d, VehicleDescription{}, m, Pose2{}, o);
+    autonomy->set_obstacles({std::make_shared<GridMap>(400, 100, 0.5, Vec2(-50, -25)), {}});
+  }
+  // Steps from the current time for `seconds`; calls f(record) after each step.
+  template <class F>
+  void run(double seconds, F f) {
+    const long n = std::lround(seconds / kDt);
+    for (long k = 0; k < n; ++k) {
+      const double t = std::round(car.t / kDt) * kDt;
+      const StepRecord& r = autonomy->step(t);
+      if (std::getenv("AUT_DEBUG") && !r.event.empty()) {
+        std::printf("%.2f x=%.1f v=%.2f %s | %s\n", t, car.pose.x, car.vx(), r.event.c_str(),
+                    r.decision.reason.c_str());
+      }
+      f(r);
+      car.advance(kDt);
+    }
+  }
+  void run(double seconds) {
+    run(seconds, [](const StepRecord&) {});
+  }
+};
+
+TEST(Autonomy, RefusesMissingDevicesAndUnknownNames) {
+  FakeVehicle car;
+  FakeDevices dev(car);
+  Devices d;
+  d.dbw = &dev.dbw;
+  EXPECT_THROW(Autonomy(d, VehicleDescription{}, straight_east(), Pose2{}, {}),
+               std::invalid_argument);
+  d.encoders = &dev.enc;
+  d.gnss = &dev.gnss;
+  d.imu = &dev.imu;
+  AutonomyOptions o;
+  o.controller = "lqr";
+  EXPECT_THROW(Autonomy(d, VehicleDescription{}, straight_east(), Pose2{}, o), ConfigError);
+  o = {};
+  o.map = MapSource::kPerceived;  // without a laser and a camera
+  EXPECT_THROW(Autonomy(d, VehicleDescription{}, straight_east(), Pose2{}, o),
+               std::invalid_argument);
+}
+
+class AutonomyDrives : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(AutonomyDrives, AStraightMissionDrivesForwardToTheGoal) {
+  Rig rig(straight_east(), {}, GetParam());
+  bool held_at_start = false, went_auto = false;
+  rig.run(60.0, [&](const StepRecord& r) {
+    if (r.t == 0.0) held_at_start = r.decision.mode == Mode::kHold && !r.controller_ran;
+    went_auto |= r.decision.mode == Mode::kAuto && r.controller_ran;
+  });
+  EXPECT_TRUE(held_at_start) << "no estimate at t = 0: the supervisor holds";
+  EXPECT_TRUE(went_auto);
+  EXPECT_GT(rig.car.pose.x, 70.0);
+  EXPECT_LT(std::abs(rig.car.pose.y), 2.0);
+  EXPECT_EQ(rig.autonomy->last().nav.state, planning::NavState::kDone);
+  EXPECT_EQ(rig.autonomy->supervisor().holds(), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Controllers, AutonomyDrives, ::testing::Values("pid", "rule"));
+
+TEST(Autonomy, AStaleGnssStreamHoldsWithItsReasonAndResumesWhenItReturns) {
+  AutonomyOptions o;
+  o.supervisor.gnss_max_age_s = 2.0;
+  Rig rig(straight_east(140.0), o);
+  rig.run(10.0);
+  ASSERT_EQ(rig.autonomy->last().decision.mode, Mode::kAuto);
+  ASSERT_GT(rig.car.vx(), 1.0);
+  rig.car.gnss_on = false;
+  std::string reason;
+  double held_at = -1.0;
+  rig.run(5.0, [&](const StepRecord& r) {
+    if (held_at < 0.0 && r.decision.mode == Mode::kHold) {
+      held_at = r.t;
+      reason = r.decision.reason;
+      EXPECT_FALSE(r.controller_ran);
+      EXPECT_EQ(r.command.throttle, 0.0);
+      EXPECT_EQ(r.command.brake_l, 1.0);
+      EXPECT_EQ(r.command.brake_r, 1.0);
+      EXPECT_NE(r.event.find("mode AUTO -> HOLD"), std::string::npos) << r.event;
+    }
+  });
+  // Held once the newest fix is older than the limit (fixes every 0.1 s, steps every 0.05 s).
+  EXPECT_NEAR(held_at, 10.0 + 2.0, 0.2);
+  EXPECT_NE(reason.find("GNSS stale"), std::string::npos) << reason;
+  EXPECT_EQ(rig.autonomy->supervisor().holds(), 1);
+  EXPECT_LT(std::abs(rig.car.vx()), 0.05);  // stopped
+  rig.car.gnss_on = true;
+  const double x0 = rig.car.pose.x;
+  rig.run(10.0);
+  EXPECT_EQ(rig.autonomy->last().decision.mode, Mode::kAuto);
+  EXPECT_GT(rig.car.pose.x, x0 + 5.0);
+}
+
+TEST(Autonomy, WithoutAutoResumeOnlyTheOperatorLeavesTheHold) {
+  AutonomyOptions o;
+  o.supervisor.gnss_max_age_s = 2.0;
+  o.supervisor.auto_resume = false;
+  Rig rig(straight_east(140.0), o);
+  rig.run(6.0);
+  ASSERT_EQ(rig.autonomy->last().decision.mode, Mode::kAuto);
+  rig.car.gnss_on = false;
+  rig.run(4.0);
+  rig.car.gnss_on = true;
+  rig.run(4.0);
+  EXPECT_EQ(rig.autonomy->last().decision.mode, Mode::kHold);
+  EXPECT_NE(rig.autonomy->last().decision.reason.find("the operator picks"), std::string::npos);
+  ASSERT_TRUE(rig.autonomy->supervisor().request_mode(Mode::kAuto));
+  rig.run(4.0);
+  EXPECT_EQ(rig.autonomy->last().decision.mode, Mode::kAuto);
+}
+
+TEST(Autonomy, SilentEncodersHoldTheVehicle) {
+  Rig rig(straight_east(140.0));
+  rig.run(8.0);
+  rig.car.encoders_on = false;
+  std::string reason;
+  rig.run(3.0, [&](const StepRecord& r) {
+    if (reason.empty() && r.decision.mode == Mode::kHold) reason = r.decision.reason;
+  });
+  EXPECT_FALSE(reason.empty());
+  EXPECT_NE(reason.find("encoders"), std::string::npos) << reason;
+  EXPECT_LT(std::abs(rig.car.vx()), 0.05);
+}
+
+TEST(Autonomy, FixesFromTheFutureAreRefusedAndCounted) {
+  Rig rig(straight_east(140.0));
+  rig.run(5.0);
+  rig.car.gnss_from_future = true;
+  bool logged = false;
+  rig.run(3.0, [&](const StepRecord& r) {
+    logged |= r.event.find("refused: time of validity") != std::string::npos;
+  });
+  EXPECT_TRUE(logged);
+  EXPECT_GT(rig.autonomy->supervisor().invalid_messages(), 20);
+}
+
+TEST(Autonomy, ALatchedExceptionHoldsThenTheMissionResumes) {
+  // The goal lies behind the vehicle and its steering does not work: the orientation error stays
+  // beyond 135 degrees, the rule controller's EXCEPTION latches after 10 s. The supervisor holds,
+  // resets the controller once the vehicle stands, and the mission goes on: with the steering
+  // repaired it reaches the goal.
+  Mission m;
+  m.behavior = Behavior::kPoint;
+  m.waypoints = {{-40.0, 0.5}};
+  m.speed_mps = 3.0;
+  m.goal_tolerance_m = 2.0;
+  Rig rig(m);
+  rig.car.steering_works = false;
+  bool latched = false, held_for_fault = false, resumed = false;
+  rig.run(25.0, [&](const StepRecord& r) {
+    latched |= r.control.reason.find("EXCEPTION persisted") != std::string::npos;
+    if (r.decision.mode == Mode::kHold &&
+        r.decision.reason.find("controller fault") != std::string::npos) {
+      held_for_fault = true;
+    }
+    if (held_for_fault && r.decision.mode == Mode::kAuto && r.decision.restart_controller) {
+      resumed = true;
+    }
+  });
+  EXPECT_TRUE(latched);
+  EXPECT_TRUE(held_for_fault);
+  EXPECT_TRUE(resumed);
+  EXPECT_FALSE(rig.autonomy->controller().fault()) << "reset on resuming";
+  rig.car.steering_works = true;
+  rig.run(60.0);
+  EXPECT_EQ(rig.autonomy->last().nav.state, planning::NavState::kDone);
+  EXPECT_LT((Vec2(rig.car.pose.x, rig.car.pose.y) - Vec2(-40.0, 0.5)).norm(), 3.0);
+}
+
+TEST(Autonomy, NoPathHoldsAndTheControllerDoesNotRun) {
+  Rig rig(straight_east(60.0));
+  rig.run(3.0);
+  auto walled = std::make_shared<GridMap>(400, 100, 0.5, Vec2(-50, -25));
+  walled->fill_polygon({{30, -25}, {31, -25}, {31, 25}, {30, 25}});
+  rig.autonomy->set_obstacles({walled, {}});
+  bool held = false;
+  rig.run(6.0, [&](const StepRecord& r) {
+    if (r.decision.mode == Mode::kHold) {
+      held = true;
+      EXPECT_FALSE(r.controller_ran);
+      EXPECT_NE(r.decision.reason.find("no safe path"), std::string::npos) << r.decision.reason;
+    }
+  });
+  EXPECT_TRUE(held);
+  EXPECT_LT(rig.car.pose.x, 30.0 - 3.6);
+}
+
+}  // namespace
+}  // namespace vcm::app

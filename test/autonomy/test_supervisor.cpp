@@ -1,0 +1,177 @@
+#include "vcm/app/supervisor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+namespace vcm::app {
+namespace {
+
+// Every stream fresh at t, a valid estimate, nothing wrong.
+SupervisorInput healthy(Supervisor& s, double t) {
+  s.saw(Stream::kEncoders, t, t);
+  s.saw(Stream::kImu, t, t);
+  s.saw(Stream::kGnss, t, t);
+  SupervisorInput in;
+  in.t = t;
+  in.estimate_valid = true;
+  in.speed_mps = 2.0;
+  return in;
+}
+
+TEST(Supervisor, StartsHeldAndGoesToTheRequestedModeWhenHealthy) {
+  Supervisor s;
+  EXPECT_EQ(s.mode(), Mode::kHold);
+  SupervisorInput in;
+  in.t = 0.0;
+  SupervisorDecision d = s.decide(in);
+  EXPECT_EQ(d.mode, Mode::kHold);
+  EXPECT_FALSE(d.drive);
+  EXPECT_NE(d.reason.find("no valid estimate"), std::string::npos) << d.reason;
+  EXPECT_NE(d.reason.find("encoders stale: no valid message yet"), std::string::npos) << d.reason;
+  d = s.decide(healthy(s, 0.05));
+  EXPECT_EQ(d.mode, Mode::kAuto);
+  EXPECT_TRUE(d.drive);
+  EXPECT_TRUE(d.restart_controller);
+  EXPECT_EQ(d.event.rfind("mode HOLD -> AUTO", 0), 0u) << d.event;
+  EXPECT_EQ(s.holds(), 0) << "the start is not a failsafe";
+  d = s.decide(healthy(s, 0.1));
+  EXPECT_TRUE(d.drive);
+  EXPECT_FALSE(d.restart_controller);
+  EXPECT_TRUE(d.event.empty());
+}
+
+TEST(Supervisor, EachCauseHoldsWithItsReason) {
+  struct Case {
+    const char* what;
+    void (*spoil)(SupervisorInput*);
+    const char* reason;
+  };
+  const Case cases[] = {
+      {"lost", [](SupervisorInput* i) { i->estimate_lost = true, i->estimate_reason = "x"; },
+       "estimate lost: x"},
+      {"invalid", [](SupervisorInput* i) { i->estimate_valid = false; }, "no valid estimate"},
+      {"no path", [](SupervisorInput* i) { i->no_path = true, i->no_path_reason = "wall"; },
+       "no safe path: wall"},
+      {"fault", [](SupervisorInput* i) { i->controller_fault = "EXCEPTION persisted"; },
+       "controller fault: EXCEPTION persisted"},
+  };
+  for (const Case& c : cases) {
+    Supervisor s;
+    s.decide(healthy(s, 0.0));
+    SupervisorInput in = healthy(s, 0.05);
+    c.spoil(&in);
+    const SupervisorDecision d = s.decide(in);
+    EXPECT_EQ(d.mode, Mode::kHold) << c.what;
+    EXPECT_FALSE(d.drive) << c.what;
+    EXPECT_NE(d.reason.find(c.reason), std::string::npos) << c.what << ": " << d.reason;
+    EXPECT_EQ(s.holds(), 1) << c.what;
+  }
+}
+
+TEST(Supervisor, StaleStreamsByTheirOwnLimits) {
+  SupervisorOptions o;
+  o.encoders_max_age_s = 0.3;
+  o.gnss_max_age_s = 5.0;
+  Supervisor s(o);
+  s.decide(healthy(s, 0.0));
+  // GNSS silent from t = 0: dead reckoning is fine for 5 s.
+  for (double t = 0.1; t <= 5.0 + 1e-9; t += 0.1) {
+    s.saw(Stream::kEncoders, t, t);
+    s.saw(Stream::kImu, t, t);
+    SupervisorInput in;
+    in.t = t;
+    in.estimate_valid = true;
+    ASSERT_TRUE(s.decide(in).drive) << t;
+  }
+  s.saw(Stream::kEncoders, 5.1, 5.1);
+  s.saw(Stream::kImu, 5.1, 5.1);
+  SupervisorInput in;
+  in.t = 5.1;
+  in.estimate_valid = true;
+  const SupervisorDecision d = s.decide(in);
+  EXPECT_FALSE(d.drive);
+  EXPECT_NE(d.reason.find("GNSS stale: newest valid message 5.10 s old (limit 5.00 s)"),
+            std::string::npos)
+      << d.reason;
+  EXPECT_DOUBLE_EQ(s.age(Stream::kGnss, 5.1), 5.1);
+}
+
+TEST(Supervisor, MessagesFromTheFutureOrNotFiniteAreRefused) {
+  Supervisor s;
+  EXPECT_TRUE(s.saw(Stream::kGnss, 1.4, 1.0));   // within the 0.5 s tolerance
+  EXPECT_FALSE(s.saw(Stream::kGnss, 1.6, 1.0));  // beyond it
+  EXPECT_FALSE(s.saw(Stream::kImu, std::numeric_limits<double>::quiet_NaN(), 1.0));
+  EXPECT_EQ(s.invalid_messages(), 2);
+  EXPECT_DOUBLE_EQ(s.age(Stream::kGnss, 2.0), 0.6);  // the refused one did not count
+  EXPECT_EQ(s.age(Stream::kImu, 2.0), std::numeric_limits<double>::infinity());
+}
+
+TEST(Supervisor, AFaultIsResetOnlyAfterAStandstill) {
+  SupervisorOptions o;
+  o.fault_settle_s = 1.0;
+  Supervisor s(o);
+  s.decide(healthy(s, 0.0));
+  SupervisorInput in = healthy(s, 0.05);
+  in.controller_fault = "EXCEPTION persisted";
+  ASSERT_EQ(s.decide(in).mode, Mode::kHold);
+  // Still rolling: held. The controller keeps its latch (it is not run).
+  double t = 0.1;
+  for (; t < 2.0; t += 0.05) {
+    in = healthy(s, t);
+    in.controller_fault = "EXCEPTION persisted";
+    in.speed_mps = 2.0 - t;  // braking to a stop at t = 2
+    ASSERT_EQ(s.decide(in).mode, Mode::kHold) << t;
+  }
+  SupervisorDecision d;
+  for (; t < 4.0; t += 0.05) {
+    in = healthy(s, t);
+    in.controller_fault = "EXCEPTION persisted";
+    in.speed_mps = 0.0;
+    d = s.decide(in);
+    if (d.mode == Mode::kAuto) break;
+  }
+  EXPECT_EQ(d.mode, Mode::kAuto);
+  EXPECT_TRUE(d.restart_controller) << "the restart is what clears the fault";
+  EXPECT_NEAR(t, 2.0 + 1.0, 0.11);
+}
+
+TEST(Supervisor, EstopLatchesUntilClearedAndAModeIsChosen) {
+  Supervisor s;
+  s.decide(healthy(s, 0.0));
+  s.estop("operator");
+  EXPECT_EQ(s.decide(healthy(s, 0.05)).mode, Mode::kEstop);
+  std::string why;
+  EXPECT_FALSE(s.request_mode(Mode::kAuto, &why));
+  EXPECT_NE(why.find("ESTOP is latched"), std::string::npos);
+  EXPECT_EQ(s.decide(healthy(s, 0.1)).mode, Mode::kEstop);
+  s.clear_estop();
+  EXPECT_EQ(s.decide(healthy(s, 0.15)).mode, Mode::kManual) << "cleared, but no mode chosen";
+  EXPECT_FALSE(s.decide(healthy(s, 0.2)).drive);
+  ASSERT_TRUE(s.request_mode(Mode::kAuto));
+  EXPECT_EQ(s.decide(healthy(s, 0.25)).mode, Mode::kAuto);
+}
+
+TEST(Supervisor, TheOperatorsHoldAndManual) {
+  Supervisor s;
+  s.decide(healthy(s, 0.0));
+  ASSERT_TRUE(s.request_mode(Mode::kHold));
+  EXPECT_EQ(s.mode(), Mode::kHold);
+  EXPECT_EQ(s.holds(), 1);
+  ASSERT_TRUE(s.request_mode(Mode::kManual));
+  const SupervisorDecision d = s.decide(healthy(s, 0.05));
+  EXPECT_EQ(d.mode, Mode::kManual);
+  EXPECT_FALSE(d.drive);
+}
+
+TEST(Supervisor, RejectsBadOptions) {
+  SupervisorOptions o;
+  o.gnss_max_age_s = 0.0;
+  EXPECT_THROW(Supervisor{o}, std::invalid_argument);
+  o = {};
+  o.future_tolerance_s = -1.0;
+  EXPECT_THROW(Supervisor{o}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace vcm::app

@@ -139,8 +139,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ao.map_size_m = sc.world.size_m;
   ao.control_rate_hz = rate;
   ao.guidance = gopt;
-  Devices devices{dev.dbw.get(),   dev.encoders.get(), dev.gnss.get(),
-                  dev.imu.get(),   dev.laser.get(),    dev.stereo.get()};
+  Devices devices{dev.dbw.get(), dev.encoders.get(), dev.gnss.get(),
+                  dev.imu.get(), dev.laser.get(),    dev.stereo.get()};
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(
@@ -235,7 +235,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     }
     PathProgress ref;
     if (scorer) ref = scorer->update(tr.pose);
-    if (tele && r.nav.hint_heading) ref.heading_error = wrap_angle(*r.nav.hint_heading - tr.pose.yaw);
+    if (tele && r.nav.hint_heading)
+      ref.heading_error = wrap_angle(*r.nav.hint_heading - tr.pose.yaw);
     const PathProgress mref = mission_scorer ? mission_scorer->update(tr.pose) : PathProgress{};
     const double clearance = simulator.world().clearance(tr.pose, footprint, t);
     if (clearance <= 0.0 && !in_contact) ++sum.collisions;

@@ -115,8 +115,8 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
   // has stood still for fault_settle_s.
   const bool settled = standing_since_ >= 0.0 && in.t - standing_since_ >= opt_.fault_settle_s;
   if (fault_pending_ && !settled) {
-    c.push_back("controller fault: " + fault_reason_ + " (reset after " +
-                num(opt_.fault_settle_s) + " s standing)");
+    c.push_back("controller fault: " + fault_reason_ + " (reset after " + num(opt_.fault_settle_s) +
+                " s standing)");
   }
   return c;
 }

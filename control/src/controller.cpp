@@ -37,9 +37,8 @@ std::optional<std::string> Controller::check_input(const ControlInput& in) const
   if (auto why = do_check()) return why;
   const VehicleState& s = in.state;
   if (!s.valid) return std::string("state estimate not valid");
-  const double fields[] = {s.pose.x, s.pose.y, s.pose.yaw, s.vx,     s.vy,     s.wz,
-                           s.roll,   s.pitch,  s.v_l,      s.v_r,    s.slip_l, s.slip_r,
-                           s.slip_s};
+  const double fields[] = {s.pose.x, s.pose.y, s.pose.yaw, s.vx,     s.vy,     s.wz,    s.roll,
+                           s.pitch,  s.v_l,    s.v_r,      s.slip_l, s.slip_r, s.slip_s};
   for (double v : fields) {
     if (!std::isfinite(v)) return std::string("state estimate has non-finite values");
   }

@@ -63,8 +63,8 @@ void RuleControllerOptions::validate() const {
 }
 
 RuleController::RuleController(RuleControllerOptions options)
-    : Controller(InputLimits{(options.validate(), options).max_state_age_s,
-                             10.0 * options.max_speed_mps}),
+    : Controller(
+          InputLimits{(options.validate(), options).max_state_age_s, 10.0 * options.max_speed_mps}),
       opt_(std::move(options)) {}
 
 void RuleController::reset_integrators() {

@@ -37,7 +37,8 @@ PathTracker::PathTracker(Path path, const PathTrackerOptions& options, const cha
   opt_.validate();
   std::vector<Vec2> pts;
   for (const Vec2& p : path_.points) {
-    if (!p.allFinite()) throw std::invalid_argument(std::string(who) + ": path point is not finite");
+    if (!p.allFinite())
+      throw std::invalid_argument(std::string(who) + ": path point is not finite");
     if (pts.empty() || (p - pts.back()).norm() > 1e-6) pts.push_back(p);
   }
   if (pts.size() < 2) {

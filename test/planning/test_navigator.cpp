@@ -67,18 +67,20 @@ struct Trip {
 };
 
 Trip drive(Navigator& nav, ToyVehicle& car, const ObstacleSnapshot& obs, double t_end,
-          double cruise_mps, const std::vector<std::pair<Vec2, double>>& discs = {}) {
+           double cruise_mps, const std::vector<std::pair<Vec2, double>>& discs = {}) {
   Trip r;
   for (double t = 0.0; t < t_end; t += kDt) {
     ObstacleSnapshot o = obs;
     for (auto& m : o.moving) m.position += t * m.velocity;
     const NavOutput n = nav.update(t, car.state(t), o);
     if (std::getenv("NAV_DEBUG") && !n.event.empty())
-      std::printf("%.1f (%.1f,%.1f) v=%.2f %s: %s\n", t, car.pose.x, car.pose.y, car.v, to_string(n.state), n.event.c_str());
+      std::printf("%.1f (%.1f,%.1f) v=%.2f %s: %s\n", t, car.pose.x, car.pose.y, car.v,
+                  to_string(n.state), n.event.c_str());
     r.out.push_back(n);
     r.poses.push_back(car.pose);
     for (const auto& d : discs) {
-      r.min_clear = std::min(r.min_clear, (Vec2(car.pose.x, car.pose.y) - d.first).norm() - d.second);
+      r.min_clear =
+          std::min(r.min_clear, (Vec2(car.pose.x, car.pose.y) - d.first).norm() - d.second);
     }
     if (n.state == NavState::kDone) break;
     car.drive(nav, n, cruise_mps);
@@ -250,7 +252,8 @@ TEST_P(TeleguideDetours, NeverStopsForGoodAndNeverTouches) {
   double still = 0.0, worst = 0.0;
   for (size_t k = 1; k < r.poses.size(); ++k) {
     const double t = k * kDt;
-    const double moved = (Vec2(r.poses[k].x, r.poses[k].y) - Vec2(r.poses[k - 1].x, r.poses[k - 1].y)).norm();
+    const double moved =
+        (Vec2(r.poses[k].x, r.poses[k].y) - Vec2(r.poses[k - 1].x, r.poses[k - 1].y)).norm();
     const bool asked = t < 3 * c.period;
     still = (asked && moved < 0.2 * kDt) ? still + kDt : 0.0;
     worst = std::max(worst, still);
@@ -270,8 +273,7 @@ INSTANTIATE_TEST_SUITE_P(
                       TeleCase{30, 0, 2, 20, 0},     // just beyond the lookahead
                       TeleCase{40, 1.5, 3, 15, 90},  // far ahead, off the centre line
                       TeleCase{22, -2, 4, 25, 45},   // big, at the lookahead
-                      TeleCase{35, 3, 2.5, 18, 200},
-                      TeleCase{18, 0, 5, 22, -60}));
+                      TeleCase{35, 3, 2.5, 18, 200}, TeleCase{18, 0, 5, 22, -60}));
 
 Mission one_hint(double heading, double speed = 4.0) {
   Mission m;

@@ -18,7 +18,7 @@ struct LogRow {
   int gear_engaged = 0;
   const char* ctrl_status = "";
   const char* mode = "";  ///< the supervisor's mode (MANUAL, TELEOP, AUTO, HOLD, ESTOP)
-  std::string event;  ///< reason of a status change, fault or fallback; usually empty
+  std::string event;      ///< reason of a status change, fault or fallback; usually empty
 };
 
 class LogWriter {

@@ -46,10 +46,10 @@ struct SupervisorOptions {
 struct SupervisorInput {
   double t = 0.0;
   bool estimate_valid = false;
-  bool estimate_lost = false;     ///< the estimator says lost (not merely uninitialised)
-  std::string estimate_reason;    ///< the estimator's status reason
-  double speed_mps = 0.0;         ///< the estimate's speed (0 when not valid)
-  bool no_path = false;           ///< the behaviour has no safe path
+  bool estimate_lost = false;   ///< the estimator says lost (not merely uninitialised)
+  std::string estimate_reason;  ///< the estimator's status reason
+  double speed_mps = 0.0;       ///< the estimate's speed (0 when not valid)
+  bool no_path = false;         ///< the behaviour has no safe path
   std::string no_path_reason;
   std::optional<std::string> controller_fault;  ///< the controller's latched fault
 };
@@ -107,7 +107,7 @@ class Supervisor {
   bool estop_latched_ = false;
   bool fault_pending_ = false;  ///< a controller's fault stands: reset it to resume
   std::string fault_reason_;
-  bool failsafe_ = false;  ///< a failsafe held the vehicle since the operator last chose
+  bool failsafe_ = false;         ///< a failsafe held the vehicle since the operator last chose
   double standing_since_ = -1.0;  ///< start of the current standstill [s], < 0: moving
   std::string hold_reason_;
 };

@@ -15,9 +15,9 @@ namespace vcm::app {
 
 struct VehicleDescription {
   std::string name = "tracked_15t";
-  double track_gauge_m = 2.5;      ///< between the track centre lines [m]
-  double length_m = 6.5;           ///< footprint [m]
-  double width_m = 3.2;            ///< footprint [m]
+  double track_gauge_m = 2.5;  ///< between the track centre lines [m]
+  double length_m = 6.5;       ///< footprint [m]
+  double width_m = 3.2;        ///< footprint [m]
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
   /// Radius of the circle around the footprint [m].

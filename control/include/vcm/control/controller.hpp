@@ -53,7 +53,7 @@ const char* to_string(ControlStatus s);
 struct ControlOutput {
   DbwCommand command = DbwCommand::safe_stop();
   ControlStatus status = ControlStatus::kOk;
-  std::string reason;  ///< why, when status is not kOk
+  std::string reason;    ///< why, when status is not kOk
   double time_ms = 0.0;  ///< wall time of the step, measured by Controller::update()
 
   /// The safe command (idle throttle, full brakes, `gear`) with a status and its reason.
@@ -68,7 +68,7 @@ struct ControlOutput {
 
 /// What Controller::update() accepts before the backend runs.
 struct InputLimits {
-  double max_state_age_s = 0.5;    ///< older estimates are stale; newer by as much: from the future
+  double max_state_age_s = 0.5;  ///< older estimates are stale; newer by as much: from the future
   double max_speed_setpoint_mps = 55.6;  ///< |speed setpoint| beyond it is out of range
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;

@@ -17,9 +17,7 @@ namespace {
 constexpr float kEmpty = std::numeric_limits<float>::infinity();
 
 // The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
-}
+using check::require;
 
 /// Separable min (erode) or max (dilate) filter over a (2 half + 1)^2 window; empty cells
 /// (kEmpty in `valid`'s sense) neither contribute nor receive a value.

@@ -15,9 +15,7 @@ namespace vcm::perception {
 namespace {
 
 // The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
-}
+using check::require;
 
 int find_root(std::vector<int>& parent, int i) {
   while (parent[static_cast<size_t>(i)] != i) {

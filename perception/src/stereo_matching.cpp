@@ -14,9 +14,7 @@ namespace vcm::perception {
 namespace {
 
 // The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
-}
+using check::require;
 
 /// x-Sobel (1 2 1 smoothing in y), clipped to [-cap, cap], stored as value + cap.
 std::vector<uint8_t> prefilter(const uint8_t* img, int w, int h, int cap) {

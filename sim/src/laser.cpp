@@ -16,9 +16,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
-}
+using check::require;
 
 struct Crossing {
   double s;

@@ -12,9 +12,7 @@ namespace vcm::sim {
 namespace {
 
 // The messages are "Type.field must be ...", not check::Fields' "Type.field: ...".
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
-}
+using check::require;
 
 inline uint32_t hash2(int32_t x, int32_t y, uint32_t seed) {
   uint32_t h = static_cast<uint32_t>(x) * 0x8da6b343u ^ static_cast<uint32_t>(y) * 0xd8163841u ^

@@ -38,6 +38,12 @@ inline bool fraction(double v) {
   return in_range(v, 0.0, 1.0);
 }
 
+/// Throws std::invalid_argument(message) unless ok, for messages that name the field themselves
+/// ("LaserOptions.beams must be >= 1").
+inline void require(bool ok, const std::string& message) {
+  if (!ok) throw std::invalid_argument(message);
+}
+
 /// The field checks of one options struct.
 class Fields {
  public:

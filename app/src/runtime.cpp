@@ -154,7 +154,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   // and velocities (an oracle standing in for perception).
   auto truth_map = std::make_shared<GridMap>(simulator.world().static_obstacle_map(0.5));
   truth_map->compute_distance_field();
-  uint64_t scored_fused = 0;
+  std::shared_ptr<const GridMap> scored_map;
   double prec_sum = 0.0, rec_sum = 0.0;
   int prec_n = 0, rec_n = 0;
   const sim::Footprint footprint = simulator.plant().footprint();
@@ -209,16 +209,18 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
 
     // 2. Scoring against the truth.
     if (perceived) {
-      const perception::Pipeline& pipe = *autonomy->perception();
-      if (pipe.fused() != scored_fused) {
-        scored_fused = pipe.fused();
+      // The snapshot the behaviours saw this step (the pipeline itself may be fusing the next
+      // frames meanwhile).
+      const std::shared_ptr<const GridMap>& snap = autonomy->obstacles().map;
+      if (snap != scored_map) {
+        scored_map = snap;
         // Score against the truth: static obstacles plus the moving ones at t.
         GridMap truth = *truth_map;
         for (size_t i = 0; i < sc.world.moving.size(); ++i) {
           truth.fill_disk(simulator.world().moving_position(i, t), sc.world.moving[i].radius_m);
         }
         const perception::GridScore gs =
-            perception::score_grid(*pipe.latest(), truth, Vec2(tr.pose.x, tr.pose.y));
+            perception::score_grid(*snap, truth, Vec2(tr.pose.x, tr.pose.y));
         if (std::isfinite(gs.precision)) {
           prec_sum += gs.precision;
           ++prec_n;

@@ -65,37 +65,14 @@ GridMap::GridMap(int width, int height, double resolution, Vec2 origin, int8_t f
   cells_.assign(static_cast<size_t>(width) * static_cast<size_t>(height), fill);
 }
 
-int GridMap::index(int col, int row) const {
-  if (!in_bounds(col, row)) {
-    throw std::out_of_range("GridMap: cell (" + std::to_string(col) + ", " + std::to_string(row) +
-                            ") outside " + std::to_string(width_) + " x " +
-                            std::to_string(height_));
-  }
-  return row * width_ + col;
-}
-
-int8_t GridMap::at(int col, int row) const {
-  return cells_[index(col, row)];
+void GridMap::out_of_range(int col, int row) const {
+  throw std::out_of_range("GridMap: cell (" + std::to_string(col) + ", " + std::to_string(row) +
+                          ") outside " + std::to_string(width_) + " x " + std::to_string(height_));
 }
 
 void GridMap::set(int col, int row, int8_t value) {
   cells_[index(col, row)] = value;
   distance_.clear();  // stale
-}
-
-bool GridMap::occupied(int col, int row, int8_t threshold, bool unknown_is_occupied) const {
-  const int8_t v = at(col, row);
-  if (v < 0) return unknown_is_occupied;
-  return v >= threshold;
-}
-
-bool GridMap::world_to_cell(const Vec2& p, int* col, int* row) const {
-  const double fc = std::floor((p.x() - origin_.x()) / resolution_);
-  const double fr = std::floor((p.y() - origin_.y()) / resolution_);
-  if (!(fc >= 0.0 && fr >= 0.0 && fc < width_ && fr < height_)) return false;
-  *col = static_cast<int>(fc);
-  *row = static_cast<int>(fr);
-  return true;
 }
 
 Vec2 GridMap::cell_center(int col, int row) const {
@@ -155,8 +132,33 @@ void GridMap::fill_polygon(const std::vector<Vec2>& polygon, int8_t value) {
   distance_.clear();
 }
 
+void GridMap::compute_distance_field(const GridMap* previous, int8_t threshold,
+                                     bool unknown_is_occupied, bool outside_is_occupied) {
+  if (previous && previous->has_distance_field() && previous->width_ == width_ &&
+      previous->height_ == height_ && previous->resolution_ == resolution_ &&
+      previous->origin_ == origin_ && previous->df_threshold_ == threshold &&
+      previous->df_unknown_occupied_ == unknown_is_occupied &&
+      previous->outside_occupied_ == outside_is_occupied) {
+    bool same = true;
+    auto occ = [&](int8_t v) { return v < 0 ? unknown_is_occupied : v >= threshold; };
+    for (size_t i = 0; i < cells_.size() && same; ++i) {
+      same = occ(cells_[i]) == occ(previous->cells_[i]);
+    }
+    if (same) {
+      distance_ = previous->distance_;
+      df_threshold_ = threshold;
+      df_unknown_occupied_ = unknown_is_occupied;
+      outside_occupied_ = outside_is_occupied;
+      return;
+    }
+  }
+  compute_distance_field(threshold, unknown_is_occupied, outside_is_occupied);
+}
+
 void GridMap::compute_distance_field(int8_t threshold, bool unknown_is_occupied,
                                      bool outside_is_occupied) {
+  df_threshold_ = threshold;
+  df_unknown_occupied_ = unknown_is_occupied;
   // Pad by one cell of obstacles on every side when the outside counts as occupied.
   const int pad = outside_is_occupied ? 1 : 0;
   const int w = width_ + 2 * pad, h = height_ + 2 * pad;

@@ -162,7 +162,7 @@ void OccupancyFusion::apply(const Observation& obs) {
   }
 }
 
-GridMap OccupancyFusion::snapshot() const {
+GridMap OccupancyFusion::snapshot(const GridMap* previous) const {
   GridMap m(width_, height_, o_.resolution_m, origin_, GridMap::kUnknown);
   for (int r = 0; r < height_; ++r) {
     for (int c = 0; c < width_; ++c) {
@@ -176,7 +176,9 @@ GridMap OccupancyFusion::snapshot() const {
       }
     }
   }
-  if (o_.distance_field) m.compute_distance_field(50, /*unknown_is_occupied=*/false, false);
+  if (o_.distance_field) {
+    m.compute_distance_field(previous, 50, /*unknown_is_occupied=*/false, false);
+  }
   return m;
 }
 

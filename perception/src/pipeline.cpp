@@ -77,7 +77,8 @@ struct Pipeline::Impl {
   void fuse(Observation&& obs, SteadyClock::time_point pushed) {
     const auto t0 = SteadyClock::now();
     fusion.apply(obs);
-    auto snap = std::make_shared<const GridMap>(fusion.snapshot());
+    // Only this thread replaces `latest`, so reading it here needs no lock.
+    auto snap = std::make_shared<const GridMap>(fusion.snapshot(latest.get()));
     const bool laser = obs.source == Source::kLaser;
     std::shared_ptr<const ObstacleTracker> tracks;
     if (laser) {

@@ -90,8 +90,12 @@ void StereoMatchOptions::validate() const {
           "StereoMatchOptions.speckle_range_px must be finite and >= 0");
 }
 
-DisparityImage match_stereo(const uint8_t* left, const uint8_t* right, int w, int h,
-                            const StereoMatchOptions& o) {
+// Integer arithmetic only: every version gives the same disparities.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#endif
+DisparityImage
+match_stereo(const uint8_t* left, const uint8_t* right, int w, int h, const StereoMatchOptions& o) {
   o.validate();
   require(left != nullptr && right != nullptr, "match_stereo: null image");
   require(w >= o.window && h >= o.window, "match_stereo: images of " + std::to_string(w) + " x " +

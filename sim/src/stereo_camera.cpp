@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -25,31 +26,122 @@ inline uint32_t hash2(int32_t x, int32_t y, uint32_t seed) {
   return h;
 }
 
-/// Value noise in [0, 1) on the unit lattice, smoothstep-interpolated (C1).
-inline double value_noise(double x, double y, uint32_t seed) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy);
-  double tx = x - fx, ty = y - fy;
-  tx = tx * tx * (3.0 - 2.0 * tx);
-  ty = ty * ty * (3.0 - 2.0 * ty);
-  constexpr double k = 1.0 / 4294967296.0;
-  const double a = hash2(ix, iy, seed) * k, b = hash2(ix + 1, iy, seed) * k;
-  const double c = hash2(ix, iy + 1, seed) * k, d = hash2(ix + 1, iy + 1, seed) * k;
-  return (a + (b - a) * tx) + ((c + (d - c) * tx) - (a + (b - a) * tx)) * ty;
-}
+/// Value noise in [0, 1) on the unit lattice, smoothstep-interpolated (C1), remembering the
+/// corner values of the last cell: neighbouring pixels mostly fall in the same cell of the coarser
+/// octaves, and the result is the same bit for bit.
+class ValueNoise {
+ public:
+  double operator()(double x, double y, uint32_t seed) {
+    const double fx = std::floor(x), fy = std::floor(y);
+    const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy);
+    if (!valid_ || ix != ix_ || iy != iy_ || seed != seed_) {
+      constexpr double k = 1.0 / 4294967296.0;
+      a_ = hash2(ix, iy, seed) * k;
+      b_ = hash2(ix + 1, iy, seed) * k;
+      c_ = hash2(ix, iy + 1, seed) * k;
+      d_ = hash2(ix + 1, iy + 1, seed) * k;
+      ix_ = ix;
+      iy_ = iy;
+      seed_ = seed;
+      valid_ = true;
+    }
+    double tx = x - fx, ty = y - fy;
+    tx = tx * tx * (3.0 - 2.0 * tx);
+    ty = ty * ty * (3.0 - 2.0 * ty);
+    return (a_ + (b_ - a_) * tx) + ((c_ + (d_ - c_) * tx) - (a_ + (b_ - a_) * tx)) * ty;
+  }
+
+ private:
+  bool valid_ = false;
+  int32_t ix_ = 0, iy_ = 0;
+  uint32_t seed_ = 0;
+  double a_ = 0.0, b_ = 0.0, c_ = 0.0, d_ = 0.0;
+};
 
 /// Band-limited texture: octaves of wavelength 2 m / 2^k (k = 0..6), each faded out once it is
 /// shorter than about four pixel footprints (so the two views do not alias differently).
-/// Zero-mean, grey levels.
-double texture(double x, double y, double footprint, uint32_t seed) {
-  double v = 0.0;
-  double lambda = 2.0;
-  for (int k = 0; k < 7; ++k, lambda *= 0.5) {
-    const double w = std::clamp(lambda / (2.0 * footprint) - 1.0, 0.0, 1.0);
-    if (w <= 0.0) break;  // shorter octaves fade out too
-    v += w * (value_noise(x / lambda, y / lambda, seed + 977u * static_cast<uint32_t>(k)) - 0.5);
+/// Zero-mean, grey levels. Used for the obstacles' sides; the ground has its own vectorised
+/// version (ground_texture).
+class Texture {
+ public:
+  double operator()(double x, double y, double footprint, uint32_t seed) {
+    ValueNoise* cache = octaves_;
+    double v = 0.0;
+    double lambda = 2.0, inv_lambda = 0.5;  // powers of two: x * inv_lambda == x / lambda exactly
+    const double inv_2foot = 1.0 / (2.0 * footprint);
+    for (int k = 0; k < 7; ++k, lambda *= 0.5, inv_lambda *= 2.0) {
+      const double w = std::clamp(lambda * inv_2foot - 1.0, 0.0, 1.0);
+      if (w <= 0.0) break;  // shorter octaves fade out too
+      v += w *
+           (cache[k](x * inv_lambda, y * inv_lambda, seed + 977u * static_cast<uint32_t>(k)) - 0.5);
+    }
+    return 70.0 * v;
   }
-  return 70.0 * v;
+
+ private:
+  ValueNoise octaves_[7];  ///< the last cell of each octave
+};
+
+// The ground's texture for the n points of a column at once, in single precision and without
+// branches so that the compiler vectorises it (8 lanes with AVX2): the same value noise and
+// octaves as Texture (seed 17), on coordinates relative to the camera (dx, dy: east and north of
+// the optical centre o [m], |d| < 2^16 m), so that single precision resolves the finest octave's
+// lattice. Differs from Texture by rounding only (below 0.01 grey levels).
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void ground_texture(const Vec2& o, const float* __restrict dx, const float* __restrict dy,
+                    const float* __restrict inv_2foot, int n, float* __restrict out) {
+  for (int j = 0; j < n; ++j) out[j] = 0.0f;
+  // floor for |v| < 2^22 by the 1.5 * 2^23 shift (round to nearest), one down where it rounded up.
+  auto floor_small = [](float v) {
+    const float r = (v + 12582912.0f) - 12582912.0f;
+    return r > v ? r - 1.0f : r;
+  };
+  double lambda = 2.0, inv_lambda = 0.5;
+  for (int k = 0; k < 7; ++k, lambda *= 0.5, inv_lambda *= 2.0) {
+    const uint32_t hs = (17u + 977u * static_cast<uint32_t>(k)) * 0xcb1ab31fu;
+    // Only up to the last point where this octave is not faded out (farther points fade the
+    // finer octaves; a faded point in between adds 0).
+    const float lam = static_cast<float>(lambda), inv = static_cast<float>(inv_lambda);
+    int end = 0;
+    for (int j = 0; j < n; ++j) {
+      if (lam * inv_2foot[j] - 1.0f > 0.0f) end = j + 1;
+    }
+    if (end == 0) break;
+    // The camera's cell in this octave's lattice, and its offset within it.
+    const double cx = std::floor(o.x() * inv_lambda), cy = std::floor(o.y() * inv_lambda);
+    const int32_t bx = static_cast<int32_t>(cx), by = static_cast<int32_t>(cy);
+    const float ox = static_cast<float>(o.x() * inv_lambda - cx);
+    const float oy = static_cast<float>(o.y() * inv_lambda - cy);
+    for (int j = 0; j < end; ++j) {
+      const float w0 = lam * inv_2foot[j] - 1.0f;
+      const float w = w0 < 0.0f ? 0.0f : (w0 > 1.0f ? 1.0f : w0);
+      const float u = ox + dx[j] * inv, v = oy + dy[j] * inv;
+      const float fu = floor_small(u), fv = floor_small(v);
+      const uint32_t ix = static_cast<uint32_t>(bx + static_cast<int32_t>(fu));
+      const uint32_t iy = static_cast<uint32_t>(by + static_cast<int32_t>(fv));
+      const uint32_t hx0 = ix * 0x8da6b343u, hx1 = (ix + 1u) * 0x8da6b343u;
+      const uint32_t hy0 = iy * 0xd8163841u, hy1 = (iy + 1u) * 0xd8163841u;
+      auto fin = [](uint32_t h) {  // hash2's finaliser, then h / 2^32
+        h ^= h >> 13;
+        h *= 0x85ebca6bu;
+        h ^= h >> 16;
+        h *= 0xc2b2ae35u;
+        h ^= h >> 15;
+        return (static_cast<float>(static_cast<int32_t>(h ^ 0x80000000u)) + 2147483648.0f) *
+               (1.0f / 4294967296.0f);
+      };
+      const float a = fin(hx0 ^ hy0 ^ hs), b = fin(hx1 ^ hy0 ^ hs);
+      const float c = fin(hx0 ^ hy1 ^ hs), d = fin(hx1 ^ hy1 ^ hs);
+      float tx = u - fu, ty = v - fv;
+      tx = tx * tx * (3.0f - 2.0f * tx);
+      ty = ty * ty * (3.0f - 2.0f * ty);
+      const float noise = (a + (b - a) * tx) + ((c + (d - c) * tx) - (a + (b - a) * tx)) * ty;
+      out[j] += w * (noise - 0.5f);
+    }
+  }
+  for (int j = 0; j < n; ++j) out[j] *= 70.0f;
 }
 
 }  // namespace
@@ -86,21 +178,54 @@ void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double
   caster_.prepare(Vec2(o.x(), o.y()), t);
   const double cyaw = std::cos(yaw), syaw = std::sin(yaw);
   std::vector<double> field(static_cast<size_t>(h));
+  std::vector<float> gx(static_cast<size_t>(h)), gy(static_cast<size_t>(h)),
+      ginv(static_cast<size_t>(h)), gtex(static_cast<size_t>(h));
+  std::vector<int> grow(static_cast<size_t>(h));
+  std::vector<double> gs(static_cast<size_t>(h)), gm(static_cast<size_t>(h));
+  // Per row (j = 0 the bottom one): the ray's rise per forward metre on the optical axis' column.
+  std::vector<double> row_slope(static_cast<size_t>(h));
+  for (int j = 0; j < h; ++j) row_slope[static_cast<size_t>(j)] = -((h - 1 - j) - p_.cy) / p_.fy;
+  Texture texture;
   for (int u = 0; u < w; ++u) {
     const double a = (u - p_.cx) / p_.fx;  // lateral (to the right) per unit forward
     const double hn = std::sqrt(1.0 + a * a);
     // Level-frame horizontal direction (forward, left) = (1, -a)/hn, rotated by the heading.
     const double fwd = 1.0 / hn, left = -a / hn;
     const Vec2 dir(cyaw * fwd - syaw * left, syaw * fwd + cyaw * left);
+    const double inv_hn = 1.0 / hn;
     for (int j = 0; j < h; ++j) {  // j = 0 is the bottom row (steepest ray)
-      const int v = h - 1 - j;
-      slopes_[static_cast<size_t>(j)] = -((v - p_.cy) / p_.fy) / hn;
+      slopes_[static_cast<size_t>(j)] = row_slope[static_cast<size_t>(j)] * inv_hn;
     }
     caster_.cast_column(o, dir, slopes_.data(), h, hits_.data());
+    // The ground's pixels first, all at once: their distances along the ray (for the footprint)
+    // in a loop the compiler vectorises, then the texture.
+    int ng = 0;
+    for (int j = 0; j < h; ++j) {
+      const ColumnHit& hit = hits_[static_cast<size_t>(j)];
+      if (hit.kind != HitKind::kTerrain) continue;
+      const double m = slopes_[static_cast<size_t>(j)];
+      const size_t i = static_cast<size_t>(ng++);
+      gs[i] = hit.s;
+      gm[i] = m;
+      grow[i] = j;
+    }
+    for (int i = 0; i < ng; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      const double r3 = gs[k] * std::sqrt(1.0 + gm[k] * gm[k]) * hn;  // along the ray
+      ginv[k] = static_cast<float>(p_.fx / (2.0 * r3));               // 1 / (2 footprint)
+      gx[k] = static_cast<float>(gs[k] * dir.x());
+      gy[k] = static_cast<float>(gs[k] * dir.y());
+    }
+    ground_texture(Vec2(o.x(), o.y()), gx.data(), gy.data(), ginv.data(), ng, gtex.data());
+    for (int i = 0; i < ng; ++i) {
+      field[static_cast<size_t>(grow[static_cast<size_t>(i)])] =
+          120.0 + gtex[static_cast<size_t>(i)];
+    }
     for (int j = 0; j < h; ++j) {
       const ColumnHit& hit = hits_[static_cast<size_t>(j)];
       const double m = slopes_[static_cast<size_t>(j)];
       double g;
+      if (hit.kind == HitKind::kTerrain) continue;  // done above
       if (hit.kind == HitKind::kNone) {
         g = 200.0;
       } else {
@@ -108,17 +233,12 @@ void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double
         // Texture is faded by the footprint across a row (r3 / fx): along a column the two views
         // sample a level surface at the same depths, so they alias alike there.
         const double foot = r3 / p_.fx;
-        if (hit.kind == HitKind::kTerrain) {
-          const Vec2 p = Vec2(o.x(), o.y()) + hit.s * dir;
-          g = 120.0 + texture(p.x(), p.y(), foot, 17u);
-        } else {
-          const double base = hit.kind == HitKind::kPolygon  ? 150.0
-                              : hit.kind == HitKind::kMoving ? 95.0
-                                                             : 70.0;
-          const uint32_t seed =
-              1000u * static_cast<uint32_t>(hit.kind) + 7u * static_cast<uint32_t>(hit.index) + 3u;
-          g = (base + texture(hit.surface, hit.z, foot, seed)) * (0.6 + 0.4 * hit.cos_incidence);
-        }
+        const double base = hit.kind == HitKind::kPolygon  ? 150.0
+                            : hit.kind == HitKind::kMoving ? 95.0
+                                                           : 70.0;
+        const uint32_t seed =
+            1000u * static_cast<uint32_t>(hit.kind) + 7u * static_cast<uint32_t>(hit.index) + 3u;
+        g = (base + texture(hit.surface, hit.z, foot, seed)) * (0.6 + 0.4 * hit.cos_incidence);
       }
       field[static_cast<size_t>(j)] = g;
     }
@@ -138,8 +258,9 @@ void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double
       const double sum = static_cast<double>((r & 0xff) + ((r >> 8) & 0xff) + ((r >> 16) & 0xff) +
                                              ((r >> 24) & 0xff));
       r >>= 32;
-      const double val = (*img)[k] + (sum - 510.0) * scale;
-      (*img)[k] = static_cast<uint8_t>(std::clamp(std::lround(val), 0L, 255L));
+      // Clamped, then rounded half up: the same as rounding half away from zero, then clamping.
+      const double val = std::clamp((*img)[k] + (sum - 510.0) * scale, 0.0, 255.0);
+      (*img)[k] = static_cast<uint8_t>(val + 0.5);
     }
   }
 }

@@ -314,3 +314,36 @@ TEST(GridMap, DistanceInterpolatesBilinearly) {
 
 }  // namespace
 }  // namespace vcm
+
+namespace vcm {
+namespace {
+
+TEST(GridMapDistanceReuse, CopiesOnlyWhenTheOccupiedCellsAndArgumentsMatch) {
+  GridMap a(40, 30, 0.5);
+  a.fill_disk({5, 5}, 1.0);
+  a.set(30, 20, GridMap::kUnknown);
+  a.compute_distance_field(50, false, false);
+  // Same occupied cells (a free cell changed to another free value): the same field.
+  GridMap b = a;
+  b.set(10, 10, 20);
+  b.compute_distance_field(&a, 50, false, false);
+  GridMap fresh = b;
+  fresh.compute_distance_field(50, false, false);
+  for (int r = 0; r < 30; ++r) {
+    for (int c = 0; c < 40; ++c) ASSERT_EQ(b.distance_at(c, r), fresh.distance_at(c, r));
+  }
+  // A new obstacle: computed anew, not copied.
+  GridMap d = a;
+  d.set(35, 25, GridMap::kOccupied);
+  d.compute_distance_field(&a, 50, false, false);
+  EXPECT_EQ(d.distance_at(35, 25), 0.0);
+  EXPECT_GT(a.distance_at(35, 25), 0.0);
+  // Other arguments (unknown counted as occupied): computed anew.
+  GridMap e = a;
+  e.compute_distance_field(&a, 50, true, false);
+  EXPECT_EQ(e.distance_at(30, 20), 0.0);
+  EXPECT_GT(a.distance_at(30, 20), 0.0);
+}
+
+}  // namespace
+}  // namespace vcm

@@ -39,7 +39,7 @@ OccupancyFusion perceive(const sim::World& w, const Pose2& pose, int n, bool ste
 }
 
 int8_t cell(const GridMap& m, double x, double y) {
-  int c, r;
+  int c = 0, r = 0;
   EXPECT_TRUE(m.world_to_cell(Vec2(x, y), &c, &r));
   return m.at(c, r);
 }

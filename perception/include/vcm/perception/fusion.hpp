@@ -56,8 +56,9 @@ class OccupancyFusion {
   OccupancyFusion(const FusionOptions& o, const Vec2& size_m, const Vec2& origin = Vec2::Zero());
   /// Applies one frame. Points outside the grid are ignored.
   void apply(const Observation& obs);
-  /// The current grid as a GridMap (with its distance field when options.distance_field).
-  GridMap snapshot() const;
+  /// The current grid as a GridMap (with its distance field when options.distance_field;
+  /// `previous`'s field is reused when its occupied cells are the same).
+  GridMap snapshot(const GridMap* previous = nullptr) const;
   /// Log-odds of a cell (0 = never observed). Throws std::out_of_range outside the grid.
   float log_odds(int col, int row) const;
   int width() const { return width_; }

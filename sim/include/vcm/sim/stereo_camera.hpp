@@ -1,8 +1,10 @@
 // The simulated stereo camera pair and its frame grabber: two level, rectified pinhole cameras on a
 // stabilised mount (see vcm/sim/laser.hpp for the mount simplification and the scene), rendered
-// by ray casting each pixel against the terrain and the extruded obstacles with procedural
-// texture (value noise in world coordinates on the ground, on the side surfaces of obstacles),
-// Lambertian shading of obstacle sides, a texture-less sky, and per-pixel sensor noise.
+// one pixel column at a time (SceneCaster walks the column's vertical half-plane once for all its
+// rows) against the terrain and the extruded obstacles, with procedural texture (value noise in
+// world coordinates on the ground, on the side surfaces of obstacles; the ground's evaluated for a
+// whole column at once in single precision, vectorised), Lambertian shading of obstacle sides, a
+// texture-less sky, and per-pixel sensor noise.
 //
 // Frames: the left camera's optical frame has z forward along the vehicle's heading (horizontal),
 // x right, y down; the right camera is baseline_m to the right of the left one (see

@@ -13,6 +13,7 @@
 #include "vcm/perception/pipeline.hpp"
 #include "vcm/sim/laser.hpp"
 #include "vcm/sim/stereo_camera.hpp"
+#include "vcm/sim/video_camera.hpp"
 
 namespace {
 
@@ -128,6 +129,33 @@ void BM_SimRenderStereo(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(cam.render(drive_state(w, start, k++ % 10)));
 }
 BENCHMARK(BM_SimRenderStereo)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SimVideoFrame(benchmark::State& state) {
+  // The operator's video: the left camera at 640 x 480, rendered and JPEG-encoded (quality 75).
+  const Frames& f = frames();
+  const sim::World w(f.spec);
+  sim::VideoCameraModel cam(sim::VideoCameraParams{}, w, sim::ObstacleHeights{}, sim::Rng(3));
+  const Pose2 start = app::default_scenario().start;
+  int k = 0;
+  size_t bytes = 0;
+  for (auto _ : state) {
+    const CompressedImage img = cam.render(drive_state(w, start, k++ % 10));
+    bytes = img.data.size();
+    benchmark::DoNotOptimize(bytes);
+  }
+  state.counters["jpeg_kB"] = static_cast<double>(bytes) / 1000.0;
+}
+BENCHMARK(BM_SimVideoFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_JpegEncode640x480(benchmark::State& state) {
+  // The encoder alone, on a rendered frame.
+  const Frames& f = frames();
+  const sim::World w(f.spec);
+  sim::VideoCameraModel cam(sim::VideoCameraParams{}, w, sim::ObstacleHeights{}, sim::Rng(3));
+  const std::vector<uint8_t> img = cam.render_raw(drive_state(w, app::default_scenario().start, 0));
+  for (auto _ : state) benchmark::DoNotOptimize(sim::encode_jpeg_grey(img.data(), 640, 480, 75));
+}
+BENCHMARK(BM_JpegEncode640x480)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -17,13 +17,13 @@ function(vcm_test_folder folder)
   gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+find_package(PNG REQUIRED)  # test/perception reads the Aloe stereo pair
+find_package(JPEG REQUIRED)  # test/sim and test/perception decode JPEG
 vcm_test_folder(core vcm_core)
-vcm_test_folder(sim vcm_sim)
+vcm_test_folder(sim vcm_sim JPEG::JPEG)
 vcm_test_folder(drivers vcm_drivers_sim nlohmann_json::nlohmann_json)
 vcm_test_folder(estimation vcm_estimation vcm_app)
 vcm_test_folder(control vcm_control vcm_mpc)
-find_package(PNG REQUIRED)  # test/perception reads the Aloe stereo pair
-find_package(JPEG REQUIRED)
 vcm_test_folder(perception vcm_perception vcm_drivers_sim PNG::PNG JPEG::JPEG)
 vcm_test_folder(app vcm_app nlohmann_json::nlohmann_json)
 vcm_test_folder(mpc vcm_app)

@@ -214,7 +214,7 @@ const StepRecord& Autonomy::step(double t) {
   si.t = t;
   si.estimate_valid = est.valid;
   si.estimate_lost = lost || est_recovering_;
-  si.estimate_reason = lost ? lost_reason : est_->status_reason();
+  si.estimate_reason = !lost_reason.empty() ? lost_reason : est_->status_reason();
   if (est_recovering_ && !lost) si.estimate_reason = "re-initialising: " + si.estimate_reason;
   si.speed_mps = est.valid ? est.vx : 0.0;
   si.no_path = rec_.nav_ran && nav.state == planning::NavState::kNoPath;
@@ -233,7 +233,8 @@ const StepRecord& Autonomy::step(double t) {
     in.dt = dt;
     in.state = est;
     in.engaged_gear = engaged;
-    in.path = &nav_->reference();
+    // Holding a heading (tele-guidance) there is no path to track: not the last detour's.
+    in.path = nav.follow_path ? &nav_->reference() : nullptr;
     in.path_revision = nav_->revision();
     in.progress = nav.follow_path ? &nav.progress : nullptr;
     in.map = obstacles_.map.get();

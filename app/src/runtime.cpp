@@ -25,8 +25,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // --map perceived: the stereo pair at 5 Hz instead of the camera's 10 Hz (the laser stays at
-// 10 Hz): rendering and matching a pair cost more than a control period, and the laser alone
-// marks an obstacle in one scan.
+// 10 Hz): half the stereo work for every simulated second, and the laser alone marks an obstacle
+// in one scan.
 constexpr double kPerceivedStereoRateHz = 5.0;
 
 void require_one_of(const std::string& flag, const std::string& v,
@@ -272,7 +272,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
 
     // 3. The controller's statuses and the step's events.
     std::string event = r.event;
-    ctrl_ms.push_back(out.time_ms);
+    if (r.controller_ran) ctrl_ms.push_back(out.time_ms);  // a held step runs no controller
     if (out.status == control::ControlStatus::kFallback) ++sum.fallbacks;
     // An EXCEPTION counts once per episode, not once per control step.
     if (out.status == control::ControlStatus::kException && prev_status != out.status) {

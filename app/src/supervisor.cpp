@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <limits>
 
 #include "vcm/core/validate.hpp"
@@ -108,12 +109,14 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
   }
   if (in.no_path) c.push_back("no safe path: " + in.no_path_reason);
   if (in.controller_fault) {
+    if (!fault_pending_) fault_since_ = in.t;
     fault_pending_ = true;
     fault_reason_ = *in.controller_fault;
   }
   // A controller's fault stands until the controller is reset, which happens once the vehicle
-  // has stood still for fault_settle_s.
-  const bool settled = standing_since_ >= 0.0 && in.t - standing_since_ >= opt_.fault_settle_s;
+  // has stood still for fault_settle_s since the fault (a fault never passes without a hold).
+  const bool settled = standing_since_ >= 0.0 &&
+                       in.t - std::max(standing_since_, fault_since_) >= opt_.fault_settle_s;
   if (fault_pending_ && !settled) {
     c.push_back("controller fault: " + fault_reason_ + " (reset after " + num(opt_.fault_settle_s) +
                 " s standing)");
@@ -124,13 +127,22 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
 void Supervisor::enter(Mode m, const std::string& reason, SupervisorDecision* d) {
   if (m == mode_) return;
   if (m == Mode::kHold && drives(mode_)) ++holds_;
-  d->event = std::string("mode ") + to_string(mode_) + " -> " + to_string(m) +
-             (reason.empty() ? "" : ": " + reason);
+  const std::string e = std::string("mode ") + to_string(mode_) + " -> " + to_string(m) +
+                        (reason.empty() ? "" : ": " + reason);
+  d->event += (d->event.empty() ? "" : "; ") + e;
   mode_ = m;
+}
+
+void Supervisor::log_change(Mode from, const std::string& reason) {
+  if (from == mode_) return;
+  pending_event_ += (pending_event_.empty() ? "" : "; ") + std::string("mode ") +
+                    to_string(from) + " -> " + to_string(mode_) + ": " + reason;
 }
 
 SupervisorDecision Supervisor::decide(const SupervisorInput& in) {
   SupervisorDecision d;
+  d.event = std::move(pending_event_);
+  pending_event_.clear();
   const bool standing = std::abs(in.speed_mps) < opt_.standstill_mps;
   if (!standing) {
     standing_since_ = -1.0;
@@ -154,6 +166,11 @@ SupervisorDecision Supervisor::decide(const SupervisorInput& in) {
     return d;
   }
   if (mode_ == Mode::kHold) {
+    if (operator_hold_) {
+      d.mode = mode_;
+      d.reason = "held by the operator";
+      return d;
+    }
     if (!opt_.auto_resume && failsafe_) {
       d.mode = mode_;
       d.reason = "held after: " + hold_reason_ + " (the operator picks the next mode)";
@@ -175,6 +192,10 @@ bool Supervisor::request_mode(Mode m, std::string* why) {
     return false;
   };
   if (estop_latched_) return refuse("ESTOP is latched: clear it first");
+  if (m == Mode::kTeleop) {
+    return refuse("TELEOP needs the operator station, which this build does not have yet");
+  }
+  const Mode from = mode_;
   if (m == Mode::kEstop) {
     estop("requested");
     return true;
@@ -183,24 +204,32 @@ bool Supervisor::request_mode(Mode m, std::string* why) {
     hold_reason_ = "requested by the operator";
     if (drives(mode_)) ++holds_;
     mode_ = Mode::kHold;
+    operator_hold_ = true;
+    log_change(from, "requested by the operator");
     return true;
   }
   requested_ = m;
+  operator_hold_ = false;
+  failsafe_ = false;  // the operator's choice: go there once the causes are gone
   if (m == Mode::kManual) {
     mode_ = Mode::kManual;
+    log_change(from, "requested by the operator");
     return true;
   }
-  // AUTO or TELEOP: from HOLD or MANUAL the next decide() goes there when no cause stands.
-  if (mode_ == Mode::kManual || drives(mode_)) mode_ = Mode::kHold;
+  // AUTO: from HOLD or MANUAL the next decide() goes there when no cause stands.
+  if (mode_ == m) return true;
+  if (mode_ == Mode::kManual) mode_ = Mode::kHold;
   hold_reason_ = std::string("going to ") + to_string(m);
-  failsafe_ = false;  // the operator's choice: go there once the causes are gone
+  log_change(from, "the operator asks for " + std::string(to_string(m)));
   return true;
 }
 
 void Supervisor::estop(const std::string& reason) {
+  const Mode from = mode_;
   estop_latched_ = true;
   mode_ = Mode::kEstop;
   hold_reason_ = "ESTOP: " + reason;
+  log_change(from, hold_reason_);
 }
 
 void Supervisor::clear_estop() {
@@ -208,6 +237,7 @@ void Supervisor::clear_estop() {
   if (mode_ == Mode::kEstop) {
     mode_ = Mode::kManual;
     hold_reason_ = "ESTOP cleared";
+    log_change(Mode::kEstop, "ESTOP cleared: the operator chooses the next mode");
   }
 }
 

@@ -65,6 +65,15 @@ class SimLaser final : public Laser {
   sim::Simulator& sim_;
 };
 
+class SimVideoCamera final : public VideoCamera {
+ public:
+  explicit SimVideoCamera(sim::Simulator& s) : sim_(s) {}
+  void read(std::vector<CompressedImage>* out) override { sim_.video()->drain(sim_.now(), out); }
+
+ private:
+  sim::Simulator& sim_;
+};
+
 class SimStereoCamera final : public StereoCamera {
  public:
   explicit SimStereoCamera(sim::Simulator& s) : sim_(s) {}
@@ -84,6 +93,7 @@ SimDevices make_sim_devices(sim::Simulator& sim) {
   d.imu = std::make_unique<SimImu>(sim);
   if (sim.laser()) d.laser = std::make_unique<SimLaser>(sim);
   if (sim.stereo()) d.stereo = std::make_unique<SimStereoCamera>(sim);
+  if (sim.video()) d.video = std::make_unique<SimVideoCamera>(sim);
   return d;
 }
 

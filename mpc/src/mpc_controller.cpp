@@ -31,7 +31,9 @@ struct MpcController::PathCache {
 
   // Rebuilds when the path changed: another revision (a new plan), or another object.
   void bind(const Path& p, uint64_t rev) {
-    if (bound && path == &p && revision == rev) return;
+    // The size too: a caller that edits a path in place without a new revision must not make
+    // the cache read past its end.
+    if (bound && path == &p && revision == rev && size == p.points.size()) return;
     path = &p;
     revision = rev;
     bound = true;

@@ -92,11 +92,12 @@ const Path& Navigator::reference() const {
   return tracker_ ? tracker_->path() : kEmpty;
 }
 
-void Navigator::set_path(Path p) {
+void Navigator::set_path(Path p, bool joined_start) {
   tracker_ = std::make_unique<PathTracker>(std::move(p), topt_, "Navigator");
   ++revision_;
   have_path_ = true;
   last_segment_ = 0;
+  joined_start_ = joined_start;
 }
 
 Path Navigator::remaining_path(const Vec2& p) const {
@@ -133,6 +134,18 @@ std::vector<Vec2> Navigator::goals_from(size_t leg) const {
   return std::vector<Vec2>(w.begin() + static_cast<long>(std::min(leg, w.size())), w.end());
 }
 
+bool Navigator::blocked_ahead(const Vec2& p) const {
+  // On the joining leg of a plan that had to start inside the margin (vehicle -> the nearest free
+  // point), the check starts at the end of that leg: the leg itself is inside the margin.
+  if (joined_start_ && last_segment_ == 0 && reference().points.size() >= 2) {
+    Path rest;
+    rest.points.assign(reference().points.begin() + 1, reference().points.end());
+    if (rest.points.size() < 2) return false;
+    return checker_->first_blocked_segment(rest) >= 0;
+  }
+  return checker_->first_blocked_segment(remaining_path(p)) >= 0;
+}
+
 std::optional<Vec2> Navigator::free_start(const Vec2& p) const {
   if (checker_->point_free(p)) return p;
   // Rings of growing radius, 16 directions each, east first and counter-clockwise: the first
@@ -156,9 +169,15 @@ bool Navigator::replan(double t, const Vec2& from, std::string* why) {
     // mission polyline, so count the passed waypoints by position along the old reference.
     leg = passed_waypoints_;
   }
-  const std::vector<Vec2> goals = goals_from(leg);
+  std::vector<Vec2> goals = goals_from(leg);
+  if (tracker_ && mission_.behavior == Behavior::kPath) {
+    // Path following: on through the rest of the old reference, not from its start again.
+    const Path rest = remaining_path(from);
+    goals.assign(rest.points.begin() + 1, rest.points.end());
+  }
   Path p;
   p.points.push_back(from);
+  bool joined = false;
   if (!checker_->point_free(from)) {
     // Inside the safety margin (a small cross-track error near an obstacle, or a stop beside
     // one): plan from the old reference point when it is free, else from the nearest free
@@ -169,7 +188,10 @@ bool Navigator::replan(double t, const Vec2& from, std::string* why) {
       if (checker_->point_free(q)) r = q;
     }
     if (!r) r = free_start(from);
-    if (r && (*r - from).norm() > 1e-3) p.points.push_back(*r);
+    if (r && (*r - from).norm() > 1e-3) {
+      p.points.push_back(*r);
+      joined = true;
+    }
   }
   PlannerOptions po;
   po.planner = "astar";
@@ -193,7 +215,7 @@ bool Navigator::replan(double t, const Vec2& from, std::string* why) {
   if (p.points.size() < 2) p.points.push_back(goals.empty() ? from : goals.back());
   ++replans_;
   next_check_t_ = t + opt_.replan_period_s;
-  set_path(std::move(p));
+  set_path(std::move(p), joined);
   return true;
 }
 
@@ -257,7 +279,7 @@ std::optional<std::string> Navigator::conflict(const Vec2& p, double speed,
   return std::nullopt;
 }
 
-bool Navigator::plan_detour(const VehicleState& est, double h, std::string* why) {
+bool Navigator::plan_detour(double t, const VehicleState& est, double h, std::string* why) {
   const Vec2 p = at(est.pose);
   const Vec2 dir(std::cos(h), std::sin(h));
   // Where the way along the heading is blocked first: from there on, the first free point (plus
@@ -295,11 +317,13 @@ bool Navigator::plan_detour(const VehicleState& est, double h, std::string* why)
         plan(*checker_, Pose2{from->x(), from->y(), est.pose.yaw}, Pose2{g.x(), g.y(), h}, po);
     if (r.solved() && r.path.points.size() >= 2) {
       Path path;
-      if ((*from - p).norm() > 1e-3) path.points.push_back(p);
+      const bool joined = (*from - p).norm() > 1e-3;
+      if (joined) path.points.push_back(p);
       for (const Vec2& q : r.path.points) path.points.push_back(q);
-      set_path(std::move(path));
+      set_path(std::move(path), joined);
       detour_ = true;
       ++replans_;
+      next_check_t_ = t + opt_.replan_period_s;
       return true;
     }
     last_fail = point_str(g) + ": " + to_string(r.status);
@@ -315,6 +339,7 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
   while (hint_ + 1 < hints.size() && hints[hint_ + 1].t <= t) {
     ++hint_;
     detour_ = false;
+    retry_t_ = t;  // a new heading: look again now
   }
   const Hint& h = hints[hint_];
   out->hint_heading = h.heading;
@@ -323,9 +348,31 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
   if (last && h.speed_mps <= 0.0 && std::abs(est.vx) < 0.2) out->state = NavState::kDone;
   if (detour_ && tracker_) {
     out->progress = tracker_->update(est.pose);
+    last_segment_ = out->progress.segment;
     if (out->progress.done) {
       detour_ = false;
       out->event = "detour done: back on the operator's heading";
+    } else if (checker_ && t >= next_check_t_) {
+      // The rest of the detour against the latest map (perception sees more of the obstacle as
+      // the vehicle goes round it): planned anew when it is blocked.
+      next_check_t_ = t + opt_.replan_period_s;
+      if (blocked_ahead(p)) {
+        detour_ = false;
+        if (plan_detour(t, est, h.heading, why)) {
+          out->path_changed = true;
+          out->event = "detour blocked: planned anew";
+          out->progress = tracker_->update(est.pose);
+          last_segment_ = out->progress.segment;
+          out->follow_path = true;
+          return;
+        }
+        out->state = NavState::kNoPath;
+        out->follow_path = false;
+        out->heading = h.heading;
+        out->speed_mps = 0.0;
+        return;
+      }
+      out->follow_path = true;
     } else {
       out->follow_path = true;
     }
@@ -334,7 +381,7 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
   const Vec2 dir(std::cos(h.heading), std::sin(h.heading));
   const Vec2 ahead = p + opt_.teleguide_lookahead_m * dir;
   bool blocked = false;
-  if (speed > 0.0 && checker_) {
+  if (speed != 0.0 && checker_ && t >= retry_t_) {
     // From the vehicle, or (inside the margin of something beside it) from the first free point
     // along the heading within its radius.
     std::optional<Vec2> q;
@@ -347,14 +394,18 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
     blocked = !q || !checker_->segment_free(*q, ahead);
   }
   if (blocked) {
-    if (plan_detour(est, h.heading, why)) {
+    if (plan_detour(t, est, h.heading, why)) {
       out->path_changed = true;
       join(&out->event, "obstacle ahead on the operator's heading: detour planned");
       out->progress = tracker_->update(est.pose);
+      last_segment_ = out->progress.segment;
       out->follow_path = true;
       return;
     }
     out->state = NavState::kNoPath;
+    retry_t_ = t + opt_.replan_period_s;  // the next try (or at once on a new map)
+  } else if (speed != 0.0 && checker_ && t < retry_t_) {
+    out->state = NavState::kNoPath;  // still blocked as far as we know: wait for the next try
   }
   out->follow_path = false;
   out->heading = h.heading;
@@ -363,10 +414,13 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
 
 void Navigator::follow(double t, const VehicleState& est, NavOutput* out, std::string* why) {
   const Vec2 p = at(est.pose);
-  if (!have_path_ || (checker_ && (t >= next_check_t_ || force_check_))) {
+  // Without a path the plan is retried at the next check (every replan_period_s, or at once on
+  // a new map), not at every step.
+  if ((!have_path_ && (!tried_ || t >= next_check_t_)) ||
+      (have_path_ && checker_ && (t >= next_check_t_ || force_check_))) {
+    tried_ = true;
     force_check_ = false;
-    const bool blocked =
-        !have_path_ || (checker_ && checker_->first_blocked_segment(remaining_path(p)) >= 0);
+    const bool blocked = !have_path_ || (checker_ && blocked_ahead(p));
     if (blocked) {
       if (!checker_) {
         // No map yet: the mission polyline as it is.
@@ -417,6 +471,7 @@ NavOutput Navigator::update(double t, const VehicleState& est, const ObstacleSna
     }
     checker_map_ = obs.map;
     next_check_t_ = t;  // a new map: check the path against it now
+    retry_t_ = t;
   }
   std::string why;
   if (mission_.behavior == Behavior::kTeleguide) {

@@ -31,7 +31,8 @@ void SimulatorOptions::validate() const {
   imu.validate();
   if (laser_enabled) laser.validate();
   if (stereo_enabled) stereo.validate();
-  if (laser_enabled || stereo_enabled) obstacle_heights.validate();
+  if (video_enabled) video.validate();
+  if (laser_enabled || stereo_enabled || video_enabled) obstacle_heights.validate();
 }
 
 Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const SimulatorOptions& options,
@@ -51,6 +52,11 @@ Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const Simula
         options_.stereo, *world_, options_.obstacle_heights,
         Rng(options_.seed).split(SimulatorOptions::kStereoStream));
   }
+  if (options_.video_enabled) {
+    video_ = std::make_unique<VideoCameraModel>(
+        options_.video, *world_, options_.obstacle_heights,
+        Rng(options_.seed).split(SimulatorOptions::kVideoStream));
+  }
   plant_->reset(start, Gear::kNeutral, 0.0);
   t_start_ = plant_->state().t;
   update_sensors();
@@ -63,6 +69,7 @@ void Simulator::update_sensors() {
   imu_.update(s);
   if (laser_) laser_->update(s);
   if (stereo_) stereo_->update(s);
+  if (video_) video_->update(s);
 }
 
 void Simulator::advance(double duration) {

@@ -287,6 +287,15 @@ StereoFrame StereoCameraModel::render(const PlantState& s) {
   return f;
 }
 
+std::vector<uint8_t> StereoCameraModel::render_left(const PlantState& s) {
+  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
+  const Eigen::Vector3d o(s.pose.x + c * p_.mount_x_m - sn * p_.mount_y_m,
+                          s.pose.y + sn * p_.mount_x_m + c * p_.mount_y_m, s.z + p_.mount_z_m);
+  std::vector<uint8_t> img;
+  render_view(o, s.pose.yaw, s.t, &img);
+  return img;
+}
+
 void StereoCameraModel::update(const PlantState& s) {
   if (!clock_.due(s.t)) return;
   queue_.push_back(render(s));

@@ -149,19 +149,81 @@ TEST(Supervisor, EstopLatchesUntilClearedAndAModeIsChosen) {
   EXPECT_EQ(s.decide(healthy(s, 0.15)).mode, Mode::kManual) << "cleared, but no mode chosen";
   EXPECT_FALSE(s.decide(healthy(s, 0.2)).drive);
   ASSERT_TRUE(s.request_mode(Mode::kAuto));
-  EXPECT_EQ(s.decide(healthy(s, 0.25)).mode, Mode::kAuto);
+  const SupervisorDecision d = s.decide(healthy(s, 0.25));
+  EXPECT_EQ(d.mode, Mode::kAuto);
+  EXPECT_NE(d.event.find("mode MANUAL -> HOLD: the operator asks for AUTO"), std::string::npos)
+      << d.event;
+  EXPECT_NE(d.event.find("mode HOLD -> AUTO"), std::string::npos) << d.event;
 }
 
-TEST(Supervisor, TheOperatorsHoldAndManual) {
+TEST(Supervisor, TheOperatorsHoldLastsUntilTheNextRequest) {
+  for (bool auto_resume : {true, false}) {
+    SupervisorOptions o;
+    o.auto_resume = auto_resume;
+    Supervisor s(o);
+    s.decide(healthy(s, 0.0));
+    ASSERT_TRUE(s.request_mode(Mode::kHold));
+    EXPECT_EQ(s.mode(), Mode::kHold);
+    EXPECT_EQ(s.holds(), 1);
+    SupervisorDecision d = s.decide(healthy(s, 0.05));
+    EXPECT_EQ(d.event, "mode AUTO -> HOLD: requested by the operator");
+    for (double t = 0.1; t < 3.0; t += 0.05) {
+      d = s.decide(healthy(s, t));
+      ASSERT_EQ(d.mode, Mode::kHold) << "auto_resume " << auto_resume << " t " << t;
+      ASSERT_FALSE(d.drive);
+    }
+    ASSERT_TRUE(s.request_mode(Mode::kAuto));
+    d = s.decide(healthy(s, 3.0));
+    EXPECT_EQ(d.mode, Mode::kAuto);
+    EXPECT_TRUE(d.restart_controller);
+  }
+}
+
+TEST(Supervisor, ManualReleasesAndTeleopIsRefusedWithoutAnOperatorStation) {
   Supervisor s;
   s.decide(healthy(s, 0.0));
-  ASSERT_TRUE(s.request_mode(Mode::kHold));
-  EXPECT_EQ(s.mode(), Mode::kHold);
-  EXPECT_EQ(s.holds(), 1);
+  std::string why;
+  EXPECT_FALSE(s.request_mode(Mode::kTeleop, &why));
+  EXPECT_NE(why.find("operator station"), std::string::npos);
+  EXPECT_EQ(s.decide(healthy(s, 0.05)).mode, Mode::kAuto) << "a refused request changes nothing";
   ASSERT_TRUE(s.request_mode(Mode::kManual));
-  const SupervisorDecision d = s.decide(healthy(s, 0.05));
+  const SupervisorDecision d = s.decide(healthy(s, 0.1));
   EXPECT_EQ(d.mode, Mode::kManual);
   EXPECT_FALSE(d.drive);
+  EXPECT_EQ(d.event, "mode AUTO -> MANUAL: requested by the operator");
+}
+
+TEST(Supervisor, AFaultThatLatchesWhileStandingStillHoldsBeforeTheReset) {
+  // Bogged: the vehicle has stood for a long time when the controller's fault latches. The
+  // fault must still hold the vehicle (and be reset after fault_settle_s), not pass unseen.
+  SupervisorOptions o;
+  o.fault_settle_s = 1.0;
+  Supervisor s(o);
+  SupervisorInput in = healthy(s, 0.0);
+  in.speed_mps = 0.0;
+  s.decide(in);
+  for (double t = 0.05; t < 10.0; t += 0.05) {
+    in = healthy(s, t);
+    in.speed_mps = 0.0;
+    ASSERT_TRUE(s.decide(in).drive);
+  }
+  in = healthy(s, 10.0);
+  in.speed_mps = 0.0;
+  in.controller_fault = "EXCEPTION persisted";
+  SupervisorDecision d = s.decide(in);
+  EXPECT_EQ(d.mode, Mode::kHold);
+  EXPECT_EQ(s.holds(), 1);
+  double t = 10.05;
+  for (; t < 12.0; t += 0.05) {
+    in = healthy(s, t);
+    in.speed_mps = 0.0;
+    in.controller_fault = "EXCEPTION persisted";
+    d = s.decide(in);
+    if (d.mode == Mode::kAuto) break;
+  }
+  EXPECT_EQ(d.mode, Mode::kAuto);
+  EXPECT_TRUE(d.restart_controller);
+  EXPECT_NEAR(t, 11.0, 0.11);
 }
 
 TEST(Supervisor, RejectsBadOptions) {

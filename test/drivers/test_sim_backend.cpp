@@ -184,3 +184,37 @@ TEST(SimBackend, GnssFixesArriveOnlyAfterTheirLatency) {
 
 }  // namespace
 }  // namespace vcm::drivers
+
+namespace vcm::drivers {
+namespace {
+
+TEST(SimBackend, VideoFramesArriveAtTheirRateWhenEnabled) {
+  sim::WorldSpec world;
+  world.size_m = Vec2(200.0, 200.0);
+  sim::SimulatorOptions opt;
+  opt.video_enabled = true;
+  opt.video.rate_hz = 5.0;
+  opt.video.width = 160;
+  opt.video.height = 120;
+  sim::Simulator s(world, sim::vehicle_preset("tracked_15t"), opt, Pose2{100.0, 100.0, 0.0});
+  SimDevices dev = make_sim_devices(s);
+  ASSERT_TRUE(dev.video);
+  EXPECT_FALSE(dev.stereo) << "only what is enabled";
+  std::vector<CompressedImage> frames;
+  s.advance(1.0);
+  dev.video->read(&frames);
+  ASSERT_EQ(frames.size(), 6u);  // t = 0, 0.2, ..., 1.0
+  for (const CompressedImage& f : frames) {
+    EXPECT_EQ(f.format, "jpeg");
+    EXPECT_EQ(f.width, 160);
+    ASSERT_GT(f.data.size(), 4u);
+    EXPECT_EQ(f.data[0], 0xFF);  // SOI marker
+    EXPECT_EQ(f.data[1], 0xD8);
+  }
+  frames.clear();
+  dev.video->read(&frames);
+  EXPECT_TRUE(frames.empty());
+}
+
+}  // namespace
+}  // namespace vcm::drivers

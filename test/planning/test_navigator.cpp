@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "vcm/core/units.hpp"
+#include "vcm/planning/collision.hpp"
 
 namespace vcm::planning {
 namespace {
@@ -325,6 +326,33 @@ TEST(Navigator, WaypointReplanFromInsideTheMarginEscapesFirst) {
   const NavOutput n = nav.update(0.05, ToyVehicle{{60, 60, 0}}.state(0.05), {blocked, {}});
   EXPECT_NE(n.state, NavState::kNoPath) << n.event;
   EXPECT_TRUE(n.path_changed);
+}
+
+TEST(Navigator, TeleguideDetourIsPlannedAnewWhenANewMapBlocksIt) {
+  // Perception sees more of an obstacle as the vehicle goes round it: a detour planned on the
+  // first map that the next map blocks is planned again, clear of what is now known.
+  auto first = open_map();
+  first->fill_disk({75, 60}, 2.0);
+  NavigatorOptions o;
+  o.robot_radius_m = 3.6;
+  Navigator nav(one_hint(0.0), Pose2{60, 60, 0}, o, cruise(4));
+  NavOutput n = nav.update(0.0, ToyVehicle{{60, 60, 0}}.state(0.0), {first, {}});
+  ASSERT_TRUE(n.follow_path) << n.event;
+  const Path old = nav.reference();
+  // The obstacle is a wall 24 m long, across the old detour.
+  auto second = std::make_shared<GridMap>(*first);
+  second->fill_polygon({{74, 48}, {76, 48}, {76, 72}, {74, 72}});
+  n = nav.update(0.05, ToyVehicle{{60.2, 60, 0}}.state(0.05), {second, {}});
+  EXPECT_NE(n.event.find("detour blocked: planned anew"), std::string::npos) << n.event;
+  ASSERT_TRUE(n.follow_path);
+  EXPECT_NE(nav.reference().points, old.points);
+  CollisionOptions co;
+  co.robot_radius_m = 3.6 + 1.0;
+  co.unknown_is_occupied = false;
+  const GridCollisionChecker check(*second, co);
+  Path rest = nav.reference();
+  rest.points.erase(rest.points.begin());  // the first point is the vehicle itself
+  EXPECT_LT(check.first_blocked_segment(rest), 0) << "the new detour is clear of the wall";
 }
 
 TEST(Navigator, TeleguideHoldsTheHintWhenTheWayIsFree) {

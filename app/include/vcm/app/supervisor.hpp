@@ -2,9 +2,10 @@
 // control step, before any controller runs, whether the controller drives or the vehicle holds.
 //
 //   MANUAL  drive-by-wire released; nothing is commanded but the safe command
-//   TELEOP  the operator drives (the operator station; not in `vcm sim`)
+//   TELEOP  the operator drives (needs the operator station: refused until it exists)
 //   AUTO    the behaviours and a controller drive
-//   HOLD    controlled stop: the safe command (idle, both brakes full), held
+//   HOLD    stop and hold: the safe command (idle, both brakes full: the same stop the
+//           controllers make at a zero setpoint), held
 //   ESTOP   both brakes full at once, latched until clear_estop() and a chosen mode
 //
 // Safe stops (AUTO -> HOLD, each with its reason): the estimate lost or not valid yet, a stale
@@ -78,8 +79,9 @@ class Supervisor {
   /// The decision for this step.
   SupervisorDecision decide(const SupervisorInput& in);
 
-  /// The operator's request. ESTOP is left only by clear_estop(); returns false (and changes
-  /// nothing) when refused, with the reason in *why.
+  /// The operator's request (reported as an event by the next decide()). An operator's HOLD
+  /// lasts until the next request; ESTOP is left only by clear_estop(). Returns false (and
+  /// changes nothing) when refused, with the reason in *why.
   bool request_mode(Mode m, std::string* why = nullptr);
   void estop(const std::string& reason);
   void clear_estop();
@@ -96,6 +98,8 @@ class Supervisor {
   /// Every safe-stop cause standing now (empty: none).
   std::vector<std::string> causes(const SupervisorInput& in);
   void enter(Mode m, const std::string& reason, SupervisorDecision* d);
+  /// A change made outside decide() (the operator's requests): reported by the next decide().
+  void log_change(Mode from, const std::string& reason);
 
   SupervisorOptions opt_;
   Mode mode_ = Mode::kHold;
@@ -106,6 +110,9 @@ class Supervisor {
   int holds_ = 0;
   bool estop_latched_ = false;
   bool fault_pending_ = false;  ///< a controller's fault stands: reset it to resume
+  double fault_since_ = 0.0;    ///< when the standing fault was first seen [s]
+  bool operator_hold_ = false;  ///< HOLD requested by the operator: only the operator leaves it
+  std::string pending_event_;
   std::string fault_reason_;
   bool failsafe_ = false;         ///< a failsafe held the vehicle since the operator last chose
   double standing_since_ = -1.0;  ///< start of the current standstill [s], < 0: moving

@@ -77,6 +77,16 @@ struct CameraIntrinsics {
   double cy = 0.0;
 };
 
+/// A compressed camera image (the operator's video), as a camera or a frame grabber delivers it.
+struct CompressedImage {
+  double t = 0.0;
+  uint64_t seq = 0;
+  std::string format = "jpeg";  ///< the encoding of data (foxglove.CompressedImage's format)
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> data;  ///< the encoded image
+};
+
 /// A rectified stereo pair delivered by the frame grabber with one timestamp: both images have the
 /// same size and intrinsics, rows are epipolar lines, and a left pixel (u, v) with disparity d
 /// matches the right pixel (u - d, v); depth Z = fx baseline / d. The mount is stabilised (roll and

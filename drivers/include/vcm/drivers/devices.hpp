@@ -65,4 +65,11 @@ class StereoCamera {
   virtual void read(std::vector<StereoFrame>* out) = 0;
 };
 
+/// The operator's video camera: compressed frames (JPEG) as the camera delivers them.
+class VideoCamera {
+ public:
+  virtual ~VideoCamera() = default;
+  virtual void read(std::vector<CompressedImage>* out) = 0;
+};
+
 }  // namespace vcm::drivers

@@ -112,14 +112,17 @@ class Navigator {
   std::vector<Vec2> goals_from(size_t leg) const;
   std::optional<std::string> conflict(const Vec2& p, double speed,
                                       const ObstacleSnapshot& obs) const;
-  void set_path(Path p);
+  /// joined_start: the first leg joins a plan that starts at the nearest free point.
+  void set_path(Path p, bool joined_start = false);
   /// The reference from p on: p, then the vertices after the current segment.
   Path remaining_path(const Vec2& p) const;
   void update_passed_waypoints(const Vec2& p);
+  /// The reference ahead of p is blocked (a leading stretch inside the margin excepted).
+  bool blocked_ahead(const Vec2& p) const;
   /// p when it is free, else the nearest free point within escape_radius_m, else nothing.
   std::optional<Vec2> free_start(const Vec2& p) const;
   /// Tele-guidance: plans around what blocks the heading `h` from p; true when planned.
-  bool plan_detour(const VehicleState& est, double h, std::string* why);
+  bool plan_detour(double t, const VehicleState& est, double h, std::string* why);
   void teleguide(double t, const VehicleState& est, NavOutput* out, std::string* why);
   void follow(double t, const VehicleState& est, NavOutput* out, std::string* why);
 
@@ -133,6 +136,9 @@ class Navigator {
   std::shared_ptr<const GridMap> checker_map_;  ///< map the checker was built for
   std::unique_ptr<GridCollisionChecker> checker_;
   double next_check_t_ = 0.0;
+  double retry_t_ = 0.0;  ///< teleguide: when to try a detour again after none was found
+  bool tried_ = false;    ///< a first plan has been tried
+  bool joined_start_ = false;  ///< the reference's first leg leads out of the margin
   bool force_check_ = false;
   int replans_ = 0;
   bool have_path_ = false;

@@ -9,17 +9,20 @@
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/stereo_camera.hpp"
+#include "vcm/sim/video_camera.hpp"
 #include "vcm/sim/world.hpp"
 
 namespace vcm::sim {
 
 /// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream), the
-/// laser split(kLaserStream), the stereo camera split(kStereoStream).
+/// laser split(kLaserStream), the stereo camera split(kStereoStream), the video camera
+/// split(kVideoStream).
 struct SimulatorOptions {
   static constexpr uint64_t kGnssStream = 1;
   static constexpr uint64_t kImuStream = 2;
   static constexpr uint64_t kLaserStream = 3;
   static constexpr uint64_t kStereoStream = 4;
+  static constexpr uint64_t kVideoStream = 5;
   double physics_dt_s = 0.001;  ///< fixed integration step, in (0, 0.01]
   uint64_t seed = 1;
   EncoderParams encoders;
@@ -30,6 +33,8 @@ struct SimulatorOptions {
   LaserParams laser;
   bool stereo_enabled = false;
   StereoCameraParams stereo;
+  bool video_enabled = false;  ///< the operator's JPEG video (the left camera)
+  VideoCameraParams video;
   ObstacleHeights obstacle_heights;  ///< what the laser and the cameras see of the obstacles
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
@@ -65,6 +70,7 @@ class Simulator {
   /// nullptr unless enabled in the options.
   LaserModel* laser() { return laser_.get(); }
   StereoCameraModel* stereo() { return stereo_.get(); }
+  VideoCameraModel* video() { return video_.get(); }
 
  private:
   SimulatorOptions options_;
@@ -75,6 +81,7 @@ class Simulator {
   ImuModel imu_;
   std::unique_ptr<LaserModel> laser_;
   std::unique_ptr<StereoCameraModel> stereo_;
+  std::unique_ptr<VideoCameraModel> video_;
   double t_start_ = 0.0;  ///< origin of the physics grid
   uint64_t steps_ = 0;    ///< grid points reached
   void update_sensors();

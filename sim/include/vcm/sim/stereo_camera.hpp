@@ -48,6 +48,8 @@ class StereoCameraModel {
   void drain(double t, std::vector<StereoFrame>* out);
   /// Renders one pair of the truth state s now (advances the noise stream and the sequence).
   StereoFrame render(const PlantState& s);
+  /// Renders the left view alone (grey, width * height bytes; advances the noise stream).
+  std::vector<uint8_t> render_left(const PlantState& s);
   const StereoCameraParams& params() const { return p_; }
 
  private:

@@ -1,8 +1,8 @@
 #include "vcm/app/supervisor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <algorithm>
 #include <limits>
 
 #include "vcm/core/validate.hpp"
@@ -135,8 +135,8 @@ void Supervisor::enter(Mode m, const std::string& reason, SupervisorDecision* d)
 
 void Supervisor::log_change(Mode from, const std::string& reason) {
   if (from == mode_) return;
-  pending_event_ += (pending_event_.empty() ? "" : "; ") + std::string("mode ") +
-                    to_string(from) + " -> " + to_string(mode_) + ": " + reason;
+  pending_event_ += (pending_event_.empty() ? "" : "; ") + std::string("mode ") + to_string(from) +
+                    " -> " + to_string(mode_) + ": " + reason;
 }
 
 SupervisorDecision Supervisor::decide(const SupervisorInput& in) {

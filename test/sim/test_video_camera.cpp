@@ -59,8 +59,8 @@ bool decode(const std::vector<uint8_t>& jpeg, Decoded* out) {
   out->components = c.output_components;
   out->pixels.resize(static_cast<size_t>(out->width) * out->height * out->components);
   while (c.output_scanline < c.output_height) {
-    JSAMPROW row = out->pixels.data() + static_cast<size_t>(c.output_scanline) * out->width *
-                                            out->components;
+    JSAMPROW row =
+        out->pixels.data() + static_cast<size_t>(c.output_scanline) * out->width * out->components;
     jpeg_read_scanlines(&c, &row, 1);
   }
   jpeg_finish_decompress(&c);

@@ -136,8 +136,8 @@ class Navigator {
   std::shared_ptr<const GridMap> checker_map_;  ///< map the checker was built for
   std::unique_ptr<GridCollisionChecker> checker_;
   double next_check_t_ = 0.0;
-  double retry_t_ = 0.0;  ///< teleguide: when to try a detour again after none was found
-  bool tried_ = false;    ///< a first plan has been tried
+  double retry_t_ = 0.0;       ///< teleguide: when to try a detour again after none was found
+  bool tried_ = false;         ///< a first plan has been tried
   bool joined_start_ = false;  ///< the reference's first leg leads out of the margin
   bool force_check_ = false;
   int replans_ = 0;

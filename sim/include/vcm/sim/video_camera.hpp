@@ -17,12 +17,13 @@ struct VideoCameraParams {
   double rate_hz = 10.0;
   int width = 640;
   int height = 480;
-  double hfov_deg = 77.3;      ///< horizontal field of view (the stereo pair's at 640 x 480)
-  double horizon_row = 0.3125;  ///< the level horizon's row as a fraction of the height from the top
-  int jpeg_quality = 75;       ///< libjpeg's quality, [1, 100]
-  double noise_dn = 2.0;       ///< 1-sigma pixel noise [grey levels], before encoding
-  double latency_s = 0.0;      ///< delivery delay after the time of validity (encoding, link)
-  double mount_x_m = 2.0;      ///< optical centre in the vehicle's level frame [m]
+  double hfov_deg = 77.3;  ///< horizontal field of view (the stereo pair's at 640 x 480)
+  double horizon_row =
+      0.3125;              ///< the level horizon's row as a fraction of the height from the top
+  int jpeg_quality = 75;   ///< libjpeg's quality, [1, 100]
+  double noise_dn = 2.0;   ///< 1-sigma pixel noise [grey levels], before encoding
+  double latency_s = 0.0;  ///< delivery delay after the time of validity (encoding, link)
+  double mount_x_m = 2.0;  ///< optical centre in the vehicle's level frame [m]
   double mount_y_m = 0.25;
   double mount_z_m = 2.5;
   double max_range_m = 150.0;

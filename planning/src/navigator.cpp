@@ -308,7 +308,13 @@ bool Navigator::plan_detour(double t, const VehicleState& est, double h, std::st
   const double d_max = d_block + 80.0;
   int attempts = 0;
   std::string last_fail;
+  bool off_map = false;
   for (double d = d_block; d <= d_max && attempts < 8; d += 0.5) {
+    int col = 0, row = 0;
+    if (checker_map_ && !checker_map_->world_to_cell(p + d * dir, &col, &row)) {
+      off_map = attempts == 0;  // the map ends before anything free beyond the block
+      break;
+    }
     if (!checker_->point_free(p + d * dir)) continue;
     const Vec2 g = p + (d + opt_.teleguide_clear_m) * dir;
     if (!checker_->point_free(g)) continue;
@@ -327,6 +333,10 @@ bool Navigator::plan_detour(double t, const VehicleState& est, double h, std::st
       return true;
     }
     last_fail = point_str(g) + ": " + to_string(r.status);
+  }
+  if (off_map) {
+    *why = "the operator's heading leads off the map";
+    return false;
   }
   *why = "obstacle ahead on the operator's heading and no detour" +
          (last_fail.empty() ? std::string() : " (last try " + last_fail + ")");

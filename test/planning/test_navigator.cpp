@@ -384,3 +384,22 @@ TEST(Navigator, ARevisionCountsEveryNewPath) {
 
 }  // namespace
 }  // namespace vcm::planning
+
+namespace vcm::planning {
+namespace {
+
+TEST(Navigator, AHeadingOffTheMapStopsWithThatReason) {
+  Mission m;
+  m.behavior = Behavior::kTeleguide;
+  m.speed_mps = 4.0;
+  m.hints = {{0.0, 0.0, 4.0}};
+  NavigatorOptions o;
+  o.robot_radius_m = 2.0;
+  Navigator nav(m, Pose2{190, 60, 0}, o, cruise(4));  // 10 m from the map's east edge
+  const NavOutput n = nav.update(0.0, ToyVehicle{{190, 60, 0}}.state(0.0), {open_map(), {}});
+  EXPECT_EQ(n.state, NavState::kNoPath);
+  EXPECT_EQ(n.reason, "the operator's heading leads off the map");
+}
+
+}  // namespace
+}  // namespace vcm::planning

@@ -71,7 +71,10 @@ Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
     throw std::invalid_argument(
         "Autonomy: the perceived map needs the laser and the stereo camera");
   }
-  opt_.guidance.cruise_speed_mps = mission.speed_mps;
+  // AUTO's speed limit (DESIGN.md section 6: 20 km/h), whatever the mission asks.
+  Mission m = mission;
+  m.speed_mps = std::min(m.speed_mps, kSemiAutonomousSpeedLimit);
+  opt_.guidance.cruise_speed_mps = m.speed_mps;
   opt_.guidance.goal_tolerance_m = mission.goal_tolerance_m;
   opt_.guidance.visit_vertices = mission.behavior == Behavior::kWaypoints;
   opt_.navigator.search_window_m = opt_.guidance.lookahead_max_m;
@@ -86,7 +89,7 @@ Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
   auto profile = [gopt](const PathTracker& tr, const PathProgress& pr, const VehicleState& est) {
     return control::pursue(tr, pr, est.pose, est.vx, gopt).setpoints.speed_mps;
   };
-  nav_ = std::make_unique<planning::Navigator>(mission, start, opt_.navigator, profile);
+  nav_ = std::make_unique<planning::Navigator>(m, start, opt_.navigator, profile);
   if (opt_.map == MapSource::kPerceived) {
     pipe_ = std::make_unique<perception::Pipeline>(perception::PipelineOptions{}, opt_.map_size_m);
     // Before the first snapshot: the pipeline's all-unknown grid.

@@ -101,6 +101,16 @@ TEST_P(AutonomyDrives, AStraightMissionDrivesForwardToTheGoal) {
 
 INSTANTIATE_TEST_SUITE_P(Controllers, AutonomyDrives, ::testing::Values("pid", "rule"));
 
+TEST(Autonomy, AutoIsCappedAtTheSemiAutonomousSpeedLimit) {
+  Mission m = straight_east(120.0);
+  m.speed_mps = 15.0;  // 54 km/h asked
+  Rig rig(m);
+  double top = 0.0;
+  rig.run(40.0, [&](const StepRecord& r) { top = std::max(top, r.guidance.setpoints.speed_mps); });
+  EXPECT_LE(top, kSemiAutonomousSpeedLimit + 1e-12);
+  EXPECT_GT(top, kSemiAutonomousSpeedLimit - 0.5);
+}
+
 TEST(Autonomy, AStaleGnssStreamHoldsWithItsReasonAndResumesWhenItReturns) {
   AutonomyOptions o;
   o.supervisor.gnss_max_age_s = 2.0;

@@ -1,0 +1,263 @@
+// The drive-by-wire codec: round trips, every corruption refused, counters, datagrams.
+#include "vcm/drivers/dbw_codec.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+namespace vcm::drivers::dbw {
+namespace {
+
+// An independent, table-driven CRC-8/SAE-J1850 (poly 0x1D, init 0xFF, xorout 0xFF).
+uint8_t reference_crc(const std::vector<uint8_t>& bytes) {
+  static const std::array<uint8_t, 256> table = [] {
+    std::array<uint8_t, 256> t{};
+    for (int i = 0; i < 256; ++i) {
+      uint8_t c = static_cast<uint8_t>(i);
+      for (int k = 0; k < 8; ++k) c = static_cast<uint8_t>((c << 1) ^ ((c & 0x80) ? 0x1D : 0));
+      t[static_cast<size_t>(i)] = c;
+    }
+    return t;
+  }();
+  uint8_t crc = 0xFF;
+  for (uint8_t b : bytes) crc = table[crc ^ b];
+  return static_cast<uint8_t>(crc ^ 0xFF);
+}
+
+TEST(DbwCodec, ChecksumIsCrc8SaeJ1850OverIdAndSevenBytes) {
+  // The catalogue's check value of CRC-8/SAE-J1850.
+  ASSERT_EQ(reference_crc({'1', '2', '3', '4', '5', '6', '7', '8', '9'}), 0x4B);
+  std::mt19937 rng(11);
+  for (int i = 0; i < 500; ++i) {
+    const uint32_t id = rng() & 0x7FF;
+    std::array<uint8_t, 8> d{};
+    for (auto& x : d) x = static_cast<uint8_t>(rng());
+    const std::vector<uint8_t> fed = {static_cast<uint8_t>(id >> 8),
+                                      static_cast<uint8_t>(id),
+                                      d[0],
+                                      d[1],
+                                      d[2],
+                                      d[3],
+                                      d[4],
+                                      d[5],
+                                      d[6]};
+    ASSERT_EQ(checksum(id, d), reference_crc(fed));
+    auto e = d;
+    e[7] ^= 0x5A;
+    EXPECT_EQ(checksum(id, e), checksum(id, d)) << "byte 7 (the checksum) is not covered";
+  }
+}
+
+TEST(DbwCodec, CommandsRoundTripAtTheirResolution) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 2000; ++i) {
+    Command c;
+    c.throttle = u(rng);
+    c.brake_l = u(rng);
+    c.brake_r = u(rng);
+    c.gear = static_cast<Gear>(static_cast<int>(rng() % 3) - 1);
+    c.counter = static_cast<uint8_t>(rng() % 16);
+    const CanFrame f = encode(c);
+    EXPECT_EQ(f.id, kCommandId);
+    const Decoded d = decode(f);
+    ASSERT_EQ(d.status, DecodeStatus::kOk) << d.reason;
+    const Command& back = std::get<Command>(d.message);
+    EXPECT_NEAR(back.throttle, c.throttle, 0.5e-4);
+    EXPECT_NEAR(back.brake_l, c.brake_l, 0.5e-4);
+    EXPECT_NEAR(back.brake_r, c.brake_r, 0.5e-4);
+    EXPECT_EQ(back.gear, c.gear);
+    EXPECT_EQ(back.counter, c.counter);
+  }
+  // The ends exactly.
+  Command c{1.0, 0.0, 1.0, Gear::kReverse, 15};
+  const Command back = std::get<Command>(decode(encode(c)).message);
+  EXPECT_EQ(back.throttle, 1.0);
+  EXPECT_EQ(back.brake_l, 0.0);
+  EXPECT_EQ(back.brake_r, 1.0);
+}
+
+TEST(DbwCodec, ReportsEnableAndDisableRoundTrip) {
+  Report r;
+  r.enabled = true;
+  r.override_active = true;
+  r.fault = FaultCode::kCommandTimeout;
+  r.throttle = 0.0;
+  r.brake_l = 1.0;
+  r.brake_r = 0.5;
+  r.gear = Gear::kForward;
+  r.counter = 9;
+  const Decoded d = decode(encode(r));
+  ASSERT_EQ(d.status, DecodeStatus::kOk) << d.reason;
+  const Report& b = std::get<Report>(d.message);
+  EXPECT_TRUE(b.enabled);
+  EXPECT_TRUE(b.override_active);
+  EXPECT_EQ(b.fault, FaultCode::kCommandTimeout);
+  EXPECT_EQ(b.brake_r, 0.5);
+  EXPECT_EQ(b.gear, Gear::kForward);
+  EXPECT_EQ(b.counter, 9);
+  EXPECT_EQ(std::get<Enable>(decode(encode(Enable{4})).message).counter, 4);
+  EXPECT_EQ(std::get<Disable>(decode(encode(Disable{11})).message).counter, 11);
+  EXPECT_TRUE(std::holds_alternative<Disable>(decode(encode(Disable{0})).message));
+}
+
+TEST(DbwCodec, EveryOneAndTwoBitCorruptionIsRefused) {
+  // CRC-8 with polynomial 0x1D detects every error of up to 3 bits in a message this short.
+  const CanFrame good = encode(Command{0.3, 0.1, 0.7, Gear::kForward, 5});
+  int refused = 0, total = 0;
+  for (int a = 0; a < 64; ++a) {
+    for (int b = a; b < 64; ++b) {
+      CanFrame f = good;
+      f.data[static_cast<size_t>(a / 8)] ^= static_cast<uint8_t>(1u << (a % 8));
+      if (b != a) f.data[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+      ++total;
+      refused += decode(f).status != DecodeStatus::kOk;
+    }
+  }
+  EXPECT_EQ(refused, total);
+}
+
+TEST(DbwCodec, ForeignShortAndOutOfRangeFramesAreRefusedWithAReason) {
+  CanFrame f = encode(Command{0.3, 0.1, 0.7, Gear::kForward, 5});
+  CanFrame foreign = f;
+  foreign.id = 0x100;
+  Decoded d = decode(foreign);
+  EXPECT_EQ(d.status, DecodeStatus::kForeignId);
+  EXPECT_NE(d.reason.find("0x100"), std::string::npos);
+  CanFrame shortf = f;
+  shortf.dlc = 6;
+  EXPECT_EQ(decode(shortf).status, DecodeStatus::kBadLength);
+  // A throttle above 100 % with a valid CRC (a sender's bug): out of range.
+  CanFrame big = f;
+  big.data[0] = 0xff;
+  big.data[1] = 0xff;
+  big.data[7] = checksum(big.id, big.data);
+  d = decode(big);
+  EXPECT_EQ(d.status, DecodeStatus::kOutOfRange);
+  // Gear code 3.
+  CanFrame gear = f;
+  gear.data[6] = static_cast<uint8_t>(0x30 | 5);
+  gear.data[7] = checksum(gear.id, gear.data);
+  EXPECT_EQ(decode(gear).status, DecodeStatus::kOutOfRange);
+}
+
+TEST(DbwCodec, EncodeRefusesValuesOutOfRange) {
+  EXPECT_THROW(encode(Command{1.2, 0.0, 0.0, Gear::kForward, 0}), std::invalid_argument);
+  EXPECT_THROW(encode(Command{0.0, -0.1, 0.0, Gear::kForward, 0}), std::invalid_argument);
+  EXPECT_THROW(encode(Command{0.0, 0.0, std::nan(""), Gear::kForward, 0}), std::invalid_argument);
+  EXPECT_THROW(encode(Enable{16}), std::invalid_argument);
+}
+
+TEST(DbwCodec, CountersMustAdvanceByOneToSeven) {
+  EXPECT_TRUE(counter_advanced(3, 4));
+  EXPECT_TRUE(counter_advanced(15, 0));   // wraps
+  EXPECT_TRUE(counter_advanced(3, 10));   // six frames lost
+  EXPECT_FALSE(counter_advanced(3, 3));   // a replay
+  EXPECT_FALSE(counter_advanced(3, 2));   // stale
+  EXPECT_FALSE(counter_advanced(3, 11));  // eight ahead: taken for stale
+}
+
+TEST(DbwCodec, DatagramsInCanFrameLayout) {
+  const CanFrame f = encode(Command{0.25, 0.5, 0.75, Gear::kReverse, 7});
+  const auto b = to_datagram(f);
+  EXPECT_EQ(b[0], 0x62);  // can_id little-endian
+  EXPECT_EQ(b[1], 0x00);
+  EXPECT_EQ(b[4], 8);  // can_dlc
+  CanFrame back;
+  ASSERT_TRUE(from_datagram(b.data(), b.size(), &back));
+  EXPECT_EQ(back.id, f.id);
+  EXPECT_EQ(back.data, f.data);
+  EXPECT_EQ(decode(back).status, DecodeStatus::kOk);
+  // Truncated, long, extended-id and long-dlc datagrams are refused and change nothing.
+  CanFrame untouched = back;
+  EXPECT_FALSE(from_datagram(b.data(), 15, &back));
+  EXPECT_FALSE(from_datagram(b.data(), 17, &back));
+  auto ext = b;
+  ext[3] = 0x80;  // CAN_EFF_FLAG
+  EXPECT_FALSE(from_datagram(ext.data(), ext.size(), &back));
+  auto dlc = b;
+  dlc[4] = 9;
+  EXPECT_FALSE(from_datagram(dlc.data(), dlc.size(), &back));
+  EXPECT_EQ(back.data, untouched.data);
+  EXPECT_FALSE(from_datagram(nullptr, 16, &back));
+}
+
+}  // namespace
+}  // namespace vcm::drivers::dbw
+
+#include <fstream>
+#include <map>
+#include <regex>
+
+namespace vcm::drivers::dbw {
+namespace {
+
+struct DbcSignal {
+  int start = 0, length = 0;
+  double scale = 1.0;
+};
+
+// Reads the BO_/SG_ lines of config/dbw/vcm_dbw.dbc (little-endian unsigned signals only).
+std::map<uint32_t, std::map<std::string, DbcSignal>> read_dbc(const std::string& path) {
+  std::ifstream in(path);
+  std::map<uint32_t, std::map<std::string, DbcSignal>> out;
+  const std::regex bo(R"(^BO_ (\d+) \w+: 8 \w+)");
+  const std::regex sg(R"(^ SG_ (\w+) : (\d+)\|(\d+)@1\+ \(([0-9.]+),0\))");
+  std::string line;
+  uint32_t id = 0;
+  std::smatch m;
+  while (std::getline(in, line)) {
+    if (std::regex_search(line, m, bo)) {
+      id = static_cast<uint32_t>(std::stoul(m[1]));
+      out[id];
+    } else if (std::regex_search(line, m, sg)) {
+      out[id][m[1]] = {std::stoi(m[2]), std::stoi(m[3]), std::stod(m[4])};
+    }
+  }
+  return out;
+}
+
+uint64_t raw(const CanFrame& f, const DbcSignal& s) {
+  uint64_t word = 0;
+  for (int i = 7; i >= 0; --i) word = (word << 8) | f.data[static_cast<size_t>(i)];
+  return (word >> s.start) & ((1ull << s.length) - 1);
+}
+
+TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
+  const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
+  ASSERT_EQ(dbc.size(), 4u);
+  const auto& cmd = dbc.at(kCommandId);
+  const CanFrame c = encode(Command{0.25, 0.5, 0.9876, Gear::kReverse, 13});
+  EXPECT_NEAR(raw(c, cmd.at("Throttle")) * cmd.at("Throttle").scale, 0.25, 1e-9);
+  EXPECT_NEAR(raw(c, cmd.at("BrakeL")) * cmd.at("BrakeL").scale, 0.5, 1e-9);
+  EXPECT_NEAR(raw(c, cmd.at("BrakeR")) * cmd.at("BrakeR").scale, 0.9876, 1e-9);
+  EXPECT_EQ(raw(c, cmd.at("Counter")), 13u);
+  EXPECT_EQ(raw(c, cmd.at("Gear")), 2u);
+  EXPECT_EQ(raw(c, cmd.at("Crc")), c.data[7]);
+  const auto& rep = dbc.at(kReportId);
+  Report r;
+  r.enabled = true;
+  r.fault = FaultCode::kActuator;
+  r.throttle = 0.5;
+  r.brake_l = 0.25;
+  r.brake_r = 1.0;
+  r.gear = Gear::kForward;
+  r.counter = 6;
+  const CanFrame f = encode(r);
+  EXPECT_EQ(raw(f, rep.at("Enabled")), 1u);
+  EXPECT_EQ(raw(f, rep.at("Override")), 0u);
+  EXPECT_EQ(raw(f, rep.at("Gear")), 1u);
+  EXPECT_EQ(raw(f, rep.at("Fault")), 2u);
+  EXPECT_NEAR(raw(f, rep.at("Throttle")) * rep.at("Throttle").scale, 0.5, 1e-9);
+  EXPECT_NEAR(raw(f, rep.at("BrakeL")) * rep.at("BrakeL").scale, 0.25, 1e-9);
+  EXPECT_NEAR(raw(f, rep.at("BrakeR")) * rep.at("BrakeR").scale, 1.0, 1e-9);
+  EXPECT_EQ(raw(f, rep.at("Counter")), 6u);
+  const CanFrame e = encode(Enable{3});
+  EXPECT_EQ(raw(e, dbc.at(kEnableId).at("Magic")), 225u);
+  EXPECT_EQ(raw(e, dbc.at(kEnableId).at("Counter")), 3u);
+  EXPECT_EQ(raw(encode(Disable{1}), dbc.at(kDisableId).at("Magic")), 209u);
+}
+
+}  // namespace
+}  // namespace vcm::drivers::dbw

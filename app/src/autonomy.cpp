@@ -42,6 +42,9 @@ void AutonomyOptions::validate() const {
   if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
     throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
   }
+  if (!(std::isfinite(estimate_retry_s) && estimate_retry_s > 0.0)) {
+    throw ConfigError("estimate_retry_s must be > 0 s");
+  }
   if (map == MapSource::kPerceived && !(map_size_m.allFinite() && map_size_m.minCoeff() > 0.0)) {
     throw ConfigError("map_size_m must be > 0 on both axes");
   }
@@ -174,16 +177,20 @@ const StepRecord& Autonomy::step(double t) {
   read_sensors(t);
   est_->update(t);
   // A lost estimate holds the vehicle and the filter starts over from the next good GNSS fix;
-  // once per loss, so a sensor that stays stale keeps the vehicle held, not resetting.
+  // once per loss, so a sensor that stays stale keeps the vehicle held, not resetting at every
+  // step; if it is lost again before it was ever valid (a blown covariance, a sensor still
+  // stale), it is reset again every estimate_retry_s.
   const bool lost = est_->status() == estimation::EstimatorStatus::kLost;
   std::string lost_reason;
-  if (lost && !est_recovering_) {
+  const bool retry = lost && est_recovering_ && t - est_reset_t_ >= opt_.estimate_retry_s;
+  if ((lost && !est_recovering_) || retry) {
     lost_reason = est_->status_reason();
-    join(&rec_.event,
-         "estimate lost (" + lost_reason + "): stopping; re-initialising from the next GNSS fix");
+    join(&rec_.event, std::string(retry ? "estimate still lost (" : "estimate lost (") +
+                          lost_reason + "): stopping; re-initialising from the next GNSS fix");
     est_->reset();
     if (pipe_) pipe_->reset_tracks();  // their positions are in the lost estimate's frame
     est_recovering_ = true;
+    est_reset_t_ = t;
   } else if (est_recovering_ && est_->estimate().valid) {
     join(&rec_.event, "estimate re-initialised from GNSS: going on");
     est_recovering_ = false;

@@ -240,3 +240,66 @@ TEST(Autonomy, NoPathHoldsAndTheControllerDoesNotRun) {
 
 }  // namespace
 }  // namespace vcm::app
+
+namespace vcm::app {
+namespace {
+
+// An estimator whose filter blows up again and again: lost, whatever it is given, until it has
+// been reset `heals_after` times.
+class BlowingEstimator final : public estimation::Estimator {
+ public:
+  explicit BlowingEstimator(int heals_after) : heals_after_(heals_after) {}
+  std::string name() const override { return "blowing"; }
+  void add(const EncoderReading&) override {}
+  void add(const GnssFix& f) override { fix_ = f; }
+  void add(const ImuReading&) override {}
+  void update(double t) override { t_ = t; }
+  VehicleState estimate() const override {
+    VehicleState s;
+    s.t = t_;
+    s.pose = Pose2{fix_.x, fix_.y, 0.0};
+    s.valid = status() == estimation::EstimatorStatus::kOk;
+    return s;
+  }
+  estimation::EstimatorStatus status() const override {
+    return resets_ >= heals_after_ ? estimation::EstimatorStatus::kOk
+                                   : estimation::EstimatorStatus::kLost;
+  }
+  std::string status_reason() const override {
+    return resets_ >= heals_after_ ? "" : "covariance or state not finite";
+  }
+  void reset() override { ++resets_; }
+  int resets() const { return resets_; }
+
+ private:
+  int heals_after_;
+  int resets_ = 0;
+  GnssFix fix_;
+  double t_ = 0.0;
+};
+
+TEST(Autonomy, AnEstimateLostAgainDuringItsRecoveryIsResetAgain) {
+  FakeVehicle car;
+  FakeDevices dev(car);
+  Devices d{&dev.dbw, &dev.enc, &dev.gnss, &dev.imu, nullptr, nullptr};
+  auto est = std::make_unique<BlowingEstimator>(3);
+  const BlowingEstimator* e = est.get();
+  AutonomyOptions o;
+  o.estimate_retry_s = 2.0;
+  Autonomy a(d, VehicleDescription{}, straight_east(60.0), Pose2{}, o, std::move(est));
+  a.set_obstacles({std::make_shared<GridMap>(400, 100, 0.5, Vec2(-50, -25)), {}});
+  int again = 0;
+  bool drove = false;
+  for (int k = 0; k < 200; ++k) {  // 10 s
+    const StepRecord& r = a.step(k * kDt);
+    again += r.event.find("estimate still lost") != std::string::npos;
+    drove |= r.controller_ran;
+    car.advance(kDt);
+  }
+  EXPECT_EQ(e->resets(), 3);  // the first loss, then every 2 s until it heals
+  EXPECT_EQ(again, 2);
+  EXPECT_TRUE(drove) << "healed after its third reset, the mission went on";
+}
+
+}  // namespace
+}  // namespace vcm::app

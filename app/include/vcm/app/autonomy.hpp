@@ -52,6 +52,8 @@ struct AutonomyOptions {
   MapSource map = MapSource::kExternal;
   Vec2 map_size_m = Vec2(400.0, 300.0);  ///< kPerceived: the grid's extent from the origin [m]
   double control_rate_hz = 20.0;
+  /// An estimate lost again before it was valid after its reset is reset again this often [s].
+  double estimate_retry_s = 5.0;
   SupervisorOptions supervisor;
   Mode start_mode = Mode::kAuto;
   /// Guidance; its cruise speed and goal tolerance are the mission's.
@@ -126,6 +128,7 @@ class Autonomy {
   planning::ObstacleSnapshot obstacles_;
   StepRecord rec_;
   bool est_recovering_ = false;  ///< reset after a loss; holding until valid again
+  double est_reset_t_ = 0.0;     ///< when the estimator was last reset [s]
   bool refusing_ = false;        ///< the last step refused a sensor message
   std::vector<EncoderReading> enc_buf_;
   std::vector<GnssFix> gnss_buf_;

@@ -2,8 +2,8 @@
 // GridCollisionChecker: for every blocked cell near a segment it decides by a separating-axis
 // test (segment vs closed square: bounding boxes overlap and the square's corners are not all
 // strictly on one side of the line). Touching a blocked square counts as a collision; the outside
-// of the map is blocked. The same rules as the planning tests' checker
-// (test/planning/independent_check.hpp), kept apart so that bench/ does not build on test/.
+// of the map is blocked. The planning tests' checker (test/planning/independent_check.hpp) uses
+// these rules and adds the robot radius; bench/ does not build on test/.
 #pragma once
 
 #include <algorithm>

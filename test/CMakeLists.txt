@@ -9,7 +9,9 @@ function(vcm_test_folder folder)
   endif()
   add_executable(test_${folder} ${srcs})
   target_link_libraries(test_${folder} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
-  target_include_directories(test_${folder} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # test/ and bench/ (the planning tests share the benchmark's independent path checker).
+  target_include_directories(test_${folder} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                    ${PROJECT_SOURCE_DIR}/bench)
   target_compile_definitions(test_${folder} PRIVATE
     VCM_DATA_DIR="${VCM_DATA_DIR}"
     VCM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

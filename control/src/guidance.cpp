@@ -10,21 +10,7 @@
 #include "vcm/core/validate.hpp"
 
 namespace vcm::control {
-namespace {
-
-// Projection of p on segment [a, b]: parameter in [0, 1].
-double project(const Vec2& a, const Vec2& b, const Vec2& p) {
-  const Vec2 d = b - a;
-  const double l2 = d.squaredNorm();
-  if (l2 <= 0.0) return 0.0;
-  return std::clamp((p - a).dot(d) / l2, 0.0, 1.0);
-}
-
-double cross2(const Vec2& a, const Vec2& b) {
-  return a.x() * b.y() - a.y() * b.x();
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void GuidanceOptions::validate() const {
   const check::Fields f("GuidanceOptions");
@@ -59,7 +45,7 @@ size_t closest_point_on_path(const Path& path, const Vec2& p, Vec2* point, doubl
     // A zero-length segment has no tangent (its lateral sign would be arbitrary); its point is
     // also the end of a neighbouring segment, which is searched instead.
     if (!(seg > 0.0)) continue;
-    const double u = project(a, b, p);
+    const double u = project_on_segment(a, b, p);
     const Vec2 q = a + u * (b - a);
     const double d = (p - q).squaredNorm();
     if (d < best) {

@@ -10,21 +10,7 @@
 #include "vcm/core/validate.hpp"
 
 namespace vcm {
-namespace {
-
-// Projection of p on segment [a, b]: parameter in [0, 1].
-double project(const Vec2& a, const Vec2& b, const Vec2& p) {
-  const Vec2 d = b - a;
-  const double l2 = d.squaredNorm();
-  if (l2 <= 0.0) return 0.0;
-  return std::clamp((p - a).dot(d) / l2, 0.0, 1.0);
-}
-
-double cross2(const Vec2& a, const Vec2& b) {
-  return a.x() * b.y() - a.y() * b.x();
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void PathTrackerOptions::validate() const {
   const check::Fields f("PathTrackerOptions");
@@ -84,7 +70,7 @@ PathProgress PathTracker::update(const Pose2& pose) {
   for (size_t i = i0; i < seg_end; ++i) {
     const Vec2& a = path_.points[i];
     const Vec2& b = path_.points[i + 1];
-    const double u = project(a, b, p);
+    const double u = project_on_segment(a, b, p);
     const double d = (p - (a + u * (b - a))).squaredNorm();
     if (d < best - 1e-9) {
       best = d;

@@ -10,31 +10,15 @@
 #include <string>
 #include <vector>
 
+#include "independent_path_check.hpp"
 #include "vcm/core/grid_map.hpp"
 #include "vcm/core/types.hpp"
 
 namespace vcm::test {
 
-inline bool cell_blocked(const GridMap& m, int c, int r) {
-  return !m.in_bounds(c, r) || m.occupied(c, r, 50, true);
-}
-
-// Segment (ax, ay)-(bx, by) against the closed square [x0, x1] x [y0, y1] (cell units).
-inline bool segment_meets_square(double ax, double ay, double bx, double by, double x0, double y0,
-                                 double x1, double y1) {
-  if (std::max(ax, bx) < x0 || std::min(ax, bx) > x1 || std::max(ay, by) < y0 ||
-      std::min(ay, by) > y1) {
-    return false;
-  }
-  const double cx[4] = {x0, x1, x1, x0}, cy[4] = {y0, y0, y1, y1};
-  int pos = 0, neg = 0;
-  for (int k = 0; k < 4; ++k) {
-    const double s = (bx - ax) * (cy[k] - ay) - (by - ay) * (cx[k] - ax);
-    if (s > 0) ++pos;
-    if (s < 0) ++neg;
-  }
-  return !(pos == 4 || neg == 4);
-}
+// The point-robot rules are the benchmark's (bench/independent_path_check.hpp), shared.
+using bench::cell_blocked;
+using bench::segment_meets_square;
 
 inline double point_seg_dist(double px, double py, double ax, double ay, double bx, double by) {
   const double vx = bx - ax, vy = by - ay;

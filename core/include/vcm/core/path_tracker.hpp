@@ -8,12 +8,26 @@
 // update() does not throw.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <vector>
 
 #include "vcm/core/types.hpp"
 
 namespace vcm {
+
+/// Projection of p on the segment [a, b]: the parameter in [0, 1] (0 for a point segment).
+inline double project_on_segment(const Vec2& a, const Vec2& b, const Vec2& p) {
+  const Vec2 d = b - a;
+  const double l2 = d.squaredNorm();
+  if (l2 <= 0.0) return 0.0;
+  return std::clamp((p - a).dot(d) / l2, 0.0, 1.0);
+}
+
+/// The z component of the cross product of two plane vectors.
+inline double cross2(const Vec2& a, const Vec2& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 struct PathTrackerOptions {
   double goal_tolerance_m = 2.0;  ///< done within this distance of the final point [m], > 0

@@ -5,40 +5,17 @@
 #include <stdexcept>
 
 #include "vcm/core/error.hpp"
+#include "vcm/core/events.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/perception/pipeline.hpp"
 
 namespace vcm::app {
-namespace {
-
-void join(std::string* event, const std::string& more) {
-  if (more.empty()) return;
-  *event += (event->empty() ? "" : "; ") + more;
-}
-
-std::string join_names(const std::vector<std::string>& set) {
-  std::string out;
-  for (const auto& s : set) out += (out.empty() ? "" : "|") + s;
-  return out;
-}
-
-void require_one_of(const std::string& flag, const std::string& v,
-                    const std::vector<std::string>& valid, const std::vector<std::string>& built) {
-  if (std::find(valid.begin(), valid.end(), v) == valid.end()) {
-    throw ConfigError(flag + " " + v + ": unknown value (expected " + join_names(valid) + ")");
-  }
-  if (std::find(built.begin(), built.end(), v) == built.end()) {
-    throw NotBuiltError(flag + " " + v +
-                        " is not built yet (available in this build: " + join_names(built) + ")");
-  }
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void AutonomyOptions::validate() const {
-  require_one_of("--controller", controller, controller_names(), built_controller_names());
-  require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
-  require_one_of("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
+  require_name("--controller", controller, controller_names(), built_controller_names());
+  require_name("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
+  require_name("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
   if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) {
     throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
   }
@@ -139,9 +116,9 @@ void Autonomy::read_sensors(double t) {
   }
   // Logged once per episode of refusals (the supervisor counts every one).
   if (refused > 0 && !refusing_) {
-    join(&rec_.event,
-         std::to_string(refused) +
-             " sensor message(s) refused: time of validity not finite or in the future");
+    join_event(&rec_.event,
+               std::to_string(refused) +
+                   " sensor message(s) refused: time of validity not finite or in the future");
   }
   refusing_ = refused > 0;
 }
@@ -185,14 +162,15 @@ const StepRecord& Autonomy::step(double t) {
   const bool retry = lost && est_recovering_ && t - est_reset_t_ >= opt_.estimate_retry_s;
   if ((lost && !est_recovering_) || retry) {
     lost_reason = est_->status_reason();
-    join(&rec_.event, std::string(retry ? "estimate still lost (" : "estimate lost (") +
-                          lost_reason + "): stopping; re-initialising from the next GNSS fix");
+    join_event(&rec_.event, std::string(retry ? "estimate still lost (" : "estimate lost (") +
+                                lost_reason +
+                                "): stopping; re-initialising from the next GNSS fix");
     est_->reset();
     if (pipe_) pipe_->reset_tracks();  // their positions are in the lost estimate's frame
     est_recovering_ = true;
     est_reset_t_ = t;
   } else if (est_recovering_ && est_->estimate().valid) {
-    join(&rec_.event, "estimate re-initialised from GNSS: going on");
+    join_event(&rec_.event, "estimate re-initialised from GNSS: going on");
     est_recovering_ = false;
   }
   const VehicleState est = est_->estimate();
@@ -216,7 +194,7 @@ const StepRecord& Autonomy::step(double t) {
       g.heading_error = wrap_angle(nav.heading - est.pose.yaw);
     }
     if (nav.stop) g.setpoints.speed_mps = 0.0;
-    join(&rec_.event, nav.event);
+    join_event(&rec_.event, nav.event);
   }
 
   // 3. The supervisor decides, before any controller runs.
@@ -232,7 +210,7 @@ const StepRecord& Autonomy::step(double t) {
   si.controller_fault = ctrl_->fault();
   rec_.decision = sup_.decide(si);
   const SupervisorDecision& d = rec_.decision;
-  join(&rec_.event, d.event);
+  join_event(&rec_.event, d.event);
 
   // 4. Control, or the hold.
   const Gear engaged = dev_.dbw->feedback().gear;

@@ -12,6 +12,7 @@
 #include "vcm/app/factories.hpp"
 #include "vcm/app/log_writer.hpp"
 #include "vcm/core/error.hpp"
+#include "vcm/core/events.hpp"
 #include "vcm/core/path_tracker.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/sim_backend.hpp"
@@ -29,40 +30,13 @@ using Clock = std::chrono::steady_clock;
 // in one scan.
 constexpr double kPerceivedStereoRateHz = 5.0;
 
-void require_one_of(const std::string& flag, const std::string& v,
-                    const std::vector<std::string>& valid, const std::vector<std::string>& built) {
-  auto in = [](const std::string& x, const std::vector<std::string>& set) {
-    for (const auto& s : set) {
-      if (s == x) return true;
-    }
-    return false;
-  };
-  auto join = [](const std::vector<std::string>& set) {
-    std::string out;
-    for (const auto& s : set) out += (out.empty() ? "" : "|") + s;
-    return out;
-  };
-  if (!in(v, valid)) {
-    throw ConfigError(flag + " " + v + ": unknown value (expected " + join(valid) + ")");
-  }
-  if (!in(v, built)) {
-    throw NotBuiltError(flag + " " + v +
-                        " is not built yet (available in this build: " + join(built) + ")");
-  }
-}
-
-void join(std::string* event, const std::string& more) {
-  if (more.empty()) return;
-  *event += (event->empty() ? "" : "; ") + more;
-}
-
 }  // namespace
 
 void RunOptions::validate() const {
-  require_one_of("--controller", controller, controller_names(), built_controller_names());
-  require_one_of("--estimator", estimator, estimator_names(), built_estimator_names());
-  require_one_of("--map", map, {"truth", "perceived"}, {"truth", "perceived"});
-  require_one_of("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
+  require_name("--controller", controller, controller_names(), built_controller_names());
+  require_name("--estimator", estimator, estimator_names(), built_estimator_names());
+  require_name("--map", map, {"truth", "perceived"}, {"truth", "perceived"});
+  require_name("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
   if (control_rate_hz &&
       !(std::isfinite(*control_rate_hz) && *control_rate_hz >= 1.0 && *control_rate_hz <= 1000.0)) {
     throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
@@ -104,9 +78,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   if (sc.mission.behavior == Behavior::kPoint) score_wps = {sc.mission.waypoints.back()};
 
   const double rate = opt.control_rate_hz.value_or(sc.control_rate_hz);
-  if (!(std::isfinite(rate) && rate >= 1.0 && rate <= 1000.0)) {
-    throw ConfigError("control_rate_hz must be in [1, 1000] Hz");
-  }
+  // The rate itself is checked by AutonomyOptions::validate() (same message).
   if (opt.physics_dt_s > 1.0 / rate) {
     throw ConfigError("physics_dt_s must not exceed the control period 1/control_rate_hz");
   }
@@ -280,7 +252,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
     }
     if (out.status != prev_status || (out.status != control::ControlStatus::kOk &&
                                       out.status != control::ControlStatus::kStopped)) {
-      join(&event, out.reason);
+      join_event(&event, out.reason);
     }
     prev_status = out.status;
 
@@ -338,7 +310,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       row.ctrl_status = control::to_string(out.status);
       row.mode = to_string(r.decision.mode);
       row.event = event;
-      if (!reason.empty()) join(&row.event, "end: " + reason);
+      if (!reason.empty()) join_event(&row.event, "end: " + reason);
       log->write(row);
     }
     if (!reason.empty()) break;

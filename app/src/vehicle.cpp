@@ -1,5 +1,6 @@
 #include "vcm/app/vehicle.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -59,6 +60,22 @@ const std::vector<std::string>& estimator_names() {
   static const std::vector<std::string> v = {"slip", "noslip", "truth"};
   return v;
 }
+void require_name(const std::string& flag, const std::string& v,
+                  const std::vector<std::string>& valid, const std::vector<std::string>& built) {
+  auto join = [](const std::vector<std::string>& set) {
+    std::string out;
+    for (const auto& s : set) out += (out.empty() ? "" : "|") + s;
+    return out;
+  };
+  if (std::find(valid.begin(), valid.end(), v) == valid.end()) {
+    throw ConfigError(flag + " " + v + ": unknown value (expected " + join(valid) + ")");
+  }
+  if (std::find(built.begin(), built.end(), v) == built.end()) {
+    throw NotBuiltError(flag + " " + v +
+                        " is not built yet (available in this build: " + join(built) + ")");
+  }
+}
+
 const std::vector<std::string>& built_estimator_names() {
   static const std::vector<std::string> v = {"slip", "noslip", "truth"};
   return v;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "vcm/core/events.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/core/validate.hpp"
 #include "vcm/planning/collision.hpp"
@@ -30,11 +31,6 @@ bool same_blocked(const GridMap& a, const GridMap& b, int threshold) {
 
 Vec2 at(const Pose2& p) {
   return Vec2(p.x, p.y);
-}
-
-void join(std::string* event, const std::string& more) {
-  if (more.empty()) return;
-  *event += (event->empty() ? "" : "; ") + more;
 }
 
 std::string point_str(const Vec2& g) {
@@ -406,7 +402,7 @@ void Navigator::teleguide(double t, const VehicleState& est, NavOutput* out, std
   if (blocked) {
     if (plan_detour(t, est, h.heading, why)) {
       out->path_changed = true;
-      join(&out->event, "obstacle ahead on the operator's heading: detour planned");
+      join_event(&out->event, "obstacle ahead on the operator's heading: detour planned");
       out->progress = tracker_->update(est.pose);
       last_segment_ = out->progress.segment;
       out->follow_path = true;
@@ -491,7 +487,7 @@ NavOutput Navigator::update(double t, const VehicleState& est, const ObstacleSna
   }
 
   // Yield to moving obstacles predicted on the way.
-  if (out.state == NavState::kFollowing) {
+  if (out.state == NavState::kFollowing && !obs.moving.empty()) {
     const double v_sp =
         out.follow_path ? speed_profile_(*tracker_, out.progress, est) : out.speed_mps;
     if (auto c = conflict(p, std::max(v_sp, std::abs(est.vx)), obs)) {
@@ -505,9 +501,9 @@ NavOutput Navigator::update(double t, const VehicleState& est, const ObstacleSna
     if (out.state == NavState::kYielding) {
       out.event = "yielding: " + why;
     } else if (out.state == NavState::kNoPath) {
-      join(&out.event, "controlled stop: " + why);
+      join_event(&out.event, "controlled stop: " + why);
     } else if (last_state_ == NavState::kYielding || last_state_ == NavState::kNoPath) {
-      join(&out.event, "way clear: going on");
+      join_event(&out.event, "way clear: going on");
     }
   }
   last_state_ = out.state;

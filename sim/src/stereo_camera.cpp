@@ -265,6 +265,12 @@ void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double
   }
 }
 
+Eigen::Vector3d StereoCameraModel::optical_centre(const PlantState& s, double mount_y) const {
+  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
+  return Eigen::Vector3d(s.pose.x + c * p_.mount_x_m - sn * mount_y,
+                         s.pose.y + sn * p_.mount_x_m + c * mount_y, s.z + p_.mount_z_m);
+}
+
 StereoFrame StereoCameraModel::render(const PlantState& s) {
   StereoFrame f;
   f.t = s.t;
@@ -277,22 +283,14 @@ StereoFrame StereoCameraModel::render(const PlantState& s) {
   f.mount_x_m = p_.mount_x_m;
   f.mount_y_m = p_.mount_y_m;
   f.mount_z_m = p_.mount_z_m;
-  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
-  auto at = [&](double mx, double my) {
-    return Eigen::Vector3d(s.pose.x + c * mx - sn * my, s.pose.y + sn * mx + c * my,
-                           s.z + p_.mount_z_m);
-  };
-  render_view(at(p_.mount_x_m, p_.mount_y_m), s.pose.yaw, s.t, &f.left);
-  render_view(at(p_.mount_x_m, p_.mount_y_m - p_.baseline_m), s.pose.yaw, s.t, &f.right);
+  render_view(optical_centre(s, p_.mount_y_m), s.pose.yaw, s.t, &f.left);
+  render_view(optical_centre(s, p_.mount_y_m - p_.baseline_m), s.pose.yaw, s.t, &f.right);
   return f;
 }
 
 std::vector<uint8_t> StereoCameraModel::render_left(const PlantState& s) {
-  const double c = std::cos(s.pose.yaw), sn = std::sin(s.pose.yaw);
-  const Eigen::Vector3d o(s.pose.x + c * p_.mount_x_m - sn * p_.mount_y_m,
-                          s.pose.y + sn * p_.mount_x_m + c * p_.mount_y_m, s.z + p_.mount_z_m);
   std::vector<uint8_t> img;
-  render_view(o, s.pose.yaw, s.t, &img);
+  render_view(optical_centre(s, p_.mount_y_m), s.pose.yaw, s.t, &img);
   return img;
 }
 

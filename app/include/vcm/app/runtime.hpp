@@ -13,7 +13,7 @@
 namespace vcm::app {
 
 struct RunOptions {
-  std::string controller = "rule";        ///< pid, rule (mpc: not built yet)
+  std::string controller = "rule";        ///< pid, rule, mpc
   std::string solver = "ipopt";           ///< with controller mpc only
   std::string estimator = "slip";         ///< slip, noslip, truth (the oracle)
   std::string map = "truth";              ///< truth | perceived (laser + stereo into the grid)

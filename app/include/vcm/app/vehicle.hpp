@@ -40,6 +40,11 @@ const std::vector<std::string>& built_controller_names();
 const std::vector<std::string>& estimator_names();
 const std::vector<std::string>& built_estimator_names();
 
+/// Throws ConfigError ("FLAG V: unknown value (expected a|b)") unless v is in `valid`, and
+/// NotBuiltError unless it is in `built`.
+void require_name(const std::string& flag, const std::string& v,
+                  const std::vector<std::string>& valid, const std::vector<std::string>& built);
+
 /// The named controller with its gains from config_dir(). Throws ConfigError / NotBuiltError.
 std::unique_ptr<control::Controller> make_controller(const std::string& name,
                                                      const std::string& solver,

@@ -53,6 +53,8 @@ class StereoCameraModel {
   const StereoCameraParams& params() const { return p_; }
 
  private:
+  /// A camera's optical centre in the world, `mount_y` to the left of the vehicle's axis [m].
+  Eigen::Vector3d optical_centre(const PlantState& s, double mount_y) const;
   void render_view(const Eigen::Vector3d& origin, double yaw, double t, std::vector<uint8_t>* img);
   StereoCameraParams p_;
   SceneCaster caster_;

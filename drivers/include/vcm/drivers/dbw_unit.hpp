@@ -25,6 +25,22 @@
 //
 // Times are the unit's clock [s], non-decreasing across calls (an earlier time throws
 // std::invalid_argument). Nothing throws on bad frames: they are counted by reason.
+//
+// Where the rules above leave room, the unit takes the safe side:
+//  - The enable and disable frames share one counter sequence; the first of them is taken with
+//    any counter. A disable whose counter did not advance is still applied, but the sequence
+//    stays where it was: a replayed old disable must not open the way for a replayed enable.
+//  - An enable counts (applied or refused) once its counter advanced; it is refused as well while
+//    already enabled (it neither restarts the watchdog nor resets the command counter).
+//  - The enable starts the watchdog clock (command_age() counts from it) and safe_stop is applied
+//    until the first command.
+//  - The watchdog is checked on every call with a time, receive() and inject_fault() too: a frame
+//    arriving after the deadline finds the unit in fault and cannot rescue it. Within one tick
+//    the watchdog comes before the override; there is no override out of a fault.
+//  - inject_fault() enters fault from any state, disabled included (the enable is then refused
+//    until a disable); a second fault while in fault keeps the first code. kNone throws.
+//  - The enable check uses the driver's inputs of the last tick(); "throttle asked" follows the
+//    commands that were applied or ignored (not those rejected for their counter).
 #pragma once
 
 #include <cstdint>
@@ -111,6 +127,13 @@ class Unit {
   void check_time(double t);
   void enter(UnitState s, const std::string& why);
   FrameResult reject(long* counter, const std::string& reason, std::string* why);
+  FrameResult refuse(const std::string& reason, std::string* why);
+  void watchdog(double t);
+  void latch(FaultCode code, const std::string& why);
+  FrameResult on_command(const Command& c, double t, std::string* why);
+  FrameResult on_enable(const Enable& e, double t, std::string* why);
+  FrameResult on_disable(const Disable& d, std::string* why);
+  bool driver_active() const;
 
   UnitOptions opt_;
   UnitState state_ = UnitState::kDisabled;
@@ -125,6 +148,7 @@ class Unit {
   uint8_t ctl_counter_ = 0;
   bool throttle_asked_ = false;  ///< the last valid command since the last disable had throttle
   double driver_since_ = -1.0;   ///< since when a driver input stands above the threshold
+  bool driver_on_ = false;       ///< a driver input stands above the threshold (driver_since_ set)
   Gear gear_ = Gear::kNeutral;   ///< the gear asked for last
   uint8_t report_counter_ = 0;
   UnitCounters counters_;

@@ -3,10 +3,13 @@
 # harness, trials, identification and the command line, on top of it and vcm_sim.
 set(VCM_AUTONOMY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/autonomy.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/supervisor.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/src/vehicle.cpp)
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/vehicle.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/mission_file.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/drive.cpp)
 vcm_module(autonomy SOURCES ${VCM_AUTONOMY_SOURCES}
            PUBLIC_DEPS vcm_core vcm_drivers vcm_estimation vcm_control vcm_mpc vcm_planning
-                       vcm_perception)
+                       vcm_perception
+           PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(vcm_autonomy PRIVATE
   VCM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   VCM_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/config")
@@ -30,3 +33,4 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/default_scenario_yaml.hpp.in
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${PROJECT_SOURCE_DIR}/config/scenarios/default.yaml)
 target_include_directories(vcm_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(vcm_autonomy PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -134,7 +134,7 @@ void Autonomy::perceive(double t, const VehicleState& est) {
     for (auto& f : scan_buf_) pipe_->push(std::move(f), est.pose);
     for (auto& f : stereo_buf_) pipe_->push(std::move(f), est.pose);
   }
-  pipe_->wait();
+  if (opt_.perception_wait) pipe_->wait();
   // The pipeline's immutable snapshot itself, shared (no copy): unknown cells stay unknown; its
   // distance field (for the MPC) counts them as free, and so does the navigator.
   obstacles_.map = pipe_->latest();
@@ -208,12 +208,16 @@ const StepRecord& Autonomy::step(double t) {
   si.no_path = rec_.nav_ran && nav.state == planning::NavState::kNoPath;
   si.no_path_reason = nav.reason;
   si.controller_fault = ctrl_->fault();
+  const drivers::DbwFeedback fb = dev_.dbw->feedback();
+  si.dbw_ok = fb.ok;
+  si.dbw_override = fb.override_active;
+  si.dbw_reason = fb.fault;
   rec_.decision = sup_.decide(si);
   const SupervisorDecision& d = rec_.decision;
   join_event(&rec_.event, d.event);
 
   // 4. Control, or the hold.
-  const Gear engaged = dev_.dbw->feedback().gear;
+  const Gear engaged = fb.gear;
   if (d.drive) {
     if (d.restart_controller) ctrl_->restart();
     control::ControlInput in;

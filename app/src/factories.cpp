@@ -38,6 +38,7 @@ VehicleDescription describe(const sim::VehicleParams& v, const std::string& name
   d.track_gauge_m = v.track_gauge_m;
   d.length_m = v.length_m;
   d.width_m = v.width_m;
+  d.sprocket_radius_m = v.sprocket_radius_m;
   return d;
 }
 

@@ -2,6 +2,9 @@
 // 2 bad arguments or bad input files, 1 internal error.
 #include <unistd.h>
 
+#include <atomic>
+#include <csignal>
+
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -9,11 +12,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "vcm/app/drive.hpp"
 #include "vcm/app/identify.hpp"
 #include "vcm/app/plan_command.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/app/trial.hpp"
+#include "vcm/app/vehicle_server.hpp"
 #include "vcm/core/error.hpp"
 
 namespace {
@@ -21,6 +26,64 @@ namespace {
 constexpr int kExitOk = 0;
 constexpr int kExitInternal = 1;
 constexpr int kExitBadInput = 2;
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) {
+  g_stop.store(true);
+}
+
+void catch_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+int run_vehicle_command(const std::string& scenario_file, vcm::app::VehicleServerOptions o,
+                        bool quiet) {
+  const vcm::app::Scenario sc =
+      scenario_file.empty() ? vcm::app::default_scenario() : vcm::app::load_scenario(scenario_file);
+  catch_stop_signals();
+  o.stop = &g_stop;
+  if (!quiet) {
+    std::fprintf(stderr, "vcm vehicle: %s on %s (GNSS tcp %s, sensors tcp %s), %.0f s at most\n",
+                 sc.name.c_str(),
+                 o.can.empty() ? ("udp://" + o.listen.str()).c_str() : o.can.c_str(),
+                 o.listen.plus(vcm::drivers::kNmeaPortOffset).str().c_str(),
+                 o.listen.plus(vcm::drivers::kSensorStreamPortOffset).str().c_str(), sc.duration_s);
+  }
+  const vcm::app::VehicleSummary s = vcm::app::run_vehicle(sc, o);
+  if (!quiet) {
+    std::cout << vcm::app::summary_table(s.base);
+    std::printf(
+        "  watchdog trips         %ld\n  frames rejected        %ld\n  dbw faults             "
+        "%ld\n",
+        s.watchdog_trips, s.frames_rejected, s.dbw_faults);
+    if (!o.out_dir.empty()) {
+      std::cout << "  outputs                " << o.out_dir << "/vehicle.csv, " << o.out_dir
+                << "/summary.json\n";
+    }
+  }
+  return kExitOk;
+}
+
+int run_drive_command(vcm::app::DriveOptions o, bool quiet) {
+  catch_stop_signals();
+  o.stop = &g_stop;
+  if (!quiet) o.say = [](const std::string& line) { std::cerr << line << "\n"; };
+  const vcm::app::DriveSummary s = vcm::app::run_drive(o);
+  if (!quiet) {
+    std::printf(
+        "vcm drive: %s after %ld steps; loop period p50 %.2f ms, p99 %.2f ms, max %.2f ms; "
+        "%ld deadline misses; %zu failsafes\n",
+        s.exit_reason.c_str(), s.steps, s.period_ms_p50, s.period_ms_p99, s.period_ms_max,
+        s.deadline_misses, s.failsafes.size());
+    std::cout << "  outputs " << o.out_dir << "/log.csv, " << o.out_dir << "/drive.json\n";
+  }
+  return kExitOk;
+}
 
 void progress_bar(double t, double duration) {
   const int width = 40;
@@ -155,6 +218,49 @@ int main(int argc, char** argv) {
   CLI::App* merge = trial->add_subcommand("merge", "Merge trial folders (shards) into one");
   merge->add_option("dirs", merge_dirs, "Trial folders")->required();
   merge->add_option("--out", merge_out, "Merged trial folder")->required();
+  vcm::app::VehicleServerOptions veh_opt;
+  std::string veh_scenario, veh_listen = "127.0.0.1:47800";
+  uint64_t veh_seed = 0;
+  CLI::App* vehicle =
+      app.add_subcommand("vehicle", "The simulated vehicle in real time, on the wire");
+  vehicle->add_option("--scenario", veh_scenario, "Scenario YAML (default: the built-in mission)");
+  CLI::Option* veh_seed_opt =
+      vehicle->add_option("--seed", veh_seed, "Overrides the scenario's seed");
+  vehicle->add_option("--listen", veh_listen, "HOST:PORT of the drive-by-wire UDP port")
+      ->capture_default_str();
+  vehicle->add_option("--can", veh_opt.can, "can://IFACE: the CAN frames on SocketCAN instead");
+  vehicle->add_option("--out", veh_opt.out_dir, "Output folder (created if missing)");
+  vehicle->add_flag("--quiet", quiet, "No progress and no summary table");
+  bool no_cameras = false;
+  vehicle->add_flag(
+      "--no-cameras", no_cameras,
+      "Do not render the laser and the stereo pair (a module without --map perceived)");
+  veh_opt.out_dir = "vcm-out";
+
+  vcm::app::DriveOptions drv_opt;
+  std::string drv_vehicle = "127.0.0.1:47800", drv_ocu;
+  bool no_realtime = false;
+  CLI::App* drive = app.add_subcommand("drive", "The on-vehicle runtime against the wire");
+  drive->add_option("--vehicle", drv_vehicle, "HOST:PORT of the vehicle's drive-by-wire UDP port")
+      ->capture_default_str();
+  drive->add_option("--can", drv_opt.wire.can,
+                    "can://IFACE or udp://HOST:PORT: the CAN frames there instead");
+  drive->add_option("--mission", drv_opt.mission_file,
+                    "Scenario file whose mission to drive (default: wait in MANUAL)");
+  drive->add_option("--controller", drv_opt.controller, "pid|rule|mpc")->capture_default_str();
+  drive->add_option("--solver", drv_opt.solver, "ipopt|nlopt (with --controller mpc)")
+      ->capture_default_str();
+  drive->add_option("--estimator", drv_opt.estimator, "slip|noslip")->capture_default_str();
+  drive->add_option("--map", drv_opt.map, "perceived|none|FILE (a map_server YAML)")
+      ->capture_default_str();
+  drive->add_option("--vehicle-config", drv_opt.vehicle_file,
+                    "Vehicle description YAML (default: config/vehicles/tracked_15t.yaml)");
+  drive->add_option("--ocu", drv_ocu, "HOST:PORT of the operator station");
+  drive->add_option("--out", drv_opt.out_dir, "Output folder (created if missing)")
+      ->capture_default_str();
+  drive->add_flag("--no-realtime", no_realtime, "No pinning, SCHED_FIFO or mlockall");
+  drive->add_flag("--quiet", quiet, "Only errors");
+
   vcm::app::PlanCommandOptions plan_opt;
   double plan_radius = 0.0;
   CLI::App* plan = app.add_subcommand("plan", "Plan a path on a grid map");
@@ -187,6 +293,36 @@ int main(int argc, char** argv) {
       return run_sim(scenario_file, opt, quiet);
     }
     if (identify->parsed()) return run_identify(id_opt, id_out);
+    if (vehicle->parsed()) {
+      if (veh_seed_opt->count() > 0) veh_opt.seed = veh_seed;
+      veh_opt.cameras = !no_cameras;
+      try {
+        veh_opt.listen = vcm::drivers::HostPort::parse(veh_listen);
+      } catch (const std::invalid_argument& e) {
+        throw vcm::ConfigError(std::string("--listen ") + e.what());
+      }
+      return run_vehicle_command(veh_scenario, veh_opt, quiet);
+    }
+    if (drive->parsed()) {
+      if (!drv_ocu.empty()) {
+        throw vcm::NotBuiltError("--ocu: the operator station is not built yet");
+      }
+      try {
+        drv_opt.wire.vehicle = vcm::drivers::HostPort::parse(drv_vehicle);
+      } catch (const std::invalid_argument& e) {
+        throw vcm::ConfigError(std::string("--vehicle ") + e.what());
+      }
+      drv_opt.realtime = !no_realtime;
+      drv_opt.wire.sensor_stream = drv_opt.map == "perceived";
+      if (drv_opt.vehicle_file.empty()) {
+        drv_opt.vehicle_file = vcm::app::config_dir() + "/vehicles/tracked_15t.yaml";
+      }
+      const vcm::app::VehicleDescription vd =
+          vcm::app::load_vehicle_description(drv_opt.vehicle_file);
+      drv_opt.wire.counts_per_rev = vd.encoder_counts_per_rev;
+      drv_opt.wire.sprocket_radius_m = vd.sprocket_radius_m;
+      return run_drive_command(drv_opt, quiet);
+    }
     if (merge->parsed()) return run_merge(merge_dirs, merge_out, no_report, quiet);
     if (trial->parsed()) {
       trial_opt.controllers = split_list(controllers_csv);
@@ -208,6 +344,9 @@ int main(int argc, char** argv) {
   } catch (const vcm::NotBuiltError& e) {
     std::cerr << "vcm: error: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "vcm: error: " << e.what() << "\n";
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::cerr << "vcm: internal error: " << e.what() << "\n";
     return kExitInternal;

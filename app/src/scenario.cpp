@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "default_scenario_yaml.hpp"
+#include "vcm/app/mission_file.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/core/yaml_config.hpp"
 
@@ -19,16 +20,6 @@ FixKind parse_fix(const YAML::Node& n, const std::string& file, const std::strin
   if (s == "gps") return FixKind::kGps;
   throw ConfigError(yaml_where(n, file, path) + ": unknown fix kind '" + s +
                     "' (expected rtk, rtk_float, dgps or gps)");
-}
-
-Behavior parse_behavior(const YAML::Node& n, const std::string& file, const std::string& path) {
-  const std::string s = yaml_string(n, file, path);
-  if (s == "waypoints") return Behavior::kWaypoints;
-  if (s == "path") return Behavior::kPath;
-  if (s == "point") return Behavior::kPoint;
-  if (s == "teleguide") return Behavior::kTeleguide;
-  throw ConfigError(yaml_where(n, file, path) + ": unknown behavior '" + s +
-                    "' (expected waypoints, path, point or teleguide)");
 }
 
 void check_soil(const YAML::Node& n, const std::string& file, const std::string& path,
@@ -144,45 +135,6 @@ void parse_world(const YAML::Node& node, const std::string& file, sim::WorldSpec
   m.finish();
 }
 
-void parse_mission(const YAML::Node& node, const std::string& file, Mission* mi) {
-  YamlMap m(node, file, "mission");
-  if (YAML::Node n = m.take("behavior"); n.IsDefined()) {
-    mi->behavior = parse_behavior(n, file, "mission.behavior");
-  }
-  if (YAML::Node n = m.take("waypoints"); n.IsDefined()) {
-    mi->waypoints = yaml_points(n, file, "mission.waypoints");
-  }
-  if (YAML::Node n = m.take("speed_mps"); n.IsDefined()) {
-    mi->speed_mps = yaml_double(n, file, "mission.speed_mps");
-    if (mi->speed_mps <= 0.0) {
-      throw ConfigError(yaml_where(n, file, "mission.speed_mps") + ": must be > 0");
-    }
-    if (mi->speed_mps > kSemiAutonomousSpeedLimit + 1e-9) {
-      std::cerr << "vcm: warning: " << yaml_where(n, file, "mission.speed_mps") << ": "
-                << mi->speed_mps << " m/s capped at the semi-autonomous limit of 20 km/h ("
-                << kSemiAutonomousSpeedLimit << " m/s)\n";
-      mi->speed_mps = kSemiAutonomousSpeedLimit;
-    }
-  }
-  if (YAML::Node n = m.take("goal_tolerance_m"); n.IsDefined()) {
-    mi->goal_tolerance_m = yaml_double(n, file, "mission.goal_tolerance_m");
-    if (mi->goal_tolerance_m <= 0.0) {
-      throw ConfigError(yaml_where(n, file, "mission.goal_tolerance_m") + ": must be > 0");
-    }
-  }
-  if (YAML::Node hn = m.take("hints"); hn.IsDefined()) {
-    if (!hn.IsSequence())
-      throw ConfigError(yaml_where(hn, file, "mission.hints") + ": expected a list");
-    mi->hints.clear();
-    for (size_t i = 0; i < hn.size(); ++i) {
-      const std::string p = "mission.hints[" + std::to_string(i) + "]";
-      const std::vector<double> v = yaml_doubles(hn[i], file, p, 3);
-      mi->hints.push_back({v[0], deg_to_rad(v[1]), v[2]});
-    }
-  }
-  m.finish();
-}
-
 void parse_sensors(const YAML::Node& node, const std::string& file, Scenario* s) {
   YamlMap m(node, file, "sensors");
   if (YAML::Node gn = m.take("gnss"); gn.IsDefined()) {
@@ -234,6 +186,38 @@ void parse_sensors(const YAML::Node& node, const std::string& file, Scenario* s)
   check(s->encoders, "encoders");
 }
 
+void parse_driver(const YAML::Node& node, const std::string& file, Scenario* s) {
+  YamlMap m(node, file, "driver");
+  if (YAML::Node pn = m.take("presses"); pn.IsDefined()) {
+    if (!pn.IsSequence())
+      throw ConfigError(yaml_where(pn, file, "driver.presses") + ": expected a list");
+    s->driver_presses.clear();
+    for (size_t i = 0; i < pn.size(); ++i) {
+      const std::string p = "driver.presses[" + std::to_string(i) + "]";
+      YamlMap pm(pn[i], file, p);
+      PedalPress press;
+      pm.get("t", &press.t);
+      pm.get("duration_s", &press.duration_s);
+      pm.get("pedal", &press.pedal);
+      pm.get("level", &press.level);
+      pm.finish();
+      if (!(std::isfinite(press.t) && press.t >= 0.0))
+        throw ConfigError(yaml_where(pn[i], file, p + ".t") + ": must be >= 0");
+      if (!(std::isfinite(press.duration_s) && press.duration_s > 0.0))
+        throw ConfigError(yaml_where(pn[i], file, p + ".duration_s") + ": must be > 0");
+      if (!(press.level >= 0.0 && press.level <= 1.0))
+        throw ConfigError(yaml_where(pn[i], file, p + ".level") + ": must be in [0, 1]");
+      if (press.pedal != "throttle" && press.pedal != "brake" && press.pedal != "brake_l" &&
+          press.pedal != "brake_r") {
+        throw ConfigError(yaml_where(pn[i], file, p + ".pedal") + ": '" + press.pedal +
+                          "': expected throttle|brake|brake_l|brake_r");
+      }
+      s->driver_presses.push_back(press);
+    }
+  }
+  m.finish();
+}
+
 // Applies the YAML document on top of *s.
 void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
   if (!root.IsDefined() || root.IsNull()) return;
@@ -267,17 +251,10 @@ void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
     }
   }
   if (YAML::Node wn = m.take("world"); wn.IsDefined()) parse_world(wn, file, &s->world);
-  if (YAML::Node sn = m.take("start"); sn.IsDefined()) {
-    YamlMap st(sn, file, "start");
-    st.get("x", &s->start.x);
-    st.get("y", &s->start.y);
-    if (YAML::Node y = st.take("yaw_deg"); y.IsDefined()) {
-      s->start.yaw = wrap_angle(deg_to_rad(yaml_double(y, file, "start.yaw_deg")));
-    }
-    st.finish();
-  }
+  if (YAML::Node sn = m.take("start"); sn.IsDefined()) parse_start(sn, file, &s->start);
   if (YAML::Node mn = m.take("mission"); mn.IsDefined()) parse_mission(mn, file, &s->mission);
   if (YAML::Node sn = m.take("sensors"); sn.IsDefined()) parse_sensors(sn, file, s);
+  if (YAML::Node dn = m.take("driver"); dn.IsDefined()) parse_driver(dn, file, s);
   m.finish();
 }
 

@@ -108,6 +108,9 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
     }
   }
   if (in.no_path) c.push_back("no safe path: " + in.no_path_reason);
+  if (!in.dbw_ok && !in.dbw_override) {
+    c.push_back(in.dbw_reason.empty() ? "drive-by-wire unit not applying commands" : in.dbw_reason);
+  }
   if (in.controller_fault) {
     if (!fault_pending_) fault_since_ = in.t;
     fault_pending_ = true;
@@ -152,6 +155,15 @@ SupervisorDecision Supervisor::decide(const SupervisorInput& in) {
   if (estop_latched_ || mode_ == Mode::kEstop || mode_ == Mode::kManual) {
     d.mode = mode_;
     d.reason = mode_ == Mode::kManual ? "MANUAL: drive-by-wire released" : hold_reason_;
+    return d;
+  }
+  if (in.dbw_override) {
+    hold_reason_ = "driver override: the driver has the vehicle";
+    if (drives(mode_)) failsafe_ = true;
+    enter(Mode::kManual, hold_reason_, &d);
+    requested_ = Mode::kManual;
+    d.mode = mode_;
+    d.reason = hold_reason_;
     return d;
   }
   const std::vector<std::string> c = causes(in);

@@ -23,6 +23,8 @@ void VehicleDescription::validate() const {
   f.require(check::positive(length_m), "length_m", "must be > 0");
   f.require(check::positive(width_m) && width_m >= track_gauge_m, "width_m",
             "must be > 0 and at least track_gauge_m");
+  f.require(check::positive(encoder_counts_per_rev), "encoder_counts_per_rev", "must be > 0");
+  f.require(check::positive(sprocket_radius_m), "sprocket_radius_m", "must be > 0");
 }
 
 double VehicleDescription::circumscribed_radius_m() const {
@@ -37,6 +39,8 @@ VehicleDescription load_vehicle_description(const std::string& path) {
   m.get("track_gauge_m", &v.track_gauge_m);
   m.get("length_m", &v.length_m);
   m.get("width_m", &v.width_m);
+  m.get("encoder_counts_per_rev", &v.encoder_counts_per_rev);
+  m.get("sprocket_radius_m", &v.sprocket_radius_m);
   m.finish();
   validate_from_yaml(v, root, path);
   return v;

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "vcm/app/factories.hpp"
+#include "vcm/sim/sensors.hpp"
 #include "vcm/sim/vehicle_params.hpp"
 
 namespace vcm::app {
@@ -15,6 +16,9 @@ TEST(VehicleDescription, ConfigMatchesTheSimulatedPreset) {
   EXPECT_DOUBLE_EQ(cfg.track_gauge_m, sim.track_gauge_m);
   EXPECT_DOUBLE_EQ(cfg.length_m, sim.length_m);
   EXPECT_DOUBLE_EQ(cfg.width_m, sim.width_m);
+  EXPECT_DOUBLE_EQ(cfg.sprocket_radius_m, sim.sprocket_radius_m);
+  // The simulated encoders' resolution (the wire does not carry it).
+  EXPECT_DOUBLE_EQ(cfg.encoder_counts_per_rev, sim::EncoderParams{}.counts_per_rev);
 }
 
 }  // namespace

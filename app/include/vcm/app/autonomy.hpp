@@ -51,6 +51,9 @@ struct AutonomyOptions {
   std::string estimator = "slip";   ///< slip | noslip; another one can be handed in
   MapSource map = MapSource::kExternal;
   Vec2 map_size_m = Vec2(400.0, 300.0);  ///< kPerceived: the grid's extent from the origin [m]
+  /// kPerceived: each step waits until its frames are fused (deterministic, the simulator's
+  /// choice); false takes the newest snapshot and never waits (the wall-clock runtime's).
+  bool perception_wait = true;
   double control_rate_hz = 20.0;
   /// An estimate lost again before it was valid after its reset is reset again this often [s].
   double estimate_retry_s = 5.0;

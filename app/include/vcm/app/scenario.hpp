@@ -21,6 +21,15 @@ using ::vcm::Hint;
 using ::vcm::kSemiAutonomousSpeedLimit;
 using ::vcm::Mission;
 
+/// A driver's press of a pedal or lever (scenario key `driver.presses`; `vcm vehicle` feeds it to
+/// the drive-by-wire unit, which counts it as an override above its threshold).
+struct PedalPress {
+  double t = 0.0;               ///< start [s]
+  double duration_s = 0.0;      ///< held this long [s]
+  std::string pedal = "brake";  ///< throttle | brake (both levers) | brake_l | brake_r
+  double level = 1.0;           ///< [0, 1]
+};
+
 struct Scenario {
   std::string name = "default";
   uint64_t seed = 1;
@@ -33,7 +42,8 @@ struct Scenario {
   sim::EncoderParams encoders;
   sim::GnssParams gnss;
   sim::ImuParams imu;
-  std::string source;  ///< file it came from ("built-in" for the default)
+  std::vector<PedalPress> driver_presses;  ///< `vcm vehicle` only
+  std::string source;                      ///< file it came from ("built-in" for the default)
 
   /// Throws ConfigError naming the first inconsistent field (e.g. a waypoint outside the world).
   void validate() const;

@@ -10,7 +10,9 @@
 //
 // Safe stops (AUTO -> HOLD, each with its reason): the estimate lost or not valid yet, a stale
 // sensor stream (no valid message for longer than its limit: encoders, IMU, GNSS beyond the
-// longest dead reckoning allowed), no safe path, a controller's fault (its latched EXCEPTION).
+// longest dead reckoning allowed), no safe path, a controller's fault (its latched EXCEPTION),
+// the drive-by-wire unit not applying commands (no report, disabled, a fault). A driver's
+// override hands the vehicle back: MANUAL, with the reason.
 // With auto_resume (the simulator: nobody to pick the next mode) the supervisor goes back to the
 // mode it was asked for once every cause is gone (a controller's fault after the vehicle has
 // stood still for fault_settle_s, since only a reset clears it); without it, only the operator's
@@ -53,6 +55,9 @@ struct SupervisorInput {
   bool no_path = false;         ///< the behaviour has no safe path
   std::string no_path_reason;
   std::optional<std::string> controller_fault;  ///< the controller's latched fault
+  bool dbw_ok = true;         ///< the drive-by-wire unit reports in time, enabled, no fault
+  bool dbw_override = false;  ///< the driver has taken over
+  std::string dbw_reason;     ///< why not ok
 };
 
 struct SupervisorDecision {

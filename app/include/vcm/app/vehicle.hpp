@@ -18,13 +18,17 @@ struct VehicleDescription {
   double track_gauge_m = 2.5;  ///< between the track centre lines [m]
   double length_m = 6.5;       ///< footprint [m]
   double width_m = 3.2;        ///< footprint [m]
+  /// The sprocket encoders, for devices that do not report them (the wire) [counts/rev], [m].
+  double encoder_counts_per_rev = 4096.0;
+  double sprocket_radius_m = 0.35;
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
   /// Radius of the circle around the footprint [m].
   double circumscribed_radius_m() const;
 };
 
-/// Reads config/vehicles/NAME.yaml (keys: name, track_gauge_m, length_m, width_m). Throws
+/// Reads config/vehicles/NAME.yaml (keys: name, track_gauge_m, length_m, width_m,
+/// encoder_counts_per_rev, sprocket_radius_m). Throws
 /// ConfigError with file, line and key.
 VehicleDescription load_vehicle_description(const std::string& path);
 

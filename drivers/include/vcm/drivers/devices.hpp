@@ -1,6 +1,7 @@
 // Device interfaces: what the runtime, estimators and controllers see of the vehicle. Backends:
 // `sim` (in-process simulator, vcm/drivers/sim_backend.hpp); an NMEA 0183 receiver for Gnss
-// (vcm/drivers/nmea_gnss.hpp); later a UDP drive-by-wire protocol and log replay. read() calls
+// (vcm/drivers/nmea_gnss.hpp); `wire` (vcm/drivers/wire_devices.hpp): every device over the
+// vehicle's network. read() calls
 // append the messages that arrived since the previous call (caller-owned vectors, so the control
 // loop does not allocate), in arrival order.
 #pragma once
@@ -18,7 +19,9 @@ struct DbwFeedback {
   double t = 0.0;
   Gear gear = Gear::kNeutral;  ///< engaged gear (may lag the command)
   bool ok = true;
-  std::string fault;  ///< reason when !ok
+  std::string fault;             ///< reason when !ok
+  bool enabled = true;           ///< the unit applies the module's commands
+  bool override_active = false;  ///< the driver has taken over (hand back: MANUAL)
 };
 
 class DriveByWire {
@@ -27,6 +30,10 @@ class DriveByWire {
   /// Sends one command. Throws std::invalid_argument on a command that is not valid().
   virtual void send(const DbwCommand& cmd) = 0;
   virtual DbwFeedback feedback() const = 0;
+  /// Asks the unit to take the module's commands (a unit that is always on ignores it).
+  virtual void enable() {}
+  /// Releases the actuators.
+  virtual void disable() {}
 };
 
 class Encoders {

@@ -1,0 +1,73 @@
+// `vcm drive`: the on-vehicle runtime. Autonomy (autonomy.hpp) on the wall clock against the
+// devices on the wire (wire_devices.hpp); nothing of the plant in it (it is part of
+// vcm_autonomy, which links no simulator).
+//
+// The control thread runs the loop: between control steps it waits on the sockets and pumps the
+// devices (frames in, the command repeated); at each period it steps Autonomy. It is pinned to a
+// core and SCHED_FIFO, and the process's memory locked (mlockall), where the process may have
+// them; where not, the log says so and it runs as it can. With a mission it enables the
+// drive-by-wire unit and starts in AUTO (HOLD until the estimate is valid and the unit applies
+// commands); without one it waits in MANUAL. Failsafes never resume by themselves: the operator
+// picks the next mode. Writes DIR/log.csv (its own view, no truth) and DIR/drive.json.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "vcm/app/autonomy.hpp"
+#include "vcm/drivers/wire_devices.hpp"
+
+namespace vcm::app {
+
+struct DriveOptions {
+  drivers::WireOptions wire;  ///< where the vehicle is (the counts and sprocket: the vehicle's)
+  std::string mission_file;   ///< a scenario file ("" : MANUAL, waiting for the operator)
+  std::string controller = "rule";
+  std::string solver = "ipopt";
+  std::string estimator = "slip";
+  std::string map = "perceived";  ///< perceived | none | a map_server YAML (a prior map)
+  std::string vehicle_file;       ///< config/vehicles/NAME.yaml ("" : tracked_15t)
+  std::string out_dir = "vcm-out";
+  double control_rate_hz = 20.0;
+  bool realtime = true;  ///< try the pinning, SCHED_FIFO and mlockall
+  /// A finished mission: exit once the vehicle has stood still this long (<= 0: stay).
+  double exit_after_done_s = 1.0;
+  double enable_timeout_s = 2.0;  ///< the unit must report enabled within this
+  /// Ends the run when it becomes true (a signal).
+  const std::atomic<bool>* stop = nullptr;
+  /// One line for the operator's terminal (mode changes, failsafes, the end).
+  std::function<void(const std::string&)> say;
+  /// Throws ConfigError naming the option.
+  void validate() const;
+};
+
+struct ModeChange {
+  double t = 0.0;
+  std::string mode;
+  std::string reason;
+};
+
+struct DriveSummary {
+  std::string exit_reason;
+  bool mission_done = false;
+  long steps = 0;
+  double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0;
+  double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0;
+  long deadline_misses = 0;  ///< steps that ended after their period was over
+  std::vector<ModeChange> mode_changes;
+  std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
+  std::string realtime;               ///< what the control thread got (or why not)
+  drivers::WireCounts wire;
+};
+
+/// drive.json.
+std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o);
+
+/// Runs until the mission is done (and the vehicle stands), or stop. Throws ConfigError on bad
+/// options or a bad mission file, std::runtime_error when the vehicle cannot be reached or the
+/// output cannot be written.
+DriveSummary run_drive(const DriveOptions& options);
+
+}  // namespace vcm::app

@@ -1,0 +1,70 @@
+// `vcm vehicle`: the simulated vehicle in real time behind its drive-by-wire unit, its devices
+// served on the wire (DESIGN.md section 6; ports and layouts in docs/DRIVERS.md):
+//
+//   CAN frames (UDP at `listen`, or SocketCAN): the unit's commands in; its reports (50 Hz), the
+//       encoders (50 Hz) and the IMU (100 Hz) out, to the module that last sent a frame
+//   tcp://listen+1: the GNSS receiver's NMEA 0183 (GGA, RMC, GST per fix)
+//   tcp://listen+2: the sensor stream (laser scans, stereo pairs), to the one connected client
+//
+// The plant steps at physics_dt_s on the wall clock; frames are handed to the unit
+// (dbw_unit.hpp) at the step they arrive in, and the unit's applied command drives the plant. A
+// step that falls behind the wall clock (a camera frame rendered) is caught up at once. The
+// mission is scored against the truth and the mission polyline (start, then the waypoints: the
+// vehicle does not know the module's planned path). Ends when the scenario's duration is over,
+// when the mission is complete and the vehicle has stood still for end_standstill_s, or when
+// stop() says so (SIGINT / SIGTERM); writes DIR/summary.json and DIR/vehicle.csv.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "vcm/app/metrics.hpp"
+#include "vcm/app/scenario.hpp"
+#include "vcm/drivers/dbw_unit.hpp"
+#include "vcm/drivers/net.hpp"
+#include "vcm/drivers/nmea_writer.hpp"
+
+namespace vcm::app {
+
+struct VehicleServerOptions {
+  drivers::HostPort listen = drivers::HostPort::parse("127.0.0.1:47800");
+  std::string can;  ///< "can://IFACE": the CAN frames there instead of UDP at `listen`
+  std::optional<uint64_t> seed;
+  std::string out_dir;          ///< empty: no files
+  double physics_dt_s = 0.001;  ///< plant step and the unit's tick [s]
+  bool cameras = true;          ///< laser and stereo pair rendered and served
+  double end_standstill_s = 1.0;
+  drivers::dbw::UnitOptions unit;
+  drivers::NmeaWriterOptions nmea;
+  /// Polled every step: true ends the run (a signal).
+  const std::atomic<bool>* stop = nullptr;
+  /// Called about once a second with (time, duration).
+  std::function<void(double, double)> progress;
+  /// Throws ConfigError naming the option.
+  void validate() const;
+};
+
+/// What `vcm vehicle` adds to the summary keys of `vcm sim`.
+struct VehicleSummary {
+  Summary base;  ///< the keys that apply (controller, estimator: null)
+  long watchdog_trips = 0;
+  long frames_rejected = 0;
+  long dbw_faults = 0;
+  long overrides = 0;
+  long enables = 0;
+  long commands_applied = 0;
+  long stream_dropped = 0;  ///< sensor records a slow client could not take
+  long nmea_dropped = 0;    ///< NMEA epochs likewise
+};
+
+/// summary.json of `vcm vehicle`.
+std::string vehicle_summary_json(const VehicleSummary& s);
+
+/// Runs the vehicle until the end. Throws ConfigError on bad options, std::runtime_error when a
+/// port cannot be bound or the output folder cannot be written.
+VehicleSummary run_vehicle(const Scenario& scenario, const VehicleServerOptions& options);
+
+}  // namespace vcm::app

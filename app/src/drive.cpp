@@ -1,0 +1,365 @@
+#include "vcm/app/drive.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <poll.h>
+#include <nlohmann/json.hpp>
+
+#include "vcm/app/mission_file.hpp"
+#include "vcm/app/vehicle.hpp"
+#include "vcm/core/error.hpp"
+#include "vcm/core/events.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/drivers/nmea_writer.hpp"
+#include "vcm/perception/pipeline.hpp"
+#include "vcm/planning/map_io.hpp"
+
+namespace vcm::app {
+namespace {
+
+using SteadyClock = std::chrono::steady_clock;
+
+double pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = p / 100.0 * static_cast<double>(v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const size_t j = std::min(i + 1, v.size() - 1);
+  return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+}
+
+// The control thread's real-time habits, where the process may have them.
+std::string make_realtime() {
+  std::string out;
+  const unsigned n = std::thread::hardware_concurrency();
+  if (n > 1) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(n - 1, &set);
+    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0)
+      out += "pinned to CPU " + std::to_string(n - 1);
+    else
+      out += "not pinned (no permission)";
+  } else {
+    out += "not pinned (one CPU)";
+  }
+  sched_param sp{};
+  sp.sched_priority = 50;
+  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0)
+    out += "; SCHED_FIFO 50";
+  else
+    out += "; SCHED_FIFO refused (runs SCHED_OTHER: no CAP_SYS_NICE or rtprio limit)";
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0)
+    out += "; memory locked";
+  else
+    out += "; mlockall refused (memory may page: no CAP_IPC_LOCK or memlock limit)";
+  return out;
+}
+
+const char* unit_state(const drivers::WireDevices& dev, double t) {
+  const auto& r = dev.last_report();
+  if (!r || dev.report_age(t) > dev.options().report_timeout_s) return "no_report";
+  if (r->override_active) return "override";
+  if (r->fault != drivers::dbw::FaultCode::kNone) return "fault";
+  return r->enabled ? "enabled" : "disabled";
+}
+
+}  // namespace
+
+void DriveOptions::validate() const {
+  require_name("--controller", controller, controller_names(), built_controller_names());
+  require_name("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
+  require_name("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
+  if (map.empty()) throw ConfigError("--map: expected perceived, none or a map_server YAML");
+  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 200.0)) {
+    throw ConfigError("control_rate_hz must be in [1, 200] Hz");
+  }
+  if (!(std::isfinite(enable_timeout_s) && enable_timeout_s > 0.0)) {
+    throw ConfigError("enable_timeout_s must be > 0 s");
+  }
+  try {
+    wire.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
+}
+
+std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
+  nlohmann::ordered_json j;
+  j["controller"] = o.controller;
+  j["solver"] = o.controller == "mpc" ? nlohmann::ordered_json(o.solver) : nullptr;
+  j["estimator"] = o.estimator;
+  j["map"] = o.map;
+  j["mission"] = o.mission_file.empty() ? nlohmann::ordered_json(nullptr)
+                                        : nlohmann::ordered_json(o.mission_file);
+  j["exit_reason"] = s.exit_reason;
+  j["mission_done"] = s.mission_done;
+  j["steps"] = s.steps;
+  j["control_period_s"] = 1.0 / o.control_rate_hz;
+  j["loop_period_ms_p50"] = s.period_ms_p50;
+  j["loop_period_ms_p99"] = s.period_ms_p99;
+  j["loop_period_ms_max"] = s.period_ms_max;
+  j["step_ms_p50"] = s.step_ms_p50;
+  j["step_ms_p99"] = s.step_ms_p99;
+  j["step_ms_max"] = s.step_ms_max;
+  j["deadline_misses"] = s.deadline_misses;
+  j["realtime"] = s.realtime;
+  auto changes = [](const std::vector<ModeChange>& v) {
+    nlohmann::ordered_json a = nlohmann::ordered_json::array();
+    for (const ModeChange& m : v) a.push_back({{"t", m.t}, {"mode", m.mode}, {"reason", m.reason}});
+    return a;
+  };
+  j["mode_changes"] = changes(s.mode_changes);
+  j["failsafes"] = changes(s.failsafes);
+  j["frames_in"] = s.wire.frames_in;
+  j["frames_rejected"] = s.wire.frames_rejected;
+  j["frames_foreign"] = s.wire.frames_foreign;
+  j["commands_sent"] = s.wire.commands_sent;
+  j["send_failures"] = s.wire.send_failures;
+  j["reports"] = s.wire.reports;
+  j["records"] = s.wire.records;
+  j["records_rejected"] = s.wire.records_rejected;
+  j["dropped"] = s.wire.dropped;
+  return j.dump(2) + "\n";
+}
+
+DriveSummary run_drive(const DriveOptions& opt) {
+  opt.validate();
+  MissionFile mf;
+  const bool have_mission = !opt.mission_file.empty();
+  if (have_mission) {
+    mf = load_mission_file(opt.mission_file);
+  } else {
+    // Waiting for the operator: a mission that only holds (the operator station gives others).
+    mf.mission.behavior = Behavior::kTeleguide;
+    mf.mission.hints = {{0.0, 0.0, 0.0}};
+  }
+  VehicleDescription vd;
+  if (!opt.vehicle_file.empty()) vd = load_vehicle_description(opt.vehicle_file);
+
+  std::error_code ec;
+  std::filesystem::create_directories(opt.out_dir, ec);
+  if (ec) throw std::runtime_error(opt.out_dir + ": cannot create folder: " + ec.message());
+  std::ofstream log(opt.out_dir + "/log.csv", std::ios::binary);
+  if (!log) throw std::runtime_error(opt.out_dir + "/log.csv: cannot write");
+  log << "t,est_x,est_y,est_yaw,est_vx,est_wz,est_slip_l,est_slip_r,throttle,brake_l,brake_r,gear,"
+         "ref_x,ref_y,cross_track,heading_err,speed_sp,ctrl_ms,mode,dbw_state,step_ms,event\n";
+
+  const auto t0 = SteadyClock::now();
+  auto clock = [t0] { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
+  auto say = [&](const std::string& s) {
+    if (opt.say) opt.say(s);
+  };
+
+  // The receiver's sentences in the mission's local frame: the vehicle's datum (the writer's
+  // default unless given), and the receiver's smallest delay.
+  drivers::WireOptions wopt = opt.wire;
+  const drivers::NmeaWriterOptions datum;
+  if (!wopt.gnss.fixes.datum_lat_deg) wopt.gnss.fixes.datum_lat_deg = datum.datum_lat_deg;
+  if (!wopt.gnss.fixes.datum_lon_deg) wopt.gnss.fixes.datum_lon_deg = datum.datum_lon_deg;
+  drivers::WireDevices dev(wopt, clock);
+  const bool perceived = opt.map == "perceived";
+  if (perceived && (!dev.laser() || !dev.stereo())) {
+    throw ConfigError("--map perceived needs the sensor stream (laser and stereo pair)");
+  }
+  AutonomyOptions ao;
+  ao.controller = opt.controller;
+  ao.solver = opt.solver;
+  ao.estimator = opt.estimator;
+  ao.map = perceived ? MapSource::kPerceived : MapSource::kExternal;
+  ao.map_size_m = mf.world_size_m;
+  ao.perception_wait = false;
+  ao.control_rate_hz = opt.control_rate_hz;
+  ao.supervisor.auto_resume = false;
+  ao.start_mode = have_mission ? Mode::kAuto : Mode::kManual;
+  Devices devices{&dev.dbw(), &dev.encoders(), &dev.gnss(), &dev.imu(), dev.laser(), dev.stereo()};
+  std::unique_ptr<Autonomy> autonomy;
+  try {
+    autonomy = std::make_unique<Autonomy>(devices, vd, mf.mission, mf.start, ao);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(mf.source + ": " + e.what());
+  }
+  if (!perceived) {
+    planning::ObstacleSnapshot snap;
+    if (opt.map != "none") {
+      try {
+        auto m = std::make_shared<GridMap>(planning::load_map_server(opt.map));
+        m->compute_distance_field();
+        snap.map = m;
+      } catch (const std::invalid_argument& e) {
+        throw ConfigError(opt.map + ": " + e.what());
+      }
+    }
+    autonomy->set_obstacles(snap);
+  }
+
+  DriveSummary sum;
+  std::exception_ptr failure;
+  // The control thread.
+  auto loop = [&] {
+    try {
+      sum.realtime = opt.realtime ? make_realtime() : "not asked (--no-realtime)";
+      say("vcm drive: control thread " + sum.realtime);
+      const double period = 1.0 / opt.control_rate_hz;
+      std::vector<pollfd> fds;
+      for (int fd : dev.fds()) fds.push_back({fd, POLLIN, 0});
+      std::vector<double> periods, step_ms;
+      periods.reserve(1 << 16);
+      step_ms.reserve(1 << 16);
+      Mode last_mode = autonomy->supervisor().mode();
+      bool enabling = have_mission;
+      double enable_t = clock(), last_enable_try = -1.0;
+      double prev_step = -1.0, done_since = -1.0;
+      std::string pending_events;
+      if (have_mission) {
+        dev.dbw().enable();
+        last_enable_try = clock();
+      }
+      for (long k = 0;; ++k) {
+        const double due = k * period;
+        // Between steps: the sockets, until the step is due (wakes on input).
+        for (;;) {
+          dev.pump();
+          const double left = due - clock();
+          if (left <= 0.0) break;
+          for (auto& p : fds) p.revents = 0;
+          const int ms = std::max(0, std::min(static_cast<int>(left * 1e3), 5));
+          if (ms == 0) {
+            std::this_thread::sleep_for(std::chrono::duration<double>(left));
+          } else {
+            poll(fds.data(), fds.size(), ms);
+          }
+        }
+        const double t = clock();
+        if (prev_step >= 0.0) periods.push_back(1e3 * (t - prev_step));
+        prev_step = t;
+
+        // The enable sequence, retried until the unit reports enabled or the time is up.
+        std::string events = std::move(pending_events);
+        pending_events.clear();
+        const auto& rep = dev.last_report();
+        if (enabling) {
+          if (rep && rep->enabled && dev.report_age(t) < opt.wire.report_timeout_s) {
+            enabling = false;
+            join_event(&events, "drive-by-wire enabled");
+          } else if (t - enable_t >= opt.enable_timeout_s) {
+            enabling = false;
+            std::string why = "no report from the unit";
+            if (rep) {
+              why = rep->override_active ? "driver override stands"
+                    : rep->fault != drivers::dbw::FaultCode::kNone
+                        ? std::string("fault stands: ") + drivers::dbw::to_string(rep->fault)
+                        : "the unit stays disabled";
+            }
+            const std::string e = "enable refused (" + why + "): MANUAL";
+            autonomy->supervisor().request_mode(Mode::kManual);
+            join_event(&events, e);
+            say("vcm drive: " + e);
+          } else if (t - last_enable_try >= 0.25) {
+            dev.dbw().enable();
+            last_enable_try = t;
+          }
+        }
+
+        const StepRecord& r = autonomy->step(t);
+        const double t_end = clock();
+        step_ms.push_back(1e3 * (t_end - t));
+        if (t_end > due + period) ++sum.deadline_misses;
+        ++sum.steps;
+        join_event(&events, r.event);
+
+        // Mode changes: the log, the summary, the terminal; MANUAL releases the unit.
+        const Mode mode = r.decision.mode;
+        if (mode != last_mode) {
+          ModeChange mc{t, to_string(mode), r.decision.event};
+          sum.mode_changes.push_back(mc);
+          const bool failsafe = (mode == Mode::kHold || mode == Mode::kManual) &&
+                                (last_mode == Mode::kAuto || last_mode == Mode::kTeleop);
+          if (failsafe) sum.failsafes.push_back(mc);
+          say("vcm drive: t=" + std::to_string(t).substr(0, 6) + " s " + r.decision.event);
+          if (mode == Mode::kManual) dev.dbw().disable();
+          last_mode = mode;
+        }
+        const bool done = r.nav_ran && r.nav.state == planning::NavState::kDone && have_mission;
+        if (done && !sum.mission_done) {
+          sum.mission_done = true;
+          join_event(&events, "mission done");
+          say("vcm drive: mission done");
+        }
+        const bool standing = std::abs(r.estimate.vx) < 0.1;
+        if (sum.mission_done && standing) {
+          if (done_since < 0.0) done_since = t;
+        } else {
+          done_since = -1.0;
+        }
+
+        // log.csv: the module's own view.
+        const VehicleState& e = r.estimate;
+        const control::Setpoints& sp = r.guidance.setpoints;
+        char buf[512];
+        std::snprintf(buf, sizeof buf,
+                      "%.3f,%.4f,%.4f,%.5f,%.4f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,"
+                      "%.5f,%.3f,%.3f,%s,%s,%.3f,",
+                      t, e.pose.x, e.pose.y, e.pose.yaw, e.vx, e.wz, e.slip_l, e.slip_r,
+                      r.command.throttle, r.command.brake_l, r.command.brake_r,
+                      static_cast<int>(r.command.gear), r.guidance.reference.x(),
+                      r.guidance.reference.y(), r.guidance.cross_track_m, r.guidance.heading_error,
+                      sp.speed_mps, r.control.time_ms, to_string(mode), unit_state(dev, t),
+                      1e3 * (t_end - t));
+        std::string ev = events;
+        for (char& c : ev) {
+          if (c == ',' || c == '\n') c = ';';
+        }
+        log << buf << ev << "\n";
+
+        if (opt.stop && opt.stop->load()) {
+          sum.exit_reason = "stopped by a signal";
+          break;
+        }
+        if (opt.exit_after_done_s > 0.0 && done_since >= 0.0 &&
+            t - done_since >= opt.exit_after_done_s) {
+          sum.exit_reason = "mission done";
+          break;
+        }
+      }
+      // Leaving: hold the brakes, then release the unit (its parking brake holds).
+      dev.dbw().send(DbwCommand::safe_stop(autonomy->last().command.gear));
+      dev.pump();
+      dev.dbw().disable();
+      dev.pump();
+      std::sort(periods.begin(), periods.end());
+      sum.period_ms_p50 = pct(periods, 50);
+      sum.period_ms_p99 = pct(periods, 99);
+      sum.period_ms_max = periods.empty() ? 0.0 : periods.back();
+      sum.step_ms_p50 = pct(step_ms, 50);
+      sum.step_ms_p99 = pct(step_ms, 99);
+      sum.step_ms_max = step_ms.empty() ? 0.0 : *std::max_element(step_ms.begin(), step_ms.end());
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  };
+  std::thread control(loop);
+  control.join();
+  if (failure) std::rethrow_exception(failure);
+  sum.wire = dev.counts();
+  log.close();
+  if (!log) throw std::runtime_error(opt.out_dir + "/log.csv: write error");
+  const std::string p = opt.out_dir + "/drive.json";
+  std::ofstream f(p, std::ios::binary);
+  f << drive_summary_json(sum, opt);
+  if (!f) throw std::runtime_error(p + ": write error");
+  return sum;
+}
+
+}  // namespace vcm::app

@@ -1,0 +1,378 @@
+#include "vcm/app/vehicle_server.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "vcm/core/error.hpp"
+#include "vcm/core/events.hpp"
+#include "vcm/core/path_tracker.hpp"
+#include "vcm/core/units.hpp"
+#include "vcm/core/validate.hpp"
+#include "vcm/drivers/device_frames.hpp"
+#include "vcm/drivers/sensor_stream.hpp"
+#include "vcm/drivers/wire_devices.hpp"
+#include "vcm/sim/simulator.hpp"
+
+namespace vcm::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace dbw = drivers::dbw;
+
+// The stereo pair at 5 Hz, as `vcm sim --map perceived` renders it.
+constexpr double kStereoRateHz = 5.0;
+constexpr double kRowPeriodS = 0.01;  // vehicle.csv
+
+drivers::dbw::DriverInput driver_at(const std::vector<PedalPress>& presses, double t) {
+  dbw::DriverInput in;
+  for (const PedalPress& p : presses) {
+    if (t < p.t || t >= p.t + p.duration_s) continue;
+    if (p.pedal == "throttle") in.throttle = std::max(in.throttle, p.level);
+    if (p.pedal == "brake" || p.pedal == "brake_l") in.brake_l = std::max(in.brake_l, p.level);
+    if (p.pedal == "brake" || p.pedal == "brake_r") in.brake_r = std::max(in.brake_r, p.level);
+  }
+  return in;
+}
+
+nlohmann::ordered_json opt(const std::optional<double>& v) {
+  if (!v || !std::isfinite(*v)) return nullptr;
+  return *v;
+}
+
+}  // namespace
+
+void VehicleServerOptions::validate() const {
+  try {
+    const check::Fields f("VehicleServerOptions");
+    f.require(check::in_range(physics_dt_s, 1e-4, 0.005), "physics_dt_s",
+              "must be in [0.0001, 0.005] s");
+    f.require(check::positive(end_standstill_s), "end_standstill_s", "must be > 0");
+    f.require(can.empty() || can.rfind("can://", 0) == 0, "can", "must be can://IFACE");
+    unit.validate();
+    nmea.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
+}
+
+std::string vehicle_summary_json(const VehicleSummary& v) {
+  const Summary& s = v.base;
+  nlohmann::ordered_json j;
+  j["scenario"] = s.scenario;
+  j["controller"] = nullptr;  // the module's: not known on this side of the wire
+  j["solver"] = nullptr;
+  j["estimator"] = nullptr;
+  j["seed"] = s.seed;
+  j["completed"] = s.completed;
+  j["reason"] = s.reason;
+  j["sim_time_s"] = s.sim_time_s;
+  j["distance_m"] = s.distance_m;
+  j["waypoints_reached"] = s.waypoints_reached;
+  j["waypoints_total"] = s.waypoints_total;
+  j["cross_track_rms_m"] = opt(s.cross_track_rms_m);
+  j["cross_track_max_m"] = opt(s.cross_track_max_m);
+  j["heading_rms_deg"] = opt(s.heading_rms_deg);
+  j["speed_rms_mps"] = nullptr;  // the setpoints are the module's
+  j["collisions"] = s.collisions;
+  j["min_clearance_m"] = opt(s.min_clearance_m);
+  j["est_position_rms_m"] = nullptr;
+  j["est_heading_rms_deg"] = nullptr;
+  j["est_slip_rms"] = nullptr;
+  j["ctrl_ms_p50"] = nullptr;
+  j["ctrl_ms_p99"] = nullptr;
+  j["ctrl_ms_max"] = nullptr;
+  j["fallbacks"] = nullptr;
+  j["exceptions"] = nullptr;
+  j["wall_time_s"] = s.wall_time_s;
+  j["watchdog_trips"] = v.watchdog_trips;
+  j["frames_rejected"] = v.frames_rejected;
+  j["dbw_faults"] = v.dbw_faults;
+  j["overrides"] = v.overrides;
+  j["enables"] = v.enables;
+  j["commands_applied"] = v.commands_applied;
+  j["stream_dropped"] = v.stream_dropped;
+  j["nmea_dropped"] = v.nmea_dropped;
+  j["derating_s"] = nullptr;  // no health monitor yet
+  j["health_stops"] = nullptr;
+  return j.dump(2) + "\n";
+}
+
+VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) {
+  opt.validate();
+  const auto wall0 = Clock::now();
+  const uint64_t seed = opt.seed.value_or(sc.seed);
+
+  // Scoring against the mission polyline.
+  const bool tele = sc.mission.behavior == Behavior::kTeleguide;
+  std::unique_ptr<PathTracker> scorer;
+  if (!tele) {
+    Path p;
+    p.points.emplace_back(sc.start.x, sc.start.y);
+    for (const Vec2& w : sc.mission.waypoints) p.points.push_back(w);
+    PathTrackerOptions topt;
+    topt.goal_tolerance_m = sc.mission.goal_tolerance_m;
+    topt.visit_vertices = sc.mission.behavior == Behavior::kWaypoints;
+    try {
+      scorer = std::make_unique<PathTracker>(p, topt, "vehicle scoring");
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(sc.source + ": mission.waypoints: " + e.what());
+    }
+  }
+  std::vector<Vec2> score_wps = sc.mission.waypoints;
+  if (sc.mission.behavior == Behavior::kPoint) score_wps = {sc.mission.waypoints.back()};
+  const double last_hint_t = tele && !sc.mission.hints.empty() ? sc.mission.hints.back().t : 0.0;
+
+  sim::SimulatorOptions so;
+  so.physics_dt_s = opt.physics_dt_s;
+  so.seed = seed;
+  so.encoders = sc.encoders;
+  so.gnss = sc.gnss;
+  so.imu = sc.imu;
+  so.laser_enabled = opt.cameras;
+  so.stereo_enabled = opt.cameras;
+  so.stereo.rate_hz = kStereoRateHz;
+  sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
+  const sim::Footprint footprint = simulator.plant().footprint();
+
+  // The wire.
+  std::unique_ptr<drivers::CanBus> bus = drivers::open_can_bus(
+      opt.can.empty() ? "udp://" + opt.listen.str() : opt.can, drivers::UdpRole::kListen);
+  drivers::TcpServer nmea_srv(opt.listen.plus(drivers::kNmeaPortOffset));
+  drivers::TcpServer stream_srv(opt.listen.plus(drivers::kSensorStreamPortOffset));
+  const drivers::NmeaWriter nmea(opt.nmea);
+  dbw::Unit unit(opt.unit);
+
+  std::ofstream csv;
+  if (!opt.out_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(opt.out_dir, ec);
+    if (ec) throw std::runtime_error(opt.out_dir + ": cannot create folder: " + ec.message());
+    csv.open(opt.out_dir + "/vehicle.csv", std::ios::binary);
+    if (!csv) throw std::runtime_error(opt.out_dir + "/vehicle.csv: cannot write");
+    csv << "t,x,y,yaw,vx,throttle,brake_l,brake_r,gear,dbw_state,cmd_age_ms,event,wz,slip_l,"
+           "slip_r,gear_engaged,cross_track,clearance\n";
+  }
+
+  VehicleSummary vs;
+  Summary& sum = vs.base;
+  sum.scenario = sc.name;
+  sum.seed = seed;
+  sum.waypoints_total = static_cast<int>(score_wps.size());
+  Rms xt_rms, head_rms;
+  double xt_max = 0.0, min_clear = std::numeric_limits<double>::infinity();
+  bool in_contact = false;
+  size_t next_wp = 0;
+  std::string reason, events;
+  bool completed = false;
+  double standing_since = -1.0;
+  double next_row = 0.0, next_report = 0.0, next_progress = 0.0;
+  uint8_t enc_counter = 0, imu_counter = 0;
+  std::vector<EncoderReading> enc_buf;
+  std::vector<ImuReading> imu_buf;
+  std::vector<GnssFix> gnss_buf;
+  std::vector<LaserScan> scan_buf;
+  std::vector<StereoFrame> stereo_buf;
+  std::vector<uint8_t> record;
+  long stream_dropped = 0, nmea_dropped = 0;
+  const double dt = opt.physics_dt_s;
+
+  for (long k = 0;; ++k) {
+    const double t = simulator.now();
+    // 1. Frames that came in: to the unit, at this step.
+    for (int i = 0; i < 1024; ++i) {
+      dbw::CanFrame f;
+      const drivers::RecvStatus st = bus->receive(&f);
+      if (st == drivers::RecvStatus::kNone || st == drivers::RecvStatus::kFailed) break;
+      if (st == drivers::RecvStatus::kBad) {
+        unit.note_bad_datagram();
+        continue;
+      }
+      // Our own sensor frames echo on a shared SocketCAN bus: not the unit's.
+      if (drivers::frames::is_device_id(f.id) || f.id == dbw::kReportId) {
+        if (!opt.can.empty()) continue;
+      }
+      unit.receive(f, t);
+    }
+    if (nmea_srv.poll_accept()) join_event(&events, "GNSS client connected");
+    if (stream_srv.poll_accept()) join_event(&events, "sensor stream client connected");
+    // 2. The unit's tick and the plant.
+    unit.tick(t, driver_at(sc.driver_presses, t));
+    join_event(&events, unit.take_events());
+    const DbwCommand applied = unit.applied();
+    simulator.command(applied);
+    const sim::PlantState before = simulator.truth();
+    simulator.advance(dt);
+    const sim::PlantState& tr = simulator.truth();
+    const double now = simulator.now();
+    sum.distance_m += std::hypot(tr.pose.x - before.pose.x, tr.pose.y - before.pose.y);
+
+    // 3. The sensors onto the wire.
+    enc_buf.clear();
+    simulator.encoders().drain(now, &enc_buf);
+    for (const EncoderReading& e : enc_buf) {
+      enc_counter = static_cast<uint8_t>((enc_counter + 1) & 0x0F);
+      bus->send(drivers::frames::encode(
+          drivers::frames::encoder_counts(e.left_counts, e.right_counts, enc_counter)));
+    }
+    imu_buf.clear();
+    simulator.imu().drain(now, &imu_buf);
+    for (const ImuReading& m : imu_buf) {
+      imu_counter = static_cast<uint8_t>((imu_counter + 1) & 0x0F);
+      drivers::frames::ImuSample s;
+      s.yaw_rate = m.yaw_rate;
+      s.roll = m.roll;
+      s.pitch = m.pitch;
+      s.counter = imu_counter;
+      bus->send(drivers::frames::encode(s));
+    }
+    gnss_buf.clear();
+    simulator.gnss().drain(now, &gnss_buf);
+    for (const GnssFix& g : gnss_buf) {
+      const std::string text = nmea.epoch(g);
+      if (nmea_srv.has_client() && !nmea_srv.client().write_all_or_drop(text.data(), text.size()))
+        ++nmea_dropped;
+    }
+    if (opt.cameras) {
+      scan_buf.clear();
+      stereo_buf.clear();
+      simulator.laser()->drain(now, &scan_buf);
+      simulator.stereo()->drain(now, &stereo_buf);
+      auto serve = [&](drivers::stream::Record&& r) {
+        if (!stream_srv.has_client()) return;
+        record.clear();
+        drivers::stream::encode_record(r, &record);
+        if (!stream_srv.client().write_all_or_drop(record.data(), record.size())) ++stream_dropped;
+      };
+      for (auto& s : scan_buf) serve(std::move(s));
+      for (auto& s : stereo_buf) serve(std::move(s));
+    }
+    if (now >= next_report - 1e-9) {
+      bus->send(unit.report_frame(tr.gear));
+      next_report += opt.unit.report_period_s;
+    }
+
+    // 4. Scoring.
+    const Vec2 tp(tr.pose.x, tr.pose.y);
+    const double clearance = simulator.world().clearance(tr.pose, footprint, now);
+    if (clearance <= 0.0 && !in_contact) ++sum.collisions;
+    in_contact = clearance <= 0.0;
+    min_clear = std::min(min_clear, clearance);
+    PathProgress pr;
+    if (scorer) pr = scorer->update(tr.pose);
+    while (next_wp < score_wps.size()) {
+      const bool near = (tp - score_wps[next_wp]).norm() <= sc.mission.goal_tolerance_m;
+      const bool passed = sc.mission.behavior == Behavior::kPath &&
+                          next_wp + 1 < score_wps.size() && pr.segment > next_wp;
+      if (!(near || passed)) break;
+      ++next_wp;
+    }
+    const bool standing = std::abs(tr.vx) < 0.1 && std::abs(tr.wz) < 0.05;
+    if (!standing) {
+      standing_since = -1.0;
+    } else if (standing_since < 0.0) {
+      standing_since = now;
+    }
+    const bool goals_done = next_wp == score_wps.size() && (!tele || now >= last_hint_t);
+    if (!completed && goals_done) {
+      completed = true;
+      join_event(&events, tele ? "hints done" : "goal reached");
+    }
+    const bool metrics_on = !completed;
+    if (metrics_on && scorer) {
+      xt_rms.add(pr.cross_track_m);
+      xt_max = std::max(xt_max, std::abs(pr.cross_track_m));
+      head_rms.add(rad_to_deg(pr.heading_error));
+    }
+    if (completed && standing_since >= 0.0 && now - standing_since >= opt.end_standstill_s) {
+      reason = tele ? "hints done" : "goal reached";
+    } else if (!simulator.world().contains(tp)) {
+      reason = "left the world";
+    } else if (now >= sc.duration_s - 1e-9) {
+      char buf[160];
+      if (completed) {
+        std::snprintf(buf, sizeof buf, "duration over (%.1f s): still moving", sc.duration_s);
+      } else if (next_wp < score_wps.size()) {
+        std::snprintf(buf, sizeof buf, "timeout after %.1f s, %.1f m from the next waypoint",
+                      sc.duration_s, (tp - score_wps[next_wp]).norm());
+      } else {
+        std::snprintf(buf, sizeof buf, "timeout after %.1f s", sc.duration_s);
+      }
+      reason = buf;
+    } else if (opt.stop && opt.stop->load()) {
+      reason = "stopped by a signal";
+    }
+
+    // 5. vehicle.csv: one row per 10 ms (events of the rows between are kept for the next).
+    if (csv.is_open() && (now >= next_row - 1e-9 || !reason.empty())) {
+      if (!reason.empty()) join_event(&events, "end: " + reason);
+      const double age = unit.command_age(now);
+      char buf[512];
+      std::snprintf(buf, sizeof buf, "%.3f,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.4f,%d,%s,%s,", now,
+                    tr.pose.x, tr.pose.y, tr.pose.yaw, tr.vx, applied.throttle, applied.brake_l,
+                    applied.brake_r, static_cast<int>(applied.gear), dbw::to_string(unit.state()),
+                    std::isfinite(age) ? std::to_string(std::lround(1e3 * age)).c_str() : "");
+      csv << buf;
+      std::string ev = events;
+      for (char& c : ev) {
+        if (c == ',' || c == '\n') c = ';';
+      }
+      csv << ev;
+      std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f,%d,%.4f,%.4f\n", tr.wz, tr.slip_l, tr.slip_r,
+                    static_cast<int>(tr.gear), pr.cross_track_m, clearance);
+      csv << buf;
+      events.clear();
+      next_row += kRowPeriodS;
+    }
+    if (!reason.empty()) break;
+    if (opt.progress && now >= next_progress) {
+      opt.progress(now, sc.duration_s);
+      next_progress += 1.0;
+    }
+
+    // 6. Pace to the wall clock: wait for input or the next step's time.
+    const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
+                                 std::chrono::duration<double>(simulator.now()));
+    if (due > Clock::now()) std::this_thread::sleep_until(due);
+  }
+
+  if (csv.is_open()) {
+    csv.close();
+    if (!csv) throw std::runtime_error(opt.out_dir + "/vehicle.csv: write error");
+  }
+  sum.completed = completed;
+  sum.reason = reason;
+  sum.sim_time_s = simulator.now();
+  sum.waypoints_reached = static_cast<int>(next_wp);
+  sum.cross_track_rms_m = xt_rms.value();
+  if (xt_rms.count() > 0) sum.cross_track_max_m = xt_max;
+  sum.heading_rms_deg = head_rms.value();
+  if (std::isfinite(min_clear)) sum.min_clearance_m = min_clear;
+  sum.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  const dbw::UnitCounters& c = unit.counters();
+  vs.watchdog_trips = c.watchdog_trips;
+  vs.frames_rejected = c.rejected;
+  vs.dbw_faults = c.faults;
+  vs.overrides = c.overrides;
+  vs.enables = c.enables;
+  vs.commands_applied = c.applied;
+  vs.stream_dropped = stream_dropped;
+  vs.nmea_dropped = nmea_dropped;
+  if (!opt.out_dir.empty()) {
+    const std::string p = opt.out_dir + "/summary.json";
+    std::ofstream f(p, std::ios::binary);
+    f << vehicle_summary_json(vs);
+    if (!f) throw std::runtime_error(p + ": write error");
+  }
+  return vs;
+}
+
+}  // namespace vcm::app

@@ -1,0 +1,326 @@
+// `vcm vehicle` and `vcm drive` as two processes on loopback: a short mission, and the faults of
+// the module's side that must never leave the vehicle driving.
+#include <cmath>
+
+#include "wire_fixture.hpp"
+
+namespace vcm::testing {
+namespace {
+
+// 50 m straight on gravel at 5 m/s, no obstacles: about 15 s of wall time.
+constexpr const char* kStraight = R"(name: wire_straight
+seed: 3
+duration_s: 45
+world:
+  size_m: [200, 100]
+  terrain: {default: gravel, regions: []}
+  hills: []
+  obstacles: []
+start: {x: 20, y: 50, yaw_deg: 0}
+mission:
+  behavior: waypoints
+  waypoints: [[70, 50]]
+  speed_mps: 5.0
+  goal_tolerance_m: 2.0
+)";
+
+// Longer, so that there is time to do something to it at speed.
+constexpr const char* kLong = R"(name: wire_long
+seed: 4
+duration_s: 30
+world:
+  size_m: [400, 100]
+  terrain: {default: gravel, regions: []}
+  hills: []
+  obstacles: []
+start: {x: 20, y: 50, yaw_deg: 0}
+mission:
+  behavior: waypoints
+  waypoints: [[380, 50]]
+  speed_mps: 5.0
+  goal_tolerance_m: 2.0
+)";
+
+double last_vx(const Csv& c) {
+  return c.rows.empty() ? std::nan("") : c.num(c.rows.size() - 1, "vx");
+}
+
+// Waits until the vehicle runs at more than `speed` (vehicle.csv, being written).
+bool at_speed(const std::filesystem::path& csv, double speed, double timeout_s) {
+  return WireTest::wait_for(
+      [&] {
+        const Csv c = read_csv(csv);
+        return !c.rows.empty() && last_vx(c) > speed;
+      },
+      timeout_s);
+}
+
+TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
+  write("m.yaml", kStraight);
+  Child veh = vehicle("m.yaml", {"--seed", "3"});
+  Child drv = drive("m.yaml");
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["reason"], "goal reached");
+  EXPECT_EQ(vs["watchdog_trips"], 0);
+  EXPECT_EQ(vs["frames_rejected"], 0);
+  EXPECT_EQ(vs["dbw_faults"], 0);
+  EXPECT_EQ(vs["collisions"], 0);
+  EXPECT_LT(vs["cross_track_rms_m"].get<double>(), 0.5);
+  EXPECT_TRUE(vs["controller"].is_null());
+  EXPECT_TRUE(vs["derating_s"].is_null());
+  EXPECT_TRUE(ds["mission_done"].get<bool>()) << ds.dump(2);
+  EXPECT_EQ(ds["exit_reason"], "mission done");
+  EXPECT_EQ(ds["frames_rejected"], 0);
+  EXPECT_GT(ds["reports"].get<long>(), 200);
+  EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();
+  // The loop period is measured (its figures are in docs/BENCHMARKS.md, not asserted here).
+  EXPECT_GT(ds["loop_period_ms_p50"].get<double>(), 0.0);
+  // The module's log has its own view only: no truth columns.
+  const Csv log = read_csv(dir_ / "drv/log.csv");
+  ASSERT_FALSE(log.rows.empty());
+  for (const std::string& h : log.header) EXPECT_TRUE(h != "x" && h != "slip_l") << h;
+  // vehicle.csv: the contract's columns, the unit enabled while it drove.
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  for (const char* c : {"t", "x", "y", "yaw", "vx", "throttle", "brake_l", "brake_r", "gear",
+                        "dbw_state", "cmd_age_ms", "event"}) {
+    EXPECT_GE(v.col(c), 0);
+  }
+  int enabled = 0;
+  for (size_t i = 0; i < v.rows.size(); ++i) enabled += v.str(i, "dbw_state") == "enabled";
+  EXPECT_GT(enabled, 500);  // 10 ms rows: more than 5 s enabled
+  EXPECT_EQ(v.str(v.rows.size() - 1, "dbw_state"), "disabled");  // released at the end
+}
+
+// The controller's process frozen or killed at speed: the unit's watchdog stops the vehicle.
+class WireSignal : public WireTest, public ::testing::WithParamInterface<int> {};
+
+TEST_P(WireSignal, ControllerGoneAtSpeedTheUnitBrakesWithin100ms) {
+  write("m.yaml", kLong);
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml");
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 4.0, 25.0)) << drv.err() << veh.err();
+  drv.signal(GetParam());
+  usleep(3000000);
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  drv.signal(SIGKILL);
+  drv.wait(5.0);
+
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  size_t trip = v.rows.size();
+  for (size_t i = 0; i < v.rows.size(); ++i) {
+    if (v.str(i, "dbw_state") == "fault") {
+      trip = i;
+      break;
+    }
+  }
+  ASSERT_LT(trip, v.rows.size()) << "the watchdog never tripped";
+  // The trip row comes at most one 10 ms row after the trip, which is at 100 ms of silence.
+  const double age = v.num(trip, "cmd_age_ms");
+  EXPECT_GE(age, 100.0);
+  EXPECT_LE(age, 111.0);
+  EXPECT_NE(v.str(trip, "event").find("watchdog"), std::string::npos) << v.str(trip, "event");
+  EXPECT_GT(v.num(trip, "vx"), 3.0);  // it was driving
+  // From the trip on: throttle 0, both brakes full, latched; the vehicle stops and stays.
+  double stopped_at = -1.0;
+  for (size_t i = trip; i < v.rows.size(); ++i) {
+    ASSERT_EQ(v.str(i, "dbw_state"), "fault") << "row " << i;
+    ASSERT_EQ(v.num(i, "throttle"), 0.0);
+    ASSERT_EQ(v.num(i, "brake_l"), 1.0);
+    ASSERT_EQ(v.num(i, "brake_r"), 1.0);
+    if (std::abs(v.num(i, "vx")) < 0.05 && stopped_at < 0.0) stopped_at = v.num(i, "t");
+    if (stopped_at >= 0.0) EXPECT_LT(std::abs(v.num(i, "vx")), 0.05) << "moved again, row " << i;
+  }
+  ASSERT_GE(stopped_at, 0.0) << "never stopped";
+  EXPECT_LT(stopped_at - v.num(trip, "t"), 2.5);
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["watchdog_trips"], 1);
+  EXPECT_FALSE(vs["completed"].get<bool>());
+}
+
+INSTANTIATE_TEST_SUITE_P(StopAndKill, WireSignal, ::testing::Values(SIGSTOP, SIGKILL),
+                         [](const ::testing::TestParamInfo<int>& i) {
+                           return std::string(i.param == SIGSTOP ? "SIGSTOP" : "SIGKILL");
+                         });
+
+TEST_F(WireTest, TwentyPercentOfCommandsLostTheMissionStillCompletes) {
+  write("m.yaml", kStraight);
+  ProxyFaults f;
+  f.drop = 0.2;
+  f.seed = 7;
+  FaultProxy proxy(static_cast<uint16_t>(port_ + 3), port_, f);
+  ASSERT_TRUE(proxy.ok());
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml", {"--can", "udp://127.0.0.1:" + std::to_string(port_ + 3)});
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const ProxyCounts pc = proxy.counts();
+  EXPECT_GT(pc.dropped, 200);
+  EXPECT_NEAR(static_cast<double>(pc.dropped) / (pc.dropped + pc.forwarded), 0.2, 0.03);
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["watchdog_trips"], 0);
+}
+
+TEST_F(WireTest, SilenceOf100msTripsTheWatchdogAndTheModuleHolds) {
+  write("m.yaml", kLong);
+  FaultProxy proxy(static_cast<uint16_t>(port_ + 3), port_, ProxyFaults{});
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml", {"--can", "udp://127.0.0.1:" + std::to_string(port_ + 3)});
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 4.0, 25.0)) << drv.err();
+  proxy.blackout(true);
+  usleep(250000);
+  proxy.blackout(false);
+  usleep(2500000);
+  drv.signal(SIGTERM);
+  EXPECT_EQ(drv.wait(10.0), 0) << drv.err();
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["watchdog_trips"], 1);
+  // The module saw the fault in the reports and held, saying why; it did not resume.
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  ASSERT_FALSE(ds["failsafes"].empty()) << ds.dump(2);
+  EXPECT_EQ(ds["failsafes"][0]["mode"], "HOLD");
+  EXPECT_NE(ds["failsafes"][0]["reason"].get<std::string>().find("command_timeout"),
+            std::string::npos)
+      << ds["failsafes"][0]["reason"];
+  EXPECT_EQ(ds["mode_changes"].back()["mode"], "HOLD");
+  EXPECT_EQ(ds["exit_reason"], "stopped by a signal");
+  EXPECT_NE(drv.err().find("HOLD"), std::string::npos);
+}
+
+TEST_F(WireTest, BadFramesAreRejectedCountedAndNeverApplied) {
+  write("m.yaml", kStraight);
+  ProxyFaults f;
+  f.corrupt = 0.03;
+  f.replay = 0.03;
+  f.stale = 0.03;
+  f.reorder = 0.02;
+  f.foreign = 0.03;
+  f.truncate = 0.03;
+  f.seed = 11;
+  // Replays and reorders count as rejected only while the unit is enabled: start them then.
+  FaultProxy proxy(static_cast<uint16_t>(port_ + 3), port_, ProxyFaults{});
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml", {"--can", "udp://127.0.0.1:" + std::to_string(port_ + 3)});
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 1.0, 25.0)) << drv.err();
+  proxy.set_faults(f);
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const ProxyCounts pc = proxy.counts();
+  for (long n : {pc.corrupt, pc.replay, pc.stale, pc.reorder, pc.foreign, pc.truncate}) {
+    EXPECT_GT(n, 5);
+  }
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  // Every bad frame rejected and counted, each exactly once; the mission unharmed.
+  EXPECT_EQ(vs["frames_rejected"].get<long>(), pc.injected_bad()) << vs.dump(2);
+  EXPECT_TRUE(vs["completed"].get<bool>());
+  EXPECT_EQ(vs["watchdog_trips"], 0);
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  for (size_t i = 0; i < v.rows.size(); ++i) {
+    ASSERT_NE(v.num(i, "throttle"), FaultProxy::kPoison) << "a bad frame was applied, row " << i;
+  }
+}
+
+TEST_F(WireTest, VehicleGoneTheModuleHoldsAndExitsWhenTold) {
+  write("m.yaml", kLong);
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml");
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 3.0, 25.0)) << drv.err();
+  veh.signal(SIGKILL);
+  veh.wait(5.0);
+  usleep(1500000);
+  EXPECT_TRUE(drv.running()) << "vcm drive must wait to be told";
+  drv.signal(SIGTERM);
+  ASSERT_EQ(drv.wait(10.0), 0) << drv.err();
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  ASSERT_FALSE(ds["failsafes"].empty()) << ds.dump(2);
+  EXPECT_EQ(ds["failsafes"][0]["mode"], "HOLD");
+  EXPECT_NE(ds["failsafes"][0]["reason"].get<std::string>().find("no report"), std::string::npos)
+      << ds["failsafes"][0]["reason"];
+  EXPECT_NE(drv.err().find("no report from the drive-by-wire unit"), std::string::npos)
+      << drv.err();
+}
+
+TEST_F(WireTest, DriverOverrideMidMissionHandsBackToManual) {
+  std::string sc = kLong;
+  sc += "driver:\n  presses: [{t: 8.0, duration_s: 1.0, pedal: brake, level: 0.7}]\n";
+  write("m.yaml", sc);
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml");
+  ASSERT_TRUE(wait_for(
+      [&] {
+        const Csv c = read_csv(dir_ / "veh/vehicle.csv");
+        return !c.rows.empty() && c.num(c.rows.size() - 1, "t") > 11.0;
+      },
+      30.0))
+      << veh.err();
+  drv.signal(SIGTERM);
+  EXPECT_EQ(drv.wait(10.0), 0) << drv.err();
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0);
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["overrides"], 1);
+  EXPECT_EQ(vs["dbw_faults"], 0);
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  ASSERT_FALSE(ds["failsafes"].empty()) << ds.dump(2);
+  EXPECT_EQ(ds["failsafes"][0]["mode"], "MANUAL");
+  EXPECT_NE(ds["failsafes"][0]["reason"].get<std::string>().find("driver override"),
+            std::string::npos);
+  // The unit let go at the override and stayed released (the module does not take it back).
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  bool overridden = false;
+  for (size_t i = 0; i < v.rows.size(); ++i) {
+    if (v.str(i, "dbw_state") == "override") overridden = true;
+    if (overridden) EXPECT_NE(v.str(i, "dbw_state"), "enabled") << "row " << i;
+  }
+  EXPECT_TRUE(overridden);
+}
+
+TEST_F(WireTest, EnableRefusedWhileTheDriverPressesAPedal) {
+  std::string sc = kStraight;
+  sc += "driver:\n  presses: [{t: 0.0, duration_s: 20.0, pedal: brake, level: 0.5}]\n";
+  write("m.yaml", sc);
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml");
+  ASSERT_TRUE(wait_for([&] { return drv.err().find("enable refused") != std::string::npos; }, 15.0))
+      << drv.err();
+  drv.signal(SIGTERM);
+  EXPECT_EQ(drv.wait(10.0), 0);
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0);
+  EXPECT_NE(drv.err().find("enable refused (driver override stands): MANUAL"), std::string::npos)
+      << drv.err();
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["enables"], 0);
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  for (size_t i = 0; i < v.rows.size(); ++i) ASSERT_NE(v.str(i, "dbw_state"), "enabled");
+}
+
+TEST_F(WireTest, NoVehicleIsAClearError) {
+  write("m.yaml", kStraight);
+  Child drv = drive("m.yaml");
+  EXPECT_EQ(drv.wait(20.0), 1);
+  EXPECT_NE(drv.err().find("127.0.0.1:" + std::to_string(port_ + 1)), std::string::npos)
+      << drv.err();
+}
+
+TEST_F(WireTest, BadAddressesAreBadArguments) {
+  Child a(dir_, "a", {"vehicle", "--listen", "nowhere", "--out", (dir_ / "a").string()});
+  EXPECT_EQ(a.wait(10.0), 2);
+  EXPECT_NE(a.err().find("HOST:PORT"), std::string::npos) << a.err();
+  Child b(dir_, "b", {"drive", "--vehicle", "127.0.0.1:99999", "--out", (dir_ / "b").string()});
+  EXPECT_EQ(b.wait(10.0), 2);
+  EXPECT_NE(b.err().find("port"), std::string::npos) << b.err();
+  Child c(dir_, "c", {"drive", "--can", "tcp://x", "--out", (dir_ / "c").string()});
+  EXPECT_EQ(c.wait(10.0), 2);
+  EXPECT_NE(c.err().find("can"), std::string::npos) << c.err();
+}
+
+}  // namespace
+}  // namespace vcm::testing

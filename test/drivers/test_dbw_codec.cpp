@@ -190,20 +190,23 @@ TEST(DbwCodec, DatagramsInCanFrameLayout) {
 #include <map>
 #include <regex>
 
+#include "vcm/drivers/device_frames.hpp"
+
 namespace vcm::drivers::dbw {
 namespace {
 
 struct DbcSignal {
   int start = 0, length = 0;
   double scale = 1.0;
+  bool is_signed = false;
 };
 
-// Reads the BO_/SG_ lines of config/dbw/vcm_dbw.dbc (little-endian unsigned signals only).
+// Reads the BO_/SG_ lines of config/dbw/vcm_dbw.dbc (little-endian signals only).
 std::map<uint32_t, std::map<std::string, DbcSignal>> read_dbc(const std::string& path) {
   std::ifstream in(path);
   std::map<uint32_t, std::map<std::string, DbcSignal>> out;
   const std::regex bo(R"(^BO_ (\d+) \w+: 8 \w+)");
-  const std::regex sg(R"(^ SG_ (\w+) : (\d+)\|(\d+)@1\+ \(([0-9.]+),0\))");
+  const std::regex sg(R"(^ SG_ (\w+) : (\d+)\|(\d+)@1([+-]) \(([0-9.]+),0\))");
   std::string line;
   uint32_t id = 0;
   std::smatch m;
@@ -212,7 +215,7 @@ std::map<uint32_t, std::map<std::string, DbcSignal>> read_dbc(const std::string&
       id = static_cast<uint32_t>(std::stoul(m[1]));
       out[id];
     } else if (std::regex_search(line, m, sg)) {
-      out[id][m[1]] = {std::stoi(m[2]), std::stoi(m[3]), std::stod(m[4])};
+      out[id][m[1]] = {std::stoi(m[2]), std::stoi(m[3]), std::stod(m[5]), m[4] == "-"};
     }
   }
   return out;
@@ -224,9 +227,18 @@ uint64_t raw(const CanFrame& f, const DbcSignal& s) {
   return (word >> s.start) & ((1ull << s.length) - 1);
 }
 
+// The signal's physical value: raw, sign-extended when signed, times the scale.
+double value(const CanFrame& f, const DbcSignal& s) {
+  const uint64_t r = raw(f, s);
+  if (s.is_signed && (r >> (s.length - 1)) & 1u) {
+    return (static_cast<double>(r) - static_cast<double>(1ull << s.length)) * s.scale;
+  }
+  return static_cast<double>(r) * s.scale;
+}
+
 TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
-  ASSERT_EQ(dbc.size(), 4u);
+  ASSERT_EQ(dbc.size(), 6u);
   const auto& cmd = dbc.at(kCommandId);
   const CanFrame c = encode(Command{0.25, 0.5, 0.9876, Gear::kReverse, 13});
   EXPECT_NEAR(raw(c, cmd.at("Throttle")) * cmd.at("Throttle").scale, 0.25, 1e-9);
@@ -257,6 +269,54 @@ TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   EXPECT_EQ(raw(e, dbc.at(kEnableId).at("Magic")), 225u);
   EXPECT_EQ(raw(e, dbc.at(kEnableId).at("Counter")), 3u);
   EXPECT_EQ(raw(encode(Disable{1}), dbc.at(kDisableId).at("Magic")), 209u);
+  for (const auto& [id, signals] : dbc) {
+    if (id != frames::kEncodersId && id != frames::kImuId) {
+      for (const auto& [name, s] : signals) EXPECT_FALSE(s.is_signed) << name;
+    }
+  }
+}
+
+TEST(DbwCodec, TheDbcFileDescribesTheDeviceFrames) {
+  const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
+  const auto& enc = dbc.at(frames::kEncodersId);
+  ASSERT_EQ(enc.size(), 4u);
+  const CanFrame e = frames::encode(frames::encoder_counts(0xABCDEF, -2, 11));
+  EXPECT_EQ(raw(e, enc.at("Left")), 0xABCDEFu);
+  EXPECT_EQ(raw(e, enc.at("Right")), 0xFFFFFEu);
+  EXPECT_FALSE(enc.at("Left").is_signed);
+  EXPECT_EQ(raw(e, enc.at("Counter")), 11u);
+  EXPECT_EQ(raw(e, enc.at("Crc")), e.data[7]);
+  const auto& imu = dbc.at(frames::kImuId);
+  ASSERT_EQ(imu.size(), 5u);
+  const CanFrame i = frames::encode(frames::ImuSample{-0.1234, 0.5, -3.2767, 14});
+  EXPECT_TRUE(imu.at("YawRate").is_signed);
+  EXPECT_NEAR(value(i, imu.at("YawRate")), -0.1234, 1e-9);
+  EXPECT_NEAR(value(i, imu.at("Roll")), 0.5, 1e-9);
+  EXPECT_NEAR(value(i, imu.at("Pitch")), -3.2767, 1e-9);
+  EXPECT_EQ(raw(i, imu.at("Counter")), 14u);
+  EXPECT_EQ(raw(i, imu.at("Crc")), i.data[7]);
+  // Every signal of both frames, for random values: the DBC's reading is the decoder's.
+  std::mt19937 rng(19);
+  std::uniform_real_distribution<double> u(-3.2767, 3.2767);
+  for (int k = 0; k < 200; ++k) {
+    const auto c = static_cast<uint8_t>(rng() % 16);
+    const auto left = static_cast<uint32_t>(rng() & 0xFFFFFF);
+    const auto right = static_cast<uint32_t>(rng() & 0xFFFFFF);
+    const CanFrame ef = frames::encode(frames::EncoderCounts{left, right, c});
+    const auto em = std::get<frames::EncoderCounts>(frames::decode_device(ef).message);
+    EXPECT_EQ(raw(ef, enc.at("Left")), em.left);
+    EXPECT_EQ(raw(ef, enc.at("Right")), em.right);
+    EXPECT_EQ(raw(ef, enc.at("Counter")), em.counter);
+    const CanFrame imf = frames::encode(frames::ImuSample{u(rng), u(rng), u(rng), c});
+    const auto im = std::get<frames::ImuSample>(frames::decode_device(imf).message);
+    EXPECT_NEAR(value(imf, imu.at("YawRate")), im.yaw_rate, 1e-12);
+    EXPECT_NEAR(value(imf, imu.at("Roll")), im.roll, 1e-12);
+    EXPECT_NEAR(value(imf, imu.at("Pitch")), im.pitch, 1e-12);
+    EXPECT_EQ(raw(imf, imu.at("Counter")), im.counter);
+    // Bits 52-55 are no signal's: zero.
+    EXPECT_EQ(imf.data[6] >> 4, 0);
+    EXPECT_EQ(ef.data[6] >> 4, 0);
+  }
 }
 
 }  // namespace

@@ -5,11 +5,13 @@
 //   0x070 encoders (50 Hz): bytes 0-2 left, 3-5 right cumulative sprocket counts, the low 24 bits
 //         (two's complement wrap; CountUnwrapper restores the cumulative count)
 //   0x071 IMU (100 Hz): bytes 0-1 yaw rate, 2-3 roll, 4-5 pitch, int16, 1e-4 rad/s or rad per bit
-//         (range +-3.2767; a value beyond it is sent saturated, as the sensor's own range)
+//         (range +-3.2767; a value beyond it is sent saturated, as the sensor's own range;
+//         -32768 is never sent and is refused)
 //
 // The frames carry no time: the receiver stamps them at arrival (minus a known latency), as a
-// CAN driver does. decode_device() never throws; encode throws std::invalid_argument on a counter
-// above 15 or a non-finite value.
+// CAN driver does. decode_device() never throws; it refuses a frame whose byte 6 has a bit set
+// above the counter. encode throws std::invalid_argument on a counter above 15, a non-finite
+// value or an encoder count above 24 bits.
 #pragma once
 
 #include <cstdint>

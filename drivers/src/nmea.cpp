@@ -298,6 +298,14 @@ Vec2 LocalTangentPlane::to_enu(double lat_deg, double lon_deg) const {
   return Vec2(deg_to_rad(dlon) * m_per_rad_east_, deg_to_rad(lat_deg - lat0_) * m_per_rad_north_);
 }
 
+void LocalTangentPlane::to_geodetic(const Vec2& enu, double* lat_deg, double* lon_deg) const {
+  *lat_deg = lat0_ + rad_to_deg(enu.y() / m_per_rad_north_);
+  double lon = lon0_ + rad_to_deg(enu.x() / m_per_rad_east_);
+  if (lon >= 180.0) lon -= 360.0;
+  if (lon < -180.0) lon += 360.0;
+  *lon_deg = lon;
+}
+
 void NmeaGnssOptions::validate() const {
   if (datum_lat_deg.has_value() != datum_lon_deg.has_value()) {
     throw std::invalid_argument(

@@ -126,6 +126,9 @@ class LocalTangentPlane {
   LocalTangentPlane(double lat0_deg, double lon0_deg);
   /// East and north of the datum [m].
   Vec2 to_enu(double lat_deg, double lon_deg) const;
+  /// The inverse of to_enu (the same radii): the latitude and longitude of a point east and
+  /// north of the datum, the longitude in [-180, 180).
+  void to_geodetic(const Vec2& enu, double* lat_deg, double* lon_deg) const;
   double lat0_deg() const { return lat0_; }
   double lon0_deg() const { return lon0_; }
 

@@ -17,9 +17,11 @@ namespace vcm::drivers {
 struct NmeaWriterOptions {
   double datum_lat_deg = 45.0;  ///< the local plane's origin (x, y = 0, 0)
   double datum_lon_deg = 7.0;
-  double utc_start_s = 43200.0;  ///< UTC time of day of fix.t = 0 [s], in [0, 86400)
-  std::string talker = "GP";     ///< two upper-case letters
-  int satellites = 12;           ///< GGA's satellites in use
+  double utc_start_s = 43200.0;         ///< UTC time of day of fix.t = 0 [s], in [0, 86400)
+  std::string talker = "GP";            ///< two upper-case letters
+  int satellites = 12;                  ///< GGA's satellites in use
+  std::string utc_date = "2025-01-01";  ///< RMC's date at fix.t = 0 (YYYY-MM-DD)
+  double altitude_m = 0.0;              ///< GGA's altitude above mean sea level [m]
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -30,7 +32,7 @@ class NmeaWriter {
   explicit NmeaWriter(const NmeaWriterOptions& options = {});
   /// The epoch's sentences (GGA, RMC, GST in that order), CRLF-terminated. A fix of kind kNone
   /// gives GGA quality 0 and RMC status V with empty position fields, no GST. Throws
-  /// std::invalid_argument on a non-finite field.
+  /// std::invalid_argument on a non-finite field, or a negative sigma, HDOP or speed.
   std::string epoch(const GnssFix& fix) const;
   const NmeaWriterOptions& options() const { return opt_; }
 

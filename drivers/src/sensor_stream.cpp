@@ -14,12 +14,16 @@ constexpr size_t kScanFixed = 8 + 8 + 4 + 3 * 8 + 4;                // then 12 b
 constexpr size_t kStereoFixed = 8 + 8 + 3 * 4 + 4 * 8 + 8 + 3 * 8;  // then left and right
 constexpr size_t kImageFixed = 8 + 8 + 4 + 4;  // then format and data, length-prefixed
 
-const std::array<uint32_t, 256> kCrcTable = [] {
-  std::array<uint32_t, 256> t{};
+// Slicing-by-8 tables: kCrc[0] is the byte-wise table, kCrc[k] advances it by k more zero bytes.
+const std::array<std::array<uint32_t, 256>, 8> kCrc = [] {
+  std::array<std::array<uint32_t, 256>, 8> t{};
   for (uint32_t i = 0; i < 256; ++i) {
     uint32_t c = i;
     for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
-    t[i] = c;
+    t[0][i] = c;
+  }
+  for (uint32_t i = 0; i < 256; ++i) {
+    for (size_t k = 1; k < 8; ++k) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFu];
   }
   return t;
 }();
@@ -288,7 +292,17 @@ uint32_t get32(const uint8_t* p) {
 
 uint32_t crc32(const uint8_t* data, size_t n) {
   uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = kCrcTable[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const uint32_t lo =
+        c ^
+        (static_cast<uint32_t>(data[i]) | (static_cast<uint32_t>(data[i + 1]) << 8) |
+         (static_cast<uint32_t>(data[i + 2]) << 16) | (static_cast<uint32_t>(data[i + 3]) << 24));
+    c = kCrc[7][lo & 0xFFu] ^ kCrc[6][(lo >> 8) & 0xFFu] ^ kCrc[5][(lo >> 16) & 0xFFu] ^
+        kCrc[4][lo >> 24] ^ kCrc[3][data[i + 4]] ^ kCrc[2][data[i + 5]] ^ kCrc[1][data[i + 6]] ^
+        kCrc[0][data[i + 7]];
+  }
+  for (; i < n; ++i) c = kCrc[0][(c ^ data[i]) & 0xFFu] ^ (c >> 8);
   return c ^ 0xFFFFFFFFu;
 }
 

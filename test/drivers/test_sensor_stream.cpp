@@ -138,6 +138,20 @@ TEST(SensorStream, Crc32IsTheIeeeCheckValue) {
   const char* s = "123456789";
   EXPECT_EQ(crc32(reinterpret_cast<const uint8_t*>(s), 9), 0xCBF43926u);
   EXPECT_EQ(crc32(nullptr, 0), 0u);
+  // Every length and alignment against a bitwise CRC (the 8-byte steps and the tail).
+  std::mt19937 rng(29);
+  std::vector<uint8_t> b(100);
+  for (auto& x : b) x = static_cast<uint8_t>(rng());
+  for (size_t at = 0; at < 8; ++at) {
+    for (size_t n = 0; at + n <= b.size(); ++n) {
+      uint32_t c = 0xFFFFFFFFu;
+      for (size_t i = at; i < at + n; ++i) {
+        c ^= b[i];
+        for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
+      }
+      ASSERT_EQ(crc32(b.data() + at, n), c ^ 0xFFFFFFFFu) << at << " " << n;
+    }
+  }
 }
 
 TEST(SensorStream, TheRecordLayout) {

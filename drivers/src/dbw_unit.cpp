@@ -271,7 +271,9 @@ CanFrame Unit::report_frame(Gear engaged) {
   const DbwCommand a = applied();
   Report r;
   r.enabled = state_ == UnitState::kEnabled;
-  r.override_active = state_ == UnitState::kOverride;
+  // The driver has the controls: in override, or pressing while the unit is released.
+  r.override_active =
+      state_ == UnitState::kOverride || (state_ == UnitState::kDisabled && driver_active());
   r.fault = fault_;
   r.throttle = a.throttle;
   r.brake_l = a.brake_l;

@@ -797,9 +797,13 @@ TEST(DbwUnitProperty, RandomFramesAndTicksKeepTheInvariants) {
                 k.rejected_decode + k.rejected_counter + k.rejected_foreign + k.rejected_datagram);
       ASSERT_LE(k.watchdog_trips, k.faults);
       if (step % 20 == 0) {
+        const double th = u.options().override_threshold;
+        const bool driver_pressing =
+            driver.throttle > th || driver.brake_l > th || driver.brake_r > th;
         const Report rep = decoded_report(u.report_frame(Gear::kNeutral));
         ASSERT_EQ(rep.enabled, u.state() == UnitState::kEnabled);
-        ASSERT_EQ(rep.override_active, u.state() == UnitState::kOverride);
+        ASSERT_EQ(rep.override_active, u.state() == UnitState::kOverride ||
+                                           (u.state() == UnitState::kDisabled && driver_pressing));
         ASSERT_EQ(rep.fault, u.fault());
         ASSERT_NEAR(rep.throttle, after.throttle, 0.0025 + 1e-12);
       }

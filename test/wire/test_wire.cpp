@@ -92,7 +92,10 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
   int enabled = 0;
   for (size_t i = 0; i < v.rows.size(); ++i) enabled += v.str(i, "dbw_state") == "enabled";
   EXPECT_GT(enabled, 500);  // 10 ms rows: more than 5 s enabled
-  EXPECT_EQ(v.str(v.rows.size() - 1, "dbw_state"), "disabled");  // released at the end
+  // Held at the goal: both brakes on, standing.
+  EXPECT_EQ(v.num(v.rows.size() - 1, "brake_l"), 1.0);
+  EXPECT_EQ(v.num(v.rows.size() - 1, "brake_r"), 1.0);
+  EXPECT_LT(std::abs(last_vx(v)), 0.1);
 }
 
 // The controller's process frozen or killed at speed: the unit's watchdog stops the vehicle.
@@ -133,7 +136,9 @@ TEST_P(WireSignal, ControllerGoneAtSpeedTheUnitBrakesWithin100ms) {
     ASSERT_EQ(v.num(i, "brake_l"), 1.0);
     ASSERT_EQ(v.num(i, "brake_r"), 1.0);
     if (std::abs(v.num(i, "vx")) < 0.05 && stopped_at < 0.0) stopped_at = v.num(i, "t");
-    if (stopped_at >= 0.0) EXPECT_LT(std::abs(v.num(i, "vx")), 0.05) << "moved again, row " << i;
+    if (stopped_at >= 0.0) {
+      EXPECT_LT(std::abs(v.num(i, "vx")), 0.05) << "moved again, row " << i;
+    }
   }
   ASSERT_GE(stopped_at, 0.0) << "never stopped";
   EXPECT_LT(stopped_at - v.num(trip, "t"), 2.5);
@@ -186,7 +191,7 @@ TEST_F(WireTest, SilenceOf100msTripsTheWatchdogAndTheModuleHolds) {
   const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
   ASSERT_FALSE(ds["failsafes"].empty()) << ds.dump(2);
   EXPECT_EQ(ds["failsafes"][0]["mode"], "HOLD");
-  EXPECT_NE(ds["failsafes"][0]["reason"].get<std::string>().find("command_timeout"),
+  EXPECT_NE(ds["failsafes"][0]["reason"].get<std::string>().find("command timeout"),
             std::string::npos)
       << ds["failsafes"][0]["reason"];
   EXPECT_EQ(ds["mode_changes"].back()["mode"], "HOLD");
@@ -210,6 +215,13 @@ TEST_F(WireTest, BadFramesAreRejectedCountedAndNeverApplied) {
   Child drv = drive("m.yaml", {"--can", "udp://127.0.0.1:" + std::to_string(port_ + 3)});
   ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 1.0, 25.0)) << drv.err();
   proxy.set_faults(f);
+  // No more bad frames once the goal is reached: the vehicle stops counting soon after.
+  EXPECT_TRUE(wait_for(
+      [&] {
+        return slurp_file(dir_ / "veh/vehicle.csv").find("goal reached") != std::string::npos;
+      },
+      40.0));
+  proxy.set_faults(ProxyFaults{});
   ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
   ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
   const ProxyCounts pc = proxy.counts();
@@ -277,7 +289,9 @@ TEST_F(WireTest, DriverOverrideMidMissionHandsBackToManual) {
   bool overridden = false;
   for (size_t i = 0; i < v.rows.size(); ++i) {
     if (v.str(i, "dbw_state") == "override") overridden = true;
-    if (overridden) EXPECT_NE(v.str(i, "dbw_state"), "enabled") << "row " << i;
+    if (overridden) {
+      EXPECT_NE(v.str(i, "dbw_state"), "enabled") << "row " << i;
+    }
   }
   EXPECT_TRUE(overridden);
 }

@@ -380,6 +380,8 @@ class WireTest : public ::testing::Test {
     a.insert(a.end(), extra.begin(), extra.end());
     return Child(dir_, "drive", a);
   }
+
+ public:
   /// Polls until pred() or the timeout.
   static bool wait_for(const std::function<bool()>& pred, double timeout_s) {
     const auto end = SteadyClock::now() + std::chrono::duration<double>(timeout_s);
@@ -389,6 +391,8 @@ class WireTest : public ::testing::Test {
     }
     return pred();
   }
+
+ protected:
   std::filesystem::path dir_;
   uint16_t port_ = 0;
 };

@@ -21,7 +21,8 @@
 //  - Released (disabled, override): the driver's inputs are applied; with nobody at the pedals
 //    (every input below the threshold) the parking brake holds (throttle 0, brakes released_brake).
 //  - Report: the applied command, the state, the latched fault code, the engaged gear and the
-//    unit's own counter; report_frame() is meant to be called every report_period_s.
+//    unit's own counter; its override bit is set in override and while the driver presses
+//    something with the unit disabled (the reason an enable would be refused); report_frame() is meant to be called every report_period_s.
 //
 // Times are the unit's clock [s], non-decreasing across calls (an earlier time throws
 // std::invalid_argument). Nothing throws on bad frames: they are counted by reason.

@@ -82,8 +82,10 @@ void DriveOptions::validate() const {
   require_name("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
   require_name("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
   if (map.empty()) throw ConfigError("--map: expected perceived, none or a map_server YAML");
-  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 1.0 && control_rate_hz <= 200.0)) {
-    throw ConfigError("control_rate_hz must be in [1, 200] Hz");
+  // The command is repeated for 1.2 periods: slower than 10 Hz the unit's 100 ms watchdog
+  // would trip between steps.
+  if (!(std::isfinite(control_rate_hz) && control_rate_hz >= 10.0 && control_rate_hz <= 200.0)) {
+    throw ConfigError("control_rate_hz must be in [10, 200] Hz");
   }
   if (!(std::isfinite(enable_timeout_s) && enable_timeout_s > 0.0)) {
     throw ConfigError("enable_timeout_s must be > 0 s");
@@ -165,6 +167,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
   // The receiver's sentences in the mission's local frame: the vehicle's datum (the writer's
   // default unless given), and the receiver's smallest delay.
   drivers::WireOptions wopt = opt.wire;
+  wopt.repeat_for_s = 1.2 / opt.control_rate_hz;
   const drivers::NmeaWriterOptions datum;
   if (!wopt.gnss.fixes.datum_lat_deg) wopt.gnss.fixes.datum_lat_deg = datum.datum_lat_deg;
   if (!wopt.gnss.fixes.datum_lon_deg) wopt.gnss.fixes.datum_lon_deg = datum.datum_lon_deg;
@@ -212,8 +215,10 @@ DriveSummary run_drive(const DriveOptions& opt) {
       sum.realtime = opt.realtime ? make_realtime() : "not asked (--no-realtime)";
       say("vcm drive: control thread " + sum.realtime);
       const double period = 1.0 / opt.control_rate_hz;
+      std::vector<int> fdv;
       std::vector<pollfd> fds;
-      for (int fd : dev.fds()) fds.push_back({fd, POLLIN, 0});
+      fdv.reserve(4);
+      fds.reserve(4);
       std::vector<double> periods, step_ms;
       periods.reserve(1 << 16);
       step_ms.reserve(1 << 16);
@@ -222,34 +227,62 @@ DriveSummary run_drive(const DriveOptions& opt) {
       double enable_t = clock(), last_enable_try = -1.0;
       double prev_step = -1.0, done_since = -1.0;
       std::string pending_events;
-      if (have_mission) {
-        dev.dbw().enable();
-        last_enable_try = clock();
+      if (opt.clear_fault) {
+        dev.dbw().disable();
+        pending_events = "clearing the unit's latched fault (asked for): disable";
+        say("vcm drive: " + pending_events);
       }
+      // The schedule starts now, after the set-up; a step that comes late moves the schedule on
+      // (missed periods are counted, never run back to back).
+      double due = clock();
+      bool stopping = false;
+      double stop_t = 0.0;
       for (long k = 0;; ++k) {
-        const double due = k * period;
-        // Between steps: the sockets, until the step is due (wakes on input).
+        // Between steps: the sockets, until the step is due (wakes on input; at most 2 ms
+        // between pumps for the command's repeats).
         for (;;) {
           dev.pump();
           const double left = due - clock();
           if (left <= 0.0) break;
-          for (auto& p : fds) p.revents = 0;
-          const int ms = std::max(0, std::min(static_cast<int>(left * 1e3), 5));
-          if (ms == 0) {
+          dev.fds(&fdv);
+          fds.clear();
+          for (int fd : fdv) fds.push_back({fd, POLLIN, 0});
+          const int ms = std::min(static_cast<int>(left * 1e3), 2);
+          if (ms <= 0) {
             std::this_thread::sleep_for(std::chrono::duration<double>(left));
           } else {
             poll(fds.data(), fds.size(), ms);
           }
         }
         const double t = clock();
-        if (prev_step >= 0.0) periods.push_back(1e3 * (t - prev_step));
+        const double late = t - due;
+        if (late > period) {
+          const long missed = static_cast<long>(late / period);
+          sum.deadline_misses += missed;
+          due += static_cast<double>(missed) * period;
+        }
+        due += period;
+        if (prev_step >= 0.0 && periods.size() < periods.capacity()) {
+          periods.push_back(1e3 * (t - prev_step));
+        }
         prev_step = t;
 
         // The enable sequence, retried until the unit reports enabled or the time is up.
         std::string events = std::move(pending_events);
         pending_events.clear();
         const auto& rep = dev.last_report();
-        if (enabling) {
+        if (enabling && rep && rep->fault != drivers::dbw::FaultCode::kNone && !opt.clear_fault) {
+          // A fault latched before this run (a module that died): not cleared without being
+          // asked.
+          enabling = false;
+          const std::string e = std::string("drive-by-wire fault stands (") +
+                                drivers::dbw::to_string(rep->fault) +
+                                "): not enabling; check the vehicle, then start with "
+                                "--clear-dbw-fault: MANUAL";
+          autonomy->supervisor().request_mode(Mode::kManual, nullptr, "fault at start");
+          join_event(&events, e);
+          say("vcm drive: " + e);
+        } else if (enabling) {
           if (rep && rep->enabled && dev.report_age(t) < opt.wire.report_timeout_s) {
             enabling = false;
             join_event(&events, "drive-by-wire enabled");
@@ -263,7 +296,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
                         : "the unit stays disabled";
             }
             const std::string e = "enable refused (" + why + "): MANUAL";
-            autonomy->supervisor().request_mode(Mode::kManual);
+            autonomy->supervisor().request_mode(Mode::kManual, nullptr, "enable refused");
             join_event(&events, e);
             say("vcm drive: " + e);
           } else if (t - last_enable_try >= 0.25) {
@@ -274,8 +307,8 @@ DriveSummary run_drive(const DriveOptions& opt) {
 
         const StepRecord& r = autonomy->step(t);
         const double t_end = clock();
-        step_ms.push_back(1e3 * (t_end - t));
-        if (t_end > due + period) ++sum.deadline_misses;
+        if (step_ms.size() < step_ms.capacity()) step_ms.push_back(1e3 * (t_end - t));
+        if (t_end > due) ++sum.deadline_misses;  // ran past the next step's time
         ++sum.steps;
         join_event(&events, r.event);
 
@@ -323,9 +356,20 @@ DriveSummary run_drive(const DriveOptions& opt) {
         }
         log << buf << ev << "\n";
 
-        if (opt.stop && opt.stop->load()) {
-          sum.exit_reason = "stopped by a signal";
-          break;
+        // Told to stop: hold until the vehicle stands (or the unit is gone, or 10 s), then go.
+        if (opt.stop && opt.stop->load() && !stopping) {
+          stopping = true;
+          stop_t = t;
+          if (drives(mode)) {
+            autonomy->supervisor().request_mode(Mode::kHold, nullptr, "stopping (a signal)");
+          }
+        }
+        if (stopping) {
+          const bool unit_gone = dev.report_age(t) > 0.5;
+          if (standing || unit_gone || t - stop_t > 10.0 || !drives(mode)) {
+            sum.exit_reason = "stopped by a signal";
+            break;
+          }
         }
         if (opt.exit_after_done_s > 0.0 && done_since >= 0.0 &&
             t - done_since >= opt.exit_after_done_s) {

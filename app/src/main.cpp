@@ -259,6 +259,8 @@ int main(int argc, char** argv) {
   drive->add_option("--out", drv_opt.out_dir, "Output folder (created if missing)")
       ->capture_default_str();
   drive->add_flag("--no-realtime", no_realtime, "No pinning, SCHED_FIFO or mlockall");
+  drive->add_flag("--clear-dbw-fault", drv_opt.clear_fault,
+                  "Clear a fault the drive-by-wire unit latched before this run");
   drive->add_flag("--quiet", quiet, "Only errors");
 
   vcm::app::PlanCommandOptions plan_opt;

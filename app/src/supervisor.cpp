@@ -16,11 +16,12 @@ std::string num(double v) {
   return buf;
 }
 
+
+}  // namespace
+
 bool drives(Mode m) {
   return m == Mode::kAuto || m == Mode::kTeleop;
 }
-
-}  // namespace
 
 const char* to_string(Mode m) {
   switch (m) {
@@ -198,7 +199,7 @@ SupervisorDecision Supervisor::decide(const SupervisorInput& in) {
   return d;
 }
 
-bool Supervisor::request_mode(Mode m, std::string* why) {
+bool Supervisor::request_mode(Mode m, std::string* why, const std::string& reason) {
   auto refuse = [&](const std::string& w) {
     if (why) *why = w;
     return false;
@@ -213,11 +214,11 @@ bool Supervisor::request_mode(Mode m, std::string* why) {
     return true;
   }
   if (m == Mode::kHold) {
-    hold_reason_ = "requested by the operator";
+    hold_reason_ = reason;
     if (drives(mode_)) ++holds_;
     mode_ = Mode::kHold;
     operator_hold_ = true;
-    log_change(from, "requested by the operator");
+    log_change(from, reason);
     return true;
   }
   requested_ = m;
@@ -225,7 +226,7 @@ bool Supervisor::request_mode(Mode m, std::string* why) {
   failsafe_ = false;  // the operator's choice: go there once the causes are gone
   if (m == Mode::kManual) {
     mode_ = Mode::kManual;
-    log_change(from, "requested by the operator");
+    log_change(from, reason);
     return true;
   }
   // AUTO: from HOLD or MANUAL the next decide() goes there when no cause stands.

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +21,7 @@
 #include "vcm/drivers/device_frames.hpp"
 #include "vcm/drivers/sensor_stream.hpp"
 #include "vcm/drivers/wire_devices.hpp"
+#include "vcm/planning/map_io.hpp"
 #include "vcm/sim/simulator.hpp"
 
 namespace vcm::app {
@@ -108,7 +110,7 @@ std::string vehicle_summary_json(const VehicleSummary& v) {
 
 VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) {
   opt.validate();
-  const auto wall0 = Clock::now();
+  const auto setup0 = Clock::now();
   const uint64_t seed = opt.seed.value_or(sc.seed);
 
   // Scoring against the mission polyline.
@@ -156,6 +158,9 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     std::error_code ec;
     std::filesystem::create_directories(opt.out_dir, ec);
     if (ec) throw std::runtime_error(opt.out_dir + ": cannot create folder: " + ec.message());
+    // The static obstacles as a surveyed prior map (`vcm drive --map DIR/prior_map.yaml`).
+    planning::save_map_server(simulator.world().static_obstacle_map(0.5),
+                              opt.out_dir + "/prior_map.yaml");
     csv.open(opt.out_dir + "/vehicle.csv", std::ios::binary);
     if (!csv) throw std::runtime_error(opt.out_dir + "/vehicle.csv: cannot write");
     csv << "t,x,y,yaw,vx,throttle,brake_l,brake_r,gear,dbw_state,cmd_age_ms,event,wz,slip_l,"
@@ -185,22 +190,38 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   long stream_dropped = 0, nmea_dropped = 0;
   const double dt = opt.physics_dt_s;
 
+  // Frames received and waiting for the step of their arrival (the plant may lag the wall
+  // clock after a slow step: each frame still meets the unit at its arrival time).
+  struct Pending {
+    double t;
+    dbw::CanFrame f;
+  };
+  std::deque<Pending> pending;
+  long bad_datagrams_waiting = 0;
+  const auto wall0 = Clock::now();
   for (long k = 0;; ++k) {
     const double t = simulator.now();
-    // 1. Frames that came in: to the unit, at this step.
+    // 1. Frames that came in: to the unit, at the step of their arrival.
+    const double wall_t = std::chrono::duration<double>(Clock::now() - wall0).count();
     for (int i = 0; i < 1024; ++i) {
       dbw::CanFrame f;
-      const drivers::RecvStatus st = bus->receive(&f);
+      double age = 0.0;
+      const drivers::RecvStatus st = bus->receive(&f, &age);
       if (st == drivers::RecvStatus::kNone || st == drivers::RecvStatus::kFailed) break;
       if (st == drivers::RecvStatus::kBad) {
-        unit.note_bad_datagram();
+        ++bad_datagrams_waiting;
         continue;
       }
-      // Our own sensor frames echo on a shared SocketCAN bus: not the unit's.
-      if (drivers::frames::is_device_id(f.id) || f.id == dbw::kReportId) {
-        if (!opt.can.empty()) continue;
+      // A shared SocketCAN bus echoes the vehicle's own sensor frames: not the unit's.
+      if (!opt.can.empty() && (drivers::frames::is_device_id(f.id) || f.id == dbw::kReportId)) {
+        continue;
       }
-      unit.receive(f, t);
+      pending.push_back({wall_t - age, f});
+    }
+    for (; bad_datagrams_waiting > 0; --bad_datagrams_waiting) unit.note_bad_datagram();
+    while (!pending.empty() && pending.front().t <= t + 1e-9) {
+      unit.receive(pending.front().f, t);
+      pending.pop_front();
     }
     if (nmea_srv.poll_accept()) join_event(&events, "GNSS client connected");
     if (stream_srv.poll_accept()) join_event(&events, "sensor stream client connected");
@@ -292,7 +313,10 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       xt_max = std::max(xt_max, std::abs(pr.cross_track_m));
       head_rms.add(rad_to_deg(pr.heading_error));
     }
-    if (completed && standing_since >= 0.0 && now - standing_since >= opt.end_standstill_s) {
+    // Done: standing, and the module has let go of the unit (or 5 s more have passed).
+    const double stood = standing_since >= 0.0 ? now - standing_since : 0.0;
+    const bool released = unit.state() != dbw::UnitState::kEnabled;
+    if (completed && stood >= opt.end_standstill_s && (released || stood >= 5.0)) {
       reason = tele ? "hints done" : "goal reached";
     } else if (!simulator.world().contains(tp)) {
       reason = "left the world";
@@ -356,7 +380,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   if (xt_rms.count() > 0) sum.cross_track_max_m = xt_max;
   sum.heading_rms_deg = head_rms.value();
   if (std::isfinite(min_clear)) sum.min_clearance_m = min_clear;
-  sum.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  sum.wall_time_s = std::chrono::duration<double>(Clock::now() - setup0).count();
   const dbw::UnitCounters& c = unit.counters();
   vs.watchdog_trips = c.watchdog_trips;
   vs.frames_rejected = c.rejected;

@@ -130,8 +130,9 @@ FrameResult Unit::receive(const CanFrame& frame, double t, std::string* why) {
 
 FrameResult Unit::on_command(const Command& c, double t, std::string* why) {
   if (state_ != UnitState::kEnabled) {
+    // Remembered for the enable check only: an ignored command never shifts the gear under a
+    // driver or in a fault.
     throttle_asked_ = c.throttle > 0.0;
-    gear_ = c.gear;
     ++counters_.ignored;
     if (why) *why = std::string("command ignored: the unit is ") + to_string(state_);
     return FrameResult::kIgnored;

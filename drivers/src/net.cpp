@@ -15,6 +15,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <algorithm>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
@@ -71,7 +72,8 @@ ssize_t recv_stamped(int fd, void* buf, size_t n, sockaddr_in* from, double* age
       clock_gettime(CLOCK_REALTIME, &now);
       const double age = static_cast<double>(now.tv_sec - rx.tv_sec) +
                          1e-9 * static_cast<double>(now.tv_nsec - rx.tv_nsec);
-      *age_s = age > 0.0 ? age : 0.0;
+      // A clock step between the two readings must not give a nonsense age.
+      *age_s = age > 0.0 && age < 1.0 ? age : 0.0;
     }
   }
   return r;
@@ -91,8 +93,6 @@ class UdpCanBus final : public CanBus {
       set_nonblocking(fd_);
       enable_timestamps(fd_);
       if (role == UdpRole::kListen) {
-        const int one = 1;
-        setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
         if (bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
           throw std::runtime_error("udp://" + hp.str() + ": bind: " + sys_error(errno));
         }
@@ -288,22 +288,40 @@ bool socketcan_available(const std::string& iface) {
 
 TcpStream TcpStream::connect(const HostPort& to, double timeout_s) {
   const sockaddr_in addr = to_sockaddr(to);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   std::string last = "timed out";
-  do {
-    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  for (;;) {
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
     if (fd < 0) throw std::runtime_error("tcp://" + to.str() + ": socket: " + sys_error(errno));
-    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) {
+    int err = 0;
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
+      err = errno;
+      if (err == EINPROGRESS) {
+        // Wait for the handshake, at most until the deadline.
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                              deadline - std::chrono::steady_clock::now())
+                              .count();
+        pollfd p{fd, POLLOUT, 0};
+        if (poll(&p, 1, static_cast<int>(std::max<long long>(0, left))) == 1) {
+          socklen_t len = sizeof err;
+          getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
+        } else {
+          err = ETIMEDOUT;
+        }
+      }
+    }
+    if (err == 0) {
       const int one = 1;
       setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      set_nonblocking(fd);
       return TcpStream(fd);
     }
-    last = sys_error(errno);
+    last = sys_error(err);
     ::close(fd);
+    if (std::chrono::steady_clock::now() >= deadline) break;
     // Not listening yet: try again shortly, until the deadline.
     usleep(20000);
-  } while (std::chrono::steady_clock::now() < deadline);
+  }
   throw std::runtime_error("tcp://" + to.str() + ": cannot connect: " + last);
 }
 
@@ -333,6 +351,7 @@ void TcpStream::close() {
 
 long TcpStream::read_some(char* buf, size_t n) {
   if (fd_ < 0) return -1;
+  if (n == 0) return 0;
   const ssize_t r = ::recv(fd_, buf, n, MSG_DONTWAIT);
   if (r > 0) return r;
   if (r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return 0;
@@ -385,7 +404,12 @@ TcpServer::TcpServer(const HostPort& at) {
     ::close(fd_);
     throw std::runtime_error("tcp://" + at.str() + ": " + sys_error(err));
   }
-  set_nonblocking(fd_);
+  try {
+    set_nonblocking(fd_);
+  } catch (...) {
+    ::close(fd_);
+    throw;
+  }
   sockaddr_in bound{};
   socklen_t len = sizeof bound;
   getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &len);

@@ -132,8 +132,8 @@ DbwFeedback WireDbw::feedback() const {
 }
 
 void WireDbw::enable() {
-  // The unit takes an enable only after a zero-throttle command since the last disable.
-  owner_.send_control(dbw::Disable{});
+  // The unit takes an enable only after a zero-throttle command since the last disable. No
+  // disable first: a latched fault must stay latched until someone clears it on purpose.
   owner_.cmd_ = DbwCommand::safe_stop(owner_.cmd_.gear);
   owner_.cmd_t_ = owner_.clock_();
   owner_.send_command_frame(owner_.cmd_t_);
@@ -168,8 +168,10 @@ WireDevices::WireDevices(const WireOptions& options, Clock clock)
     video_ = std::make_unique<WireVideo>();
   }
   buf_.resize(1 << 16);
-  // The first frame tells a listening unit where its module is.
-  send_control(dbw::Disable{});
+  // The first frame tells a listening unit where its module is: a zero-throttle command, which
+  // a unit that is not enabled ignores (a disable would clear a latched fault).
+  cmd_t_ = -1e9;
+  send_command_frame(clock_());
 }
 
 WireDevices::~WireDevices() = default;
@@ -193,11 +195,11 @@ VideoCamera* WireDevices::video() {
   return video_.get();
 }
 
-std::vector<int> WireDevices::fds() const {
-  std::vector<int> v = {bus_->fd()};
-  if (nmea_sock_.open()) v.push_back(nmea_sock_.fd());
-  if (stream_sock_.open()) v.push_back(stream_sock_.fd());
-  return v;
+void WireDevices::fds(std::vector<int>* out) const {
+  out->clear();
+  out->push_back(bus_->fd());
+  if (nmea_sock_.open()) out->push_back(nmea_sock_.fd());
+  if (stream_sock_.open()) out->push_back(stream_sock_.fd());
 }
 
 double WireDevices::report_age(double t) const {
@@ -242,7 +244,9 @@ void WireDevices::on_frame(const dbw::CanFrame& f, double t) {
     const dbw::Decoded d = dbw::decode(f);
     if (d.status != dbw::DecodeStatus::kOk) return reject("report: " + d.reason);
     const auto& r = std::get<dbw::Report>(d.message);
-    if (have_report_counter_ && !dbw::counter_advanced(report_counter_, r.counter)) {
+    // After a silence longer than the counter's window the sequence starts over.
+    const bool resync = t - report_t_ > opt_.report_timeout_s;
+    if (have_report_counter_ && !resync && !dbw::counter_advanced(report_counter_, r.counter)) {
       return reject("report: counter did not advance");
     }
     have_report_counter_ = true;

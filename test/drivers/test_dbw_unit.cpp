@@ -223,11 +223,11 @@ TEST(DbwUnit, EnableAfterAFaultRefusedWhileThrottleAsked) {
 TEST(DbwUnit, DisableForgetsTheThrottleAsked) {
   Unit u;
   ASSERT_EQ(u.receive(cmd(0, 0.4, 0.0, 0.0, Gear::kReverse), 0.0), FrameResult::kIgnored);
-  EXPECT_EQ(u.applied().gear, Gear::kReverse) << "the gear asked for is remembered";
+  EXPECT_EQ(u.applied().gear, Gear::kNeutral) << "an ignored command does not shift";
   EXPECT_EQ(u.receive(en(0), 0.01), FrameResult::kRefused);
   ASSERT_EQ(u.receive(dis(1), 0.02), FrameResult::kApplied);
   EXPECT_EQ(u.receive(en(2), 0.03), FrameResult::kApplied);
-  EXPECT_EQ(u.applied().gear, Gear::kReverse);
+  EXPECT_EQ(u.applied().gear, Gear::kNeutral);
   expect_safe_stop(u.applied());
 }
 
@@ -372,7 +372,7 @@ TEST(DbwUnit, CommandIgnoredWhileDisabledWithAnyCounter) {
   EXPECT_EQ(u.counters().ignored, 4);
   EXPECT_EQ(u.counters().rejected, 0);
   EXPECT_EQ(u.counters().applied, 0);
-  expect_cmd(u.applied(), 0.0, 0.8, 0.8, Gear::kForward);
+  expect_cmd(u.applied(), 0.0, 0.8, 0.8, Gear::kNeutral);  // an ignored command does not shift
 }
 
 TEST(DbwUnit, CorruptedAndForeignFramesRejectedAndNothingApplied) {

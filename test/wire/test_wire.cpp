@@ -157,6 +157,10 @@ TEST_F(WireTest, TwentyPercentOfCommandsLostTheMissionStillCompletes) {
   ProxyFaults f;
   f.drop = 0.2;
   f.seed = 7;
+  // And bursts of 12 in a row (past the counter's window of 7) every 1.5 s: recovered before the
+  // watchdog's 100 ms.
+  f.burst_every = 300;
+  f.burst_len = 12;
   FaultProxy proxy(static_cast<uint16_t>(port_ + 3), port_, f);
   ASSERT_TRUE(proxy.ok());
   Child veh = vehicle("m.yaml");
@@ -164,8 +168,8 @@ TEST_F(WireTest, TwentyPercentOfCommandsLostTheMissionStillCompletes) {
   ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
   ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
   const ProxyCounts pc = proxy.counts();
-  EXPECT_GT(pc.dropped, 200);
-  EXPECT_NEAR(static_cast<double>(pc.dropped) / (pc.dropped + pc.forwarded), 0.2, 0.03);
+  EXPECT_GT(pc.dropped, 400);
+  EXPECT_GE(pc.burst, 12 * 6);
   const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
   EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
   EXPECT_EQ(vs["watchdog_trips"], 0);
@@ -314,6 +318,50 @@ TEST_F(WireTest, EnableRefusedWhileTheDriverPressesAPedal) {
   EXPECT_EQ(vs["enables"], 0);
   const Csv v = read_csv(dir_ / "veh/vehicle.csv");
   for (size_t i = 0; i < v.rows.size(); ++i) ASSERT_NE(v.str(i, "dbw_state"), "enabled");
+}
+
+TEST_F(WireTest, AFaultLatchedBeforeTheRunIsNotClearedWithoutBeingAsked) {
+  write("m.yaml", kLong);
+  Child veh = vehicle("m.yaml");
+  {
+    Child first = drive("m.yaml", {"--out", (dir_ / "drv1").string()});
+    ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 2.0, 25.0)) << first.err();
+    first.signal(SIGKILL);  // the unit's watchdog latches a fault
+    first.wait(5.0);
+  }
+  usleep(1500000);
+  Child second = drive("m.yaml", {"--out", (dir_ / "drv2").string()});
+  ASSERT_TRUE(wait_for([&] { return second.err().find("fault stands") != std::string::npos; },
+                       15.0))
+      << second.err();
+  second.signal(SIGTERM);
+  EXPECT_EQ(second.wait(10.0), 0);
+  const double t_clear = read_csv(dir_ / "veh/vehicle.csv").rows.size() * 0.01;
+  Child third =
+      drive("m.yaml", {"--out", (dir_ / "drv3").string(), "--clear-dbw-fault"});
+  ASSERT_TRUE(wait_for(
+      [&] {
+        const Csv c = read_csv(dir_ / "veh/vehicle.csv");
+        return !c.rows.empty() && c.str(c.rows.size() - 1, "dbw_state") == "enabled";
+      },
+      15.0))
+      << third.err();
+  third.signal(SIGTERM);
+  EXPECT_EQ(third.wait(15.0), 0) << third.err();
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0);
+  // Between the fault and the third run the unit stayed in fault: the second run never enabled.
+  const Csv v = read_csv(dir_ / "veh/vehicle.csv");
+  size_t trip = 0;
+  while (trip < v.rows.size() && v.str(trip, "dbw_state") != "fault") ++trip;
+  ASSERT_LT(trip, v.rows.size());
+  for (size_t i = trip; i < v.rows.size() && v.num(i, "t") < t_clear; ++i) {
+    ASSERT_EQ(v.str(i, "dbw_state"), "fault") << "row " << i;
+  }
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["watchdog_trips"], 1);
+  EXPECT_EQ(vs["enables"], 2);
+  EXPECT_NE(third.err().find("clearing the unit's latched fault"), std::string::npos);
 }
 
 TEST_F(WireTest, NoVehicleIsAClearError) {

@@ -171,12 +171,14 @@ struct ProxyFaults {
   double reorder = 0.0;   ///< a frame held back and sent after the next one
   double foreign = 0.0;   ///< a valid frame with another identifier injected
   double truncate = 0.0;  ///< a datagram of 10 bytes injected
+  int burst_every = 0;    ///< every this many command frames, a burst of losses begins
+  int burst_len = 0;      ///< command frames lost in a row in a burst
   uint32_t seed = 1;
 };
 
 struct ProxyCounts {
   long forwarded = 0, dropped = 0, corrupt = 0, replay = 0, stale = 0, reorder = 0, foreign = 0,
-       truncate = 0, blackout = 0;
+       truncate = 0, blackout = 0, burst = 0;
   long injected_bad() const { return corrupt + replay + stale + reorder + foreign + truncate; }
 };
 
@@ -248,6 +250,12 @@ class FaultProxy {
     }
     history_.push_back(f);
     if (history_.size() > 16) history_.erase(history_.begin());
+    ++n_cmd_;
+    if (faults_.burst_every > 0 && n_cmd_ % faults_.burst_every < faults_.burst_len) {
+      ++c_.dropped;
+      ++c_.burst;
+      return;
+    }
     if (chance(faults_.drop)) {
       ++c_.dropped;
       return;
@@ -340,6 +348,7 @@ class FaultProxy {
   ProxyCounts c_;
   std::vector<drivers::dbw::CanFrame> history_;
   std::optional<drivers::dbw::CanFrame> held_;
+  long n_cmd_ = 0;
 };
 
 /// A working folder per test and a port range of its own (tests run in parallel).
@@ -351,7 +360,8 @@ class WireTest : public ::testing::Test {
            ("vcm_wire_" + std::to_string(::getpid()) + "_" + info->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
-    port_ = static_cast<uint16_t>(30000 + (::getpid() % 8000) * 4);
+    // Below the ephemeral range (32768 and up): 4 ports a test.
+    port_ = static_cast<uint16_t>(20000 + (::getpid() % 3000) * 4);
   }
   void TearDown() override {
     if (!HasFailure()) std::filesystem::remove_all(dir_);

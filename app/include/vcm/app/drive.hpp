@@ -35,6 +35,9 @@ struct DriveOptions {
   /// A finished mission: exit once the vehicle has stood still this long (<= 0: stay).
   double exit_after_done_s = 1.0;
   double enable_timeout_s = 2.0;  ///< the unit must report enabled within this
+  /// Clear a fault the unit latched before this run (a disable at the start); otherwise a
+  /// standing fault keeps the module in MANUAL with the reason.
+  bool clear_fault = false;
   /// Ends the run when it becomes true (a signal).
   const std::atomic<bool>* stop = nullptr;
   /// One line for the operator's terminal (mode changes, failsafes, the end).
@@ -55,7 +58,7 @@ struct DriveSummary {
   long steps = 0;
   double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0;
   double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0;
-  long deadline_misses = 0;  ///< steps that ended after their period was over
+  long deadline_misses = 0;  ///< steps that ran past the next one's time, and periods skipped
   std::vector<ModeChange> mode_changes;
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   std::string realtime;               ///< what the control thread got (or why not)

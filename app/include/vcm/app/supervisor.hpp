@@ -29,6 +29,9 @@ enum class Mode { kManual, kTeleop, kAuto, kHold, kEstop };
 /// "MANUAL", "TELEOP", "AUTO", "HOLD", "ESTOP".
 const char* to_string(Mode m);
 
+/// AUTO and TELEOP: the vehicle is driven (by a controller or the operator).
+bool drives(Mode m);
+
 /// The sensor streams the supervisor watches.
 enum class Stream { kEncoders, kImu, kGnss };
 const char* to_string(Stream s);
@@ -87,7 +90,9 @@ class Supervisor {
   /// The operator's request (reported as an event by the next decide()). An operator's HOLD
   /// lasts until the next request; ESTOP is left only by clear_estop(). Returns false (and
   /// changes nothing) when refused, with the reason in *why.
-  bool request_mode(Mode m, std::string* why = nullptr);
+  /// `reason` goes to the mode change's event.
+  bool request_mode(Mode m, std::string* why = nullptr,
+                    const std::string& reason = "requested by the operator");
   void estop(const std::string& reason);
   void clear_estop();
 

@@ -11,8 +11,9 @@
 // The drive-by-wire side: send() keeps the newest command and sends it as a command frame with
 // the next counter; pump() repeats it at repeat_hz while it is younger than repeat_for_s (so one
 // lost frame does not trip the unit's watchdog, and a control loop that stops sending lets it
-// trip). enable() / disable() send the enable sequence (disable, a zero-throttle command,
-// enable). feedback() is the last report: ok only when a report came within report_timeout_s and
+// trip). enable() sends a zero-throttle command and an enable (never a disable: a latched fault
+// is cleared only by disable(), on purpose). The first frame sent is a zero-throttle command, so
+// that a listening unit learns the module's address. feedback() is the last report: ok only when a report came within report_timeout_s and
 // it says enabled, no override and no fault.
 //
 // pump() is the only call that touches the sockets: call it often (the drive loop does, between
@@ -105,8 +106,8 @@ class WireDevices {
 
   /// Receives what has arrived, repeats the command when due. Never blocks.
   void pump();
-  /// Descriptors to poll for input (the bus, the streams).
-  std::vector<int> fds() const;
+  /// The descriptors to poll for input now (the bus, the streams still open), into *out.
+  void fds(std::vector<int>* out) const;
 
   DriveByWire& dbw() { return dbw_; }
   Encoders& encoders();

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The same missions in process (`vcm sim --map truth`) and over the wire (`vcm vehicle` +
+# `vcm drive --map <the vehicle's prior map>`), same seed: prints a Markdown table of completion
+# and cross-track against the mission polyline, both computed from the truth in the logs by
+# scripts/wire_compare.py. The wire runs in real time (about two minutes per mission).
+#   scripts/wire_acceptance.sh [BUILD_DIR] [OUT_DIR] [SCENARIOS...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build="${1:-build}"
+out="${2:-wire-acceptance}"
+shift 2 || true
+scenarios=("$@")
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(config/scenarios/default.yaml config/scenarios/straight_at_speed.yaml)
+controllers=(${CONTROLLERS:-rule mpc})
+vcm="$build/app/vcm"
+port="${PORT:-47900}"
+mkdir -p "$out"
+echo "| scenario | controller | sim completed | wire completed | sim xt rms [m] | wire xt rms [m] | difference | watchdog trips | frames rejected | loop p50 / p99 / max [ms] | deadline misses |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
+for sc in "${scenarios[@]}"; do
+  name=$(basename "$sc" .yaml)
+  for c in "${controllers[@]}"; do
+    d="$out/$name-$c"
+    rm -rf "$d"
+    mkdir -p "$d"
+    "$vcm" sim --scenario "$sc" --controller "$c" --map truth --out "$d/sim" --quiet
+    "$vcm" vehicle --scenario "$sc" --listen "127.0.0.1:$port" --out "$d/veh" --no-cameras --quiet &
+    vpid=$!
+    for _ in $(seq 100); do [ -f "$d/veh/prior_map.yaml" ] && break; sleep 0.05; done
+    "$vcm" drive --vehicle "127.0.0.1:$port" --mission "$sc" --controller "$c" \
+      --map "$d/veh/prior_map.yaml" --out "$d/drv" --quiet || true
+    wait "$vpid" || true
+    python3 scripts/wire_compare.py "$sc" "$d" "$name" "$c"
+    port=$((port + 4))
+  done
+done

@@ -15,6 +15,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
@@ -91,8 +92,7 @@ class UdpCanBus final : public CanBus {
       set_nonblocking(fd_);
       enable_timestamps(fd_);
       if (role == UdpRole::kListen) {
-        const int one = 1;
-        setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+        // No SO_REUSEADDR: on UDP it would let a second listener share the port silently.
         if (bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
           throw std::runtime_error("udp://" + hp.str() + ": bind: " + sys_error(errno));
         }
@@ -291,18 +291,35 @@ TcpStream TcpStream::connect(const HostPort& to, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   std::string last = "timed out";
   do {
-    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (fd < 0) throw std::runtime_error("tcp://" + to.str() + ": socket: " + sys_error(errno));
-    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) {
+    // Non-blocking, so that a listener that never answers (its backlog full) cannot hold us
+    // past the deadline.
+    int err = 0;
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) err = errno;
+    if (err == EINPROGRESS) {
+      const double left =
+          std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+      pollfd p{fd, POLLOUT, 0};
+      const int r = poll(&p, 1, left > 0.0 ? static_cast<int>(std::ceil(left * 1e3)) : 0);
+      if (r == 0) {
+        err = ETIMEDOUT;
+      } else if (r < 0) {
+        err = errno;
+      } else {
+        socklen_t len = sizeof err;
+        if (getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) < 0) err = errno;
+      }
+    }
+    if (err == 0) {
       const int one = 1;
       setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      set_nonblocking(fd);
       return TcpStream(fd);
     }
-    last = sys_error(errno);
+    last = sys_error(err);
     ::close(fd);
     // Not listening yet: try again shortly, until the deadline.
-    usleep(20000);
+    if (std::chrono::steady_clock::now() < deadline) usleep(20000);
   } while (std::chrono::steady_clock::now() < deadline);
   throw std::runtime_error("tcp://" + to.str() + ": cannot connect: " + last);
 }

@@ -15,7 +15,7 @@
 
 #include <cerrno>
 #include <chrono>
-#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
@@ -93,6 +93,7 @@ class UdpCanBus final : public CanBus {
       set_nonblocking(fd_);
       enable_timestamps(fd_);
       if (role == UdpRole::kListen) {
+        // No SO_REUSEADDR: on UDP it would let a second listener share the port silently.
         if (bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
           throw std::runtime_error("udp://" + hp.str() + ": bind: " + sys_error(errno));
         }
@@ -291,24 +292,25 @@ TcpStream TcpStream::connect(const HostPort& to, double timeout_s) {
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   std::string last = "timed out";
-  for (;;) {
-    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  do {
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (fd < 0) throw std::runtime_error("tcp://" + to.str() + ": socket: " + sys_error(errno));
+    // Non-blocking, so that a listener that never answers (its backlog full) cannot hold us
+    // past the deadline.
     int err = 0;
-    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
-      err = errno;
-      if (err == EINPROGRESS) {
-        // Wait for the handshake, at most until the deadline.
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                              deadline - std::chrono::steady_clock::now())
-                              .count();
-        pollfd p{fd, POLLOUT, 0};
-        if (poll(&p, 1, static_cast<int>(std::max<long long>(0, left))) == 1) {
-          socklen_t len = sizeof err;
-          getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
-        } else {
-          err = ETIMEDOUT;
-        }
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) err = errno;
+    if (err == EINPROGRESS) {
+      const double left =
+          std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+      pollfd p{fd, POLLOUT, 0};
+      const int r = poll(&p, 1, left > 0.0 ? static_cast<int>(std::ceil(left * 1e3)) : 0);
+      if (r == 0) {
+        err = ETIMEDOUT;
+      } else if (r < 0) {
+        err = errno;
+      } else {
+        socklen_t len = sizeof err;
+        if (getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) < 0) err = errno;
       }
     }
     if (err == 0) {
@@ -320,8 +322,8 @@ TcpStream TcpStream::connect(const HostPort& to, double timeout_s) {
     ::close(fd);
     if (std::chrono::steady_clock::now() >= deadline) break;
     // Not listening yet: try again shortly, until the deadline.
-    usleep(20000);
-  }
+    if (std::chrono::steady_clock::now() < deadline) usleep(20000);
+  } while (std::chrono::steady_clock::now() < deadline);
   throw std::runtime_error("tcp://" + to.str() + ": cannot connect: " + last);
 }
 

@@ -238,21 +238,20 @@ DriveSummary run_drive(const DriveOptions& opt) {
       bool stopping = false;
       double stop_t = 0.0;
       for (long k = 0;; ++k) {
-        // Between steps: the sockets, until the step is due (wakes on input; at most 2 ms
-        // between pumps for the command's repeats).
+        // Between steps: the sockets, until the step is due, waking on input and for each
+        // repeat of the command.
         for (;;) {
           dev.pump();
-          const double left = due - clock();
-          if (left <= 0.0) break;
+          const double now = clock();
+          if (due - now <= 0.0) break;
+          const double wake = std::min(due, dev.next_send_due());
+          const double left = std::max(0.0, wake - now);
           dev.fds(&fdv);
           fds.clear();
           for (int fd : fdv) fds.push_back({fd, POLLIN, 0});
-          const int ms = std::min(static_cast<int>(left * 1e3), 2);
-          if (ms <= 0) {
-            std::this_thread::sleep_for(std::chrono::duration<double>(left));
-          } else {
-            poll(fds.data(), fds.size(), ms);
-          }
+          timespec ts{static_cast<time_t>(left),
+                      static_cast<long>((left - std::floor(left)) * 1e9)};
+          ppoll(fds.data(), fds.size(), &ts, nullptr);
         }
         const double t = clock();
         const double late = t - due;

@@ -2,8 +2,8 @@
 
 #include <chrono>
 #include <cmath>
-#include <deque>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -101,6 +101,7 @@ std::string vehicle_summary_json(const VehicleSummary& v) {
   j["overrides"] = v.overrides;
   j["enables"] = v.enables;
   j["commands_applied"] = v.commands_applied;
+  j["resyncs"] = v.resyncs;
   j["stream_dropped"] = v.stream_dropped;
   j["nmea_dropped"] = v.nmea_dropped;
   j["derating_s"] = nullptr;  // no health monitor yet
@@ -388,6 +389,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   vs.overrides = c.overrides;
   vs.enables = c.enables;
   vs.commands_applied = c.applied;
+  vs.resyncs = c.resyncs;
   vs.stream_dropped = stream_dropped;
   vs.nmea_dropped = nmea_dropped;
   if (!opt.out_dir.empty()) {

@@ -137,12 +137,25 @@ FrameResult Unit::on_command(const Command& c, double t, std::string* why) {
     if (why) *why = std::string("command ignored: the unit is ") + to_string(state_);
     return FrameResult::kIgnored;
   }
-  if (have_cmd_counter_ && !counter_advanced(cmd_counter_, c.counter)) {
+  // Out of the counter's window: rejected, unless it is the second of two received in a row
+  // with consecutive counters (a fresh sequence after a burst of losses: the sequence is taken
+  // up again there; a lone replayed, stale or reordered frame never does that).
+  // Neither of the two may repeat the last applied counter (a replay of it).
+  const auto offset = [&](uint8_t n) { return static_cast<uint8_t>((n - cmd_counter_) & 0x0F); };
+  const bool resync = have_candidate_ && c.counter == ((candidate_ + 1) & 0x0F) &&
+                      offset(candidate_) != 0 && offset(c.counter) != 0;
+  if (have_cmd_counter_ && !counter_advanced(cmd_counter_, c.counter) && !resync) {
+    have_candidate_ = true;
+    candidate_ = c.counter;
     return reject(&counters_.rejected_counter,
                   "command counter " + std::to_string(c.counter) + " did not advance from " +
                       std::to_string(cmd_counter_),
                   why);
   }
+  if (resync && have_cmd_counter_ && !counter_advanced(cmd_counter_, c.counter)) {
+    ++counters_.resyncs;
+  }
+  have_candidate_ = false;
   have_cmd_counter_ = true;
   cmd_counter_ = c.counter;
   cmd_ = DbwCommand{c.throttle, c.brake_l, c.brake_r, c.gear};
@@ -183,6 +196,7 @@ FrameResult Unit::on_enable(const Enable& e, double t, std::string* why) {
   cmd_ = DbwCommand::safe_stop(gear_);
   last_cmd_t_ = t;
   have_cmd_counter_ = false;
+  have_candidate_ = false;
   ++counters_.enables;
   ++counters_.applied;
   enter(UnitState::kEnabled, "enable: enabled (safe stop until the first command)");

@@ -202,6 +202,11 @@ void WireDevices::fds(std::vector<int>* out) const {
   if (stream_sock_.open()) out->push_back(stream_sock_.fd());
 }
 
+double WireDevices::next_send_due() const {
+  const double next = last_tx_ + 1.0 / opt_.repeat_hz;
+  return next - cmd_t_ <= opt_.repeat_for_s ? next : std::numeric_limits<double>::infinity();
+}
+
 double WireDevices::report_age(double t) const {
   return report_ ? t - report_t_ : std::numeric_limits<double>::infinity();
 }

@@ -353,6 +353,32 @@ TEST(DbwUnit, CounterSevenAheadAcceptedEightAheadRejected) {
   EXPECT_EQ(u.counters().rejected_counter, 2);
 }
 
+TEST(DbwUnit, AFreshSequenceAfterABurstOfLossesIsTakenUpAtItsSecondFrame) {
+  Unit u;
+  ASSERT_EQ(u.receive(en(0), 0.0), FrameResult::kApplied);
+  ASSERT_EQ(u.receive(cmd(3, 0.1), 0.001), FrameResult::kApplied);
+  // 8 frames lost (4..11): 12 is 9 ahead, out of the window; 13 follows it: taken up.
+  EXPECT_EQ(u.receive(cmd(12, 0.2), 0.002), FrameResult::kRejected);
+  EXPECT_EQ(u.receive(cmd(13, 0.3), 0.003), FrameResult::kApplied);
+  EXPECT_EQ(u.counters().resyncs, 1);
+  EXPECT_DOUBLE_EQ(u.applied().throttle, 0.3);
+  EXPECT_EQ(u.receive(cmd(14, 0.4), 0.004), FrameResult::kApplied);
+  EXPECT_EQ(u.counters().resyncs, 1);
+}
+
+TEST(DbwUnit, AReorderedFrameThenAReplayOfTheLastIsNotASequence) {
+  Unit u;
+  ASSERT_EQ(u.receive(en(0), 0.0), FrameResult::kApplied);
+  ASSERT_EQ(u.receive(cmd(4, 0.1), 0.001), FrameResult::kApplied);
+  ASSERT_EQ(u.receive(cmd(6, 0.2), 0.002), FrameResult::kApplied);
+  EXPECT_EQ(u.receive(cmd(5, 0.9), 0.003), FrameResult::kRejected);  // late: one behind
+  EXPECT_EQ(u.receive(cmd(6, 0.9), 0.004), FrameResult::kRejected);  // the last one again
+  EXPECT_EQ(u.receive(cmd(7, 0.3), 0.005), FrameResult::kApplied);
+  EXPECT_EQ(u.counters().resyncs, 0);
+  EXPECT_EQ(u.counters().rejected_counter, 2);
+  EXPECT_DOUBLE_EQ(u.applied().throttle, 0.3);
+}
+
 TEST(DbwUnit, FirstCommandAfterEachEnableTakenWithAnyCounter) {
   Unit u;
   ASSERT_EQ(u.receive(en(0), 0.0), FrameResult::kApplied);

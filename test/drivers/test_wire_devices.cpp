@@ -26,6 +26,12 @@
 namespace vcm::drivers {
 namespace {
 
+std::vector<int> fds_of(const WireDevices& d) {
+  std::vector<int> v;
+  d.fds(&v);
+  return v;
+}
+
 using Steady = std::chrono::steady_clock;
 
 double since(Steady::time_point t0) {
@@ -116,7 +122,7 @@ struct WireDevicesTest : ::testing::Test {
   void pump_until(Done done) {
     const auto t0 = Steady::now();
     while (!done() && since(t0) < 2.0) {
-      readable(dev->fds()[0], 0.005);
+      readable(fds_of(*dev)[0], 0.005);
       dev->pump();
     }
     EXPECT_TRUE(done());
@@ -141,12 +147,20 @@ dbw::CanFrame report(uint8_t counter, bool enabled = true, bool override_active 
   return dbw::encode(r);
 }
 
-TEST_F(WireDevicesTest, ConstructorSendsADisableFirstAndTheUnitLearnsItsPeer) {
+TEST_F(WireDevicesTest, ConstructorSendsAZeroThrottleCommandFirstAndTheUnitLearnsItsPeer) {
   open();
   const auto f = vehicle.frames();
   ASSERT_EQ(f.size(), 1u);
   const auto d = decoded(f[0]);
-  ASSERT_TRUE(std::holds_alternative<dbw::Disable>(d.message));
+  // Not a disable: that would clear a fault the unit latched before this run.
+  ASSERT_TRUE(std::holds_alternative<dbw::Command>(d.message));
+  EXPECT_EQ(std::get<dbw::Command>(d.message).throttle, 0.0);
+  EXPECT_EQ(std::get<dbw::Command>(d.message).brake_l, 1.0);
+  EXPECT_EQ(std::get<dbw::Command>(d.message).brake_r, 1.0);
+  // It is not repeated (no command was given yet).
+  now += 0.05;
+  dev->pump();
+  EXPECT_TRUE(vehicle.frames().empty());
   // The unit replies to where it came from.
   vehicle.send(report(1));
   pump_until_frames(1);
@@ -158,6 +172,7 @@ TEST_F(WireDevicesTest, ConstructorSendsADisableFirstAndTheUnitLearnsItsPeer) {
 TEST_F(WireDevicesTest, SendEmitsOneCommandAtOnceWithAnAdvancingCounter) {
   open();
   vehicle.frames();
+  const long sent0 = dev->counts().commands_sent;
   int last = -1;
   for (int k = 0; k < 20; ++k) {
     DbwCommand c{0.01 * k, 0.5, 0.25, Gear::kForward};
@@ -177,7 +192,7 @@ TEST_F(WireDevicesTest, SendEmitsOneCommandAtOnceWithAnAdvancingCounter) {
     last = m.counter;
     now += 0.001;
   }
-  EXPECT_EQ(dev->counts().commands_sent, 20);
+  EXPECT_EQ(dev->counts().commands_sent - sent0, 20);
   EXPECT_THROW(dev->dbw().send(DbwCommand{1.5, 0.0, 0.0, Gear::kForward}), std::invalid_argument);
 }
 
@@ -186,18 +201,19 @@ TEST_F(WireDevicesTest, PumpRepeatsTheNewestCommandWhileItIsFreshThenStops) {
   opt.repeat_for_s = 0.06;
   open();
   vehicle.frames();
+  const long sent0 = dev->counts().commands_sent;
   const double t0 = now;
   dev->dbw().send(DbwCommand{0.3, 0.0, 0.0, Gear::kForward});
   long sent_by_0_1 = 0;
   for (int ms = 1; ms <= 300; ++ms) {
     now = t0 + 1e-3 * ms;
     dev->pump();
-    if (ms == 100) sent_by_0_1 = dev->counts().commands_sent;
+    if (ms == 100) sent_by_0_1 = dev->counts().commands_sent - sent0;
   }
   // One at send(), then one each 10 ms up to 60 ms.
   EXPECT_GE(sent_by_0_1, 6);
   EXPECT_LE(sent_by_0_1, 8);
-  EXPECT_EQ(dev->counts().commands_sent, sent_by_0_1);
+  EXPECT_EQ(dev->counts().commands_sent - sent0, sent_by_0_1);
   const auto f = vehicle.frames();
   ASSERT_EQ(static_cast<long>(f.size()), sent_by_0_1);
   for (size_t i = 0; i < f.size(); ++i) {
@@ -218,7 +234,7 @@ TEST_F(WireDevicesTest, PumpRepeatsTheNewestCommandWhileItIsFreshThenStops) {
   EXPECT_NEAR(std::get<dbw::Command>(decoded(g[1]).message).throttle, 0.1, 1e-4);
 }
 
-TEST_F(WireDevicesTest, EnableSendsDisableZeroThrottleCommandEnable) {
+TEST_F(WireDevicesTest, EnableSendsZeroThrottleCommandThenEnableAndNeverClearsAFault) {
   open();
   dbw::Unit unit;
   double ut = 0.0;
@@ -228,28 +244,32 @@ TEST_F(WireDevicesTest, EnableSendsDisableZeroThrottleCommandEnable) {
 
   dev->dbw().enable();
   const auto f = vehicle.frames();
-  ASSERT_EQ(f.size(), 3u);
-  const auto d0 = decoded(f[0]), d1 = decoded(f[1]), d2 = decoded(f[2]);
-  ASSERT_TRUE(std::holds_alternative<dbw::Disable>(d0.message));
-  ASSERT_TRUE(std::holds_alternative<dbw::Command>(d1.message));
-  ASSERT_TRUE(std::holds_alternative<dbw::Enable>(d2.message));
-  const auto& c = std::get<dbw::Command>(d1.message);
+  ASSERT_EQ(f.size(), 2u);
+  const auto d0 = decoded(f[0]), d1 = decoded(f[1]);
+  ASSERT_TRUE(std::holds_alternative<dbw::Command>(d0.message));
+  ASSERT_TRUE(std::holds_alternative<dbw::Enable>(d1.message));
+  const auto& c = std::get<dbw::Command>(d0.message);
   EXPECT_EQ(c.throttle, 0.0);
   EXPECT_EQ(c.brake_l, 1.0);
   EXPECT_EQ(c.brake_r, 1.0);
   EXPECT_EQ(c.gear, Gear::kForward);  // the gear stays
-  // The constructor's disable was 1; the control counters advance across both kinds.
-  EXPECT_EQ(std::get<dbw::Disable>(d0.message).counter, 2);
-  EXPECT_EQ(std::get<dbw::Enable>(d2.message).counter, 3);
+  EXPECT_EQ(std::get<dbw::Enable>(d1.message).counter, 1);
   for (const auto& fr : f) unit.receive(fr, ut += 0.001);
   EXPECT_EQ(unit.state(), dbw::UnitState::kEnabled) << unit.take_events();
 
   dev->dbw().disable();
   const auto g = vehicle.frames();
   ASSERT_EQ(g.size(), 1u);
-  EXPECT_EQ(std::get<dbw::Disable>(decoded(g[0]).message).counter, 4);
+  EXPECT_EQ(std::get<dbw::Disable>(decoded(g[0]).message).counter, 2);
   unit.receive(g[0], ut += 0.001);
   EXPECT_EQ(unit.state(), dbw::UnitState::kDisabled);
+
+  // A fault latched at the unit: an enable is refused, nothing the module sends clears it.
+  unit.inject_fault(dbw::FaultCode::kActuator, ut += 0.001);
+  dev->dbw().enable();
+  for (const auto& fr : vehicle.frames()) unit.receive(fr, ut += 0.001);
+  EXPECT_EQ(unit.state(), dbw::UnitState::kFault);
+  EXPECT_EQ(unit.fault(), dbw::FaultCode::kActuator);
 }
 
 TEST_F(WireDevicesTest, FeedbackFollowsTheReports) {
@@ -354,7 +374,7 @@ TEST_F(WireDevicesTest, EncoderFramesUnwrapAndAreStampedAtArrival) {
 
   // A frame that waited 200 ms in the socket is stamped when it arrived, not when it was read.
   vehicle.send(frames::encode(frames::encoder_counts(wrap + 5001, -3001, 3)));
-  ASSERT_TRUE(readable(dev->fds()[0], 1.0));
+  ASSERT_TRUE(readable(fds_of(*dev)[0], 1.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   dev->pump();
   dev->encoders().read(&got);
@@ -419,7 +439,7 @@ TEST_F(WireDevicesTest, ForeignAndCorruptedFramesAreCountedApart) {
   // A datagram that holds no frame, from the vehicle's address.
   sockaddr_in module{};
   socklen_t len = sizeof module;
-  ASSERT_EQ(getsockname(dev->fds()[0], reinterpret_cast<sockaddr*>(&module), &len), 0);
+  ASSERT_EQ(getsockname(fds_of(*dev)[0], reinterpret_cast<sockaddr*>(&module), &len), 0);
   const char ten[10] = {};
   ASSERT_EQ(sendto(vehicle.bus->fd(), ten, sizeof ten, 0, reinterpret_cast<sockaddr*>(&module),
                    sizeof module),
@@ -452,7 +472,7 @@ TEST_F(WireDevicesTest, NmeaEpochsBecomeFixesOnTheModulesClock) {
     const std::string s = writer.epoch(f);
     ASSERT_TRUE(vehicle.nmea->client().write_all_or_drop(s.data(), s.size()));
     now = t0 + 0.1 * k;  // each epoch arrives as it is sent
-    ASSERT_TRUE(readable(dev->fds()[1], 1.0));
+    ASSERT_TRUE(readable(fds_of(*dev)[1], 1.0));
     dev->pump();
     dev->gnss().read(&fixes);
   }
@@ -499,7 +519,7 @@ TEST_F(WireDevicesTest, SensorStreamScansAreMappedOntoTheModulesClock) {
     std::vector<LaserScan> got;
     const auto w0 = Steady::now();
     while (got.empty() && since(w0) < 2.0) {
-      readable(dev->fds()[2], 0.01);
+      readable(fds_of(*dev)[2], 0.01);
       dev->pump();
       dev->laser()->read(&got);
     }
@@ -517,7 +537,7 @@ TEST_F(WireDevicesTest, SensorStreamScansAreMappedOntoTheModulesClock) {
   vehicle.stream->client().close();
   const auto w0 = Steady::now();
   while (dev->stream_status().empty() && since(w0) < 2.0) {
-    readable(dev->fds().back(), 0.01);
+    readable(fds_of(*dev).back(), 0.01);
     dev->pump();
   }
   EXPECT_TRUE(has(dev->stream_status(), "sensor stream")) << dev->stream_status();

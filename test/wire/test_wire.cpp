@@ -173,6 +173,7 @@ TEST_F(WireTest, TwentyPercentOfCommandsLostTheMissionStillCompletes) {
   const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
   EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
   EXPECT_EQ(vs["watchdog_trips"], 0);
+  EXPECT_GE(vs["resyncs"].get<long>(), 1);  // bursts past the counter's window were taken up
 }
 
 TEST_F(WireTest, SilenceOf100msTripsTheWatchdogAndTheModuleHolds) {
@@ -324,21 +325,20 @@ TEST_F(WireTest, AFaultLatchedBeforeTheRunIsNotClearedWithoutBeingAsked) {
   write("m.yaml", kLong);
   Child veh = vehicle("m.yaml");
   {
-    Child first = drive("m.yaml", {"--out", (dir_ / "drv1").string()});
+    Child first = drive("m.yaml", {}, "drv1");
     ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 2.0, 25.0)) << first.err();
     first.signal(SIGKILL);  // the unit's watchdog latches a fault
     first.wait(5.0);
   }
   usleep(1500000);
-  Child second = drive("m.yaml", {"--out", (dir_ / "drv2").string()});
-  ASSERT_TRUE(wait_for([&] { return second.err().find("fault stands") != std::string::npos; },
-                       15.0))
+  Child second = drive("m.yaml", {}, "drv2");
+  ASSERT_TRUE(
+      wait_for([&] { return second.err().find("fault stands") != std::string::npos; }, 15.0))
       << second.err();
   second.signal(SIGTERM);
   EXPECT_EQ(second.wait(10.0), 0);
   const double t_clear = read_csv(dir_ / "veh/vehicle.csv").rows.size() * 0.01;
-  Child third =
-      drive("m.yaml", {"--out", (dir_ / "drv3").string(), "--clear-dbw-fault"});
+  Child third = drive("m.yaml", {"--clear-dbw-fault"}, "drv3");
   ASSERT_TRUE(wait_for(
       [&] {
         const Csv c = read_csv(dir_ / "veh/vehicle.csv");

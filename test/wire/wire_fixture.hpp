@@ -377,18 +377,13 @@ class WireTest : public ::testing::Test {
     a.insert(a.end(), extra.begin(), extra.end());
     return Child(dir_, "vehicle", a);
   }
-  Child drive(const std::string& scenario, std::vector<std::string> extra = {}) {
-    std::vector<std::string> a = {"drive",
-                                  "--vehicle",
-                                  vehicle_addr(),
-                                  "--mission",
-                                  (dir_ / scenario).string(),
-                                  "--map",
-                                  "none",
-                                  "--out",
-                                  (dir_ / "drv").string()};
+  Child drive(const std::string& scenario, std::vector<std::string> extra = {},
+              const std::string& out = "drv") {
+    std::vector<std::string> a = {
+        "drive", "--vehicle", vehicle_addr(), "--mission",          (dir_ / scenario).string(),
+        "--map", "none",      "--out",        (dir_ / out).string()};
     a.insert(a.end(), extra.begin(), extra.end());
-    return Child(dir_, "drive", a);
+    return Child(dir_, out == "drv" ? "drive" : out, a);
   }
 
  public:

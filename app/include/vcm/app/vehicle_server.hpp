@@ -7,13 +7,14 @@
 //   tcp://listen+2: the sensor stream (laser scans, stereo pairs), to the one connected client
 //
 // The plant steps at physics_dt_s on the wall clock; frames are handed to the unit
-// (dbw_unit.hpp) at the step of their arrival (the kernel's receive time), and the unit's applied command drives the plant. A
-// step that falls behind the wall clock (a camera frame rendered) is caught up at once. The
-// mission is scored against the truth and the mission polyline (start, then the waypoints: the
-// vehicle does not know the module's planned path). Ends when the scenario's duration is over,
-// when the mission is complete and the vehicle has stood still for end_standstill_s with the unit
-// released by the module (or 5 s standing at the latest), or when stop says so (SIGINT / SIGTERM); writes DIR/summary.json and DIR/vehicle.csv, and at the
-// start DIR/prior_map.yaml (+ .pgm): the static obstacles as a surveyed prior map for the module.
+// (dbw_unit.hpp) at the step of their arrival (the kernel's receive time), and the unit's applied
+// command drives the plant. A step that falls behind the wall clock (a camera frame rendered) is
+// caught up at once. The mission is scored against the truth and the mission polyline (start, then
+// the waypoints: the vehicle does not know the module's planned path). Ends when the scenario's
+// duration is over, when the mission is complete and the vehicle has stood still for
+// end_standstill_s with the unit released by the module (or 5 s standing at the latest), or when
+// stop says so (SIGINT / SIGTERM); writes DIR/summary.json and DIR/vehicle.csv, and at the start
+// DIR/prior_map.yaml (+ .pgm): the static obstacles as a surveyed prior map for the module.
 #pragma once
 
 #include <atomic>
@@ -57,6 +58,7 @@ struct VehicleSummary {
   long overrides = 0;
   long enables = 0;
   long commands_applied = 0;
+  long resyncs = 0;         ///< command sequences the unit took up again after a burst of losses
   long stream_dropped = 0;  ///< sensor records a slow client could not take
   long nmea_dropped = 0;    ///< NMEA epochs likewise
 };

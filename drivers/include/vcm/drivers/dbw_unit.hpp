@@ -7,8 +7,12 @@
 // throttle 0, both brakes 1.0), override (the driver took over; the unit lets go).
 //  - A command is applied only while enabled, when it decodes (CRC, ranges) and its counter
 //    advanced (dbw::counter_advanced) from the last applied command's; the first command after an
-//    enable is taken with any counter. While not enabled a valid command is ignored (counted, not
-//    rejected) but remembered for the enable check.
+//    enable is taken with any counter. After a burst of losses longer than the counter's window
+//    the sequence is taken up again at the second of two commands received in a row with
+//    consecutive counters, neither repeating the last applied counter (as AUTOSAR E2E
+//    re-synchronises); a lone replayed, stale or reordered frame is always rejected. While not
+//    enabled a valid command is ignored (counted, not rejected) but remembered for the enable
+//    check.
 //  - Enable: applied only while disabled, with no override standing (the driver's inputs below
 //    the threshold) and zero throttle asked (the last valid command since the last disable, if
 //    any, had throttle 0); its counter must have advanced from the last enable or disable frame's.
@@ -22,7 +26,8 @@
 //    (every input below the threshold) the parking brake holds (throttle 0, brakes released_brake).
 //  - Report: the applied command, the state, the latched fault code, the engaged gear and the
 //    unit's own counter; its override bit is set in override and while the driver presses
-//    something with the unit disabled (the reason an enable would be refused); report_frame() is meant to be called every report_period_s.
+//    something with the unit disabled (the reason an enable would be refused); report_frame() is
+//    meant to be called every report_period_s.
 //
 // Times are the unit's clock [s], non-decreasing across calls (an earlier time throws
 // std::invalid_argument). Nothing throws on bad frames: they are counted by reason.
@@ -95,6 +100,7 @@ struct UnitCounters {
   long faults = 0;  ///< entries into fault (watchdog trips included)
   long overrides = 0;
   long enables = 0;
+  long resyncs = 0;  ///< command sequences taken up again after a burst of losses
 };
 
 class Unit {
@@ -145,6 +151,8 @@ class Unit {
   double last_cmd_t_ = -std::numeric_limits<double>::infinity();
   bool have_cmd_counter_ = false;
   uint8_t cmd_counter_ = 0;
+  bool have_candidate_ = false;  ///< the last command refused for its counter
+  uint8_t candidate_ = 0;
   bool have_ctl_counter_ = false;
   uint8_t ctl_counter_ = 0;
   bool throttle_asked_ = false;  ///< the last valid command since the last disable had throttle

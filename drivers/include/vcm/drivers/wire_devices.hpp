@@ -13,8 +13,8 @@
 // lost frame does not trip the unit's watchdog, and a control loop that stops sending lets it
 // trip). enable() sends a zero-throttle command and an enable (never a disable: a latched fault
 // is cleared only by disable(), on purpose). The first frame sent is a zero-throttle command, so
-// that a listening unit learns the module's address. feedback() is the last report: ok only when a report came within report_timeout_s and
-// it says enabled, no override and no fault.
+// that a listening unit learns the module's address. feedback() is the last report: ok only when a
+// report came within report_timeout_s and it says enabled, no override and no fault.
 //
 // pump() is the only call that touches the sockets: call it often (the drive loop does, between
 // its control steps); it never blocks. Nothing throws after construction: bad frames and records
@@ -58,7 +58,9 @@ struct WireOptions {
   NmeaStreamOptions gnss = default_gnss();  ///< datum and the receiver's smallest latency
   bool sensor_stream = true;                ///< connect to the laser / stereo / video stream
   double connect_timeout_s = 5.0;
-  double repeat_hz = 100.0;       ///< command frames per second
+  /// Command frames per second: 200 Hz, so that a burst of 8 or more lost frames (past the
+  /// counter's window of 7) is recovered within 85 ms, before the unit's 100 ms watchdog.
+  double repeat_hz = 200.0;
   double repeat_for_s = 0.06;     ///< a command is repeated this long after send() at most
   double report_timeout_s = 0.1;  ///< no report this long: feedback() not ok
   size_t max_queue = 4096;        ///< per device; the oldest go when a reader falls behind
@@ -106,6 +108,8 @@ class WireDevices {
 
   /// Receives what has arrived, repeats the command when due. Never blocks.
   void pump();
+  /// When the next repeat of the command is due on the clock (infinity when none is).
+  double next_send_due() const;
   /// The descriptors to poll for input now (the bus, the streams still open), into *out.
   void fds(std::vector<int>* out) const;
 

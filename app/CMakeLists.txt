@@ -15,14 +15,16 @@ target_compile_definitions(vcm_autonomy PRIVATE
   VCM_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/config")
 
 file(GLOB VCM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(REMOVE_ITEM VCM_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp ${VCM_AUTONOMY_SOURCES})
+list(REMOVE_ITEM VCM_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/alloc_count.cpp ${VCM_AUTONOMY_SOURCES})
 vcm_module(app SOURCES ${VCM_APP_SOURCES}
            PUBLIC_DEPS vcm_autonomy vcm_sim vcm_drivers_sim
            PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(vcm_app PRIVATE
   VCM_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
   VCM_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/vcm/scripts")
-add_executable(vcm src/main.cpp)
+add_executable(vcm src/main.cpp src/alloc_count.cpp)
+set_target_properties(vcm PROPERTIES ENABLE_EXPORTS ON)  # vcm_thread_allocations for vcm drive
 target_link_libraries(vcm PRIVATE vcm_app CLI11::CLI11)
 install(TARGETS vcm EXPORT vcmTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

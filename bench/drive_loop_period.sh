@@ -27,8 +27,12 @@ for load in idle loaded; do
   vpid=$!
   sleep 0.5
   "$vcm" drive --vehicle "127.0.0.1:$port" --mission "$sc" --controller "$ctrl" --map none \
-    --out "$d/drv" --quiet || true
+    --out "$d/drv" --quiet &
+  dpid=$!
   wait "$vpid" || true
+  for _ in $(seq 100); do kill -0 "$dpid" 2> /dev/null || break; sleep 0.1; done
+  kill -TERM "$dpid" 2> /dev/null || true
+  wait "$dpid" || true
   [ -n "$spid" ] && kill "$spid" 2> /dev/null || true
   python3 - "$d" "$load" "$ctrl" <<'PY'
 import json, sys

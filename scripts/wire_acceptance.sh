@@ -28,8 +28,13 @@ for sc in "${scenarios[@]}"; do
     vpid=$!
     for _ in $(seq 100); do [ -f "$d/veh/prior_map.yaml" ] && break; sleep 0.05; done
     "$vcm" drive --vehicle "127.0.0.1:$port" --mission "$sc" --controller "$c" \
-      --map "$d/veh/prior_map.yaml" --out "$d/drv" --quiet || true
+      --map "$d/veh/prior_map.yaml" --out "$d/drv" --quiet &
+    dpid=$!
     wait "$vpid" || true
+    # The vehicle has ended: a module that has not (the mission failed, it holds) is told to.
+    for _ in $(seq 100); do kill -0 "$dpid" 2> /dev/null || break; sleep 0.1; done
+    kill -TERM "$dpid" 2> /dev/null || true
+    wait "$dpid" || true
     python3 scripts/wire_compare.py "$sc" "$d" "$name" "$c"
     port=$((port + 4))
   done

@@ -7,11 +7,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <optional>
 #include <thread>
+#include <utility>
 
 #include <poll.h>
 #include <nlohmann/json.hpp>
@@ -25,10 +29,74 @@
 #include "vcm/perception/pipeline.hpp"
 #include "vcm/planning/map_io.hpp"
 
+// The calling thread's heap allocations, when the executable counts them (app/src/alloc_count.cpp).
+extern "C" long vcm_thread_allocations() __attribute__((weak));
+
 namespace vcm::app {
 namespace {
 
 using SteadyClock = std::chrono::steady_clock;
+
+// The log and the terminal lines, written by a thread of their own: the control thread only
+// queues them (a file write can block for tens of milliseconds).
+class Outbox {
+ public:
+  Outbox(std::ofstream& log, std::function<void(const std::string&)> say)
+      : log_(log), say_(std::move(say)), thread_([this] { run(); }) {}
+  ~Outbox() { close(); }
+  void line(std::string s) { put(false, std::move(s)); }
+  void say(std::string s) {
+    if (say_) put(true, std::move(s));
+  }
+  void close() {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      if (quit_) return;
+      quit_ = true;
+    }
+    cv_.notify_one();
+    thread_.join();
+  }
+
+ private:
+  void put(bool to_say, std::string s) {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      q_.emplace_back(to_say, std::move(s));
+    }
+    cv_.notify_one();
+  }
+  void run() {
+    std::vector<std::pair<bool, std::string>> batch;
+    for (;;) {
+      bool quit;
+      {
+        std::unique_lock<std::mutex> l(m_);
+        cv_.wait(l, [&] { return quit_ || !q_.empty(); });
+        batch.swap(q_);
+        quit = quit_;
+      }
+      for (auto& [to_say, s] : batch) {
+        if (to_say)
+          say_(s);
+        else
+          log_ << s;
+      }
+      batch.clear();
+      if (quit) {
+        log_.flush();
+        return;
+      }
+    }
+  }
+  std::ofstream& log_;
+  std::function<void(const std::string&)> say_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<std::pair<bool, std::string>> q_;
+  bool quit_ = false;
+  std::thread thread_;
+};
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
@@ -116,6 +184,11 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["step_ms_p99"] = s.step_ms_p99;
   j["step_ms_max"] = s.step_ms_max;
   j["deadline_misses"] = s.deadline_misses;
+  j["fallbacks"] = s.fallbacks;
+  j["allocations_per_step_p50"] =
+      s.allocations_per_step_p50 ? nlohmann::ordered_json(*s.allocations_per_step_p50) : nullptr;
+  j["allocations_per_step_max"] =
+      s.allocations_per_step_max ? nlohmann::ordered_json(*s.allocations_per_step_max) : nullptr;
   j["realtime"] = s.realtime;
   auto changes = [](const std::vector<ModeChange>& v) {
     nlohmann::ordered_json a = nlohmann::ordered_json::array();
@@ -160,9 +233,8 @@ DriveSummary run_drive(const DriveOptions& opt) {
 
   const auto t0 = SteadyClock::now();
   auto clock = [t0] { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
-  auto say = [&](const std::string& s) {
-    if (opt.say) opt.say(s);
-  };
+  Outbox out(log, opt.say);
+  auto say = [&](const std::string& s) { out.say(s); };
 
   // The receiver's sentences in the mission's local frame: the vehicle's datum (the writer's
   // default unless given), and the receiver's smallest delay.
@@ -219,9 +291,10 @@ DriveSummary run_drive(const DriveOptions& opt) {
       std::vector<pollfd> fds;
       fdv.reserve(4);
       fds.reserve(4);
-      std::vector<double> periods, step_ms;
+      std::vector<double> periods, step_ms, allocs;
       periods.reserve(1 << 16);
       step_ms.reserve(1 << 16);
+      allocs.reserve(1 << 16);
       Mode last_mode = autonomy->supervisor().mode();
       bool enabling = have_mission;
       double enable_t = clock(), last_enable_try = -1.0;
@@ -304,11 +377,18 @@ DriveSummary run_drive(const DriveOptions& opt) {
           }
         }
 
+        const long a0 = vcm_thread_allocations ? vcm_thread_allocations() : 0;
         const StepRecord& r = autonomy->step(t);
         const double t_end = clock();
+        if (vcm_thread_allocations && allocs.size() < allocs.capacity()) {
+          allocs.push_back(static_cast<double>(vcm_thread_allocations() - a0));
+        }
         if (step_ms.size() < step_ms.capacity()) step_ms.push_back(1e3 * (t_end - t));
         if (t_end > due) ++sum.deadline_misses;  // ran past the next step's time
         ++sum.steps;
+        if (r.controller_ran && r.control.status == control::ControlStatus::kFallback) {
+          ++sum.fallbacks;
+        }
         join_event(&events, r.event);
 
         // Mode changes: the log, the summary, the terminal; MANUAL releases the unit.
@@ -353,7 +433,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
         for (char& c : ev) {
           if (c == ',' || c == '\n') c = ';';
         }
-        log << buf << ev << "\n";
+        out.line(std::string(buf) + ev + "\n");
 
         // Told to stop: hold until the vehicle stands (or the unit is gone, or 10 s), then go.
         if (opt.stop && opt.stop->load() && !stopping) {
@@ -388,6 +468,10 @@ DriveSummary run_drive(const DriveOptions& opt) {
       sum.step_ms_p50 = pct(step_ms, 50);
       sum.step_ms_p99 = pct(step_ms, 99);
       sum.step_ms_max = step_ms.empty() ? 0.0 : *std::max_element(step_ms.begin(), step_ms.end());
+      if (!allocs.empty()) {
+        sum.allocations_per_step_p50 = pct(allocs, 50);
+        sum.allocations_per_step_max = *std::max_element(allocs.begin(), allocs.end());
+      }
     } catch (...) {
       failure = std::current_exception();
     }
@@ -396,6 +480,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
   control.join();
   if (failure) std::rethrow_exception(failure);
   sum.wire = dev.counts();
+  out.close();
   log.close();
   if (!log) throw std::runtime_error(opt.out_dir + "/log.csv: write error");
   const std::string p = opt.out_dir + "/drive.json";

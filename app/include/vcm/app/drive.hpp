@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,7 +59,11 @@ struct DriveSummary {
   long steps = 0;
   double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0;
   double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0;
-  long deadline_misses = 0;  ///< steps that ran past the next one's time, and periods skipped
+  /// Heap allocations in one control step (null where the executable does not count them).
+  std::optional<double> allocations_per_step_p50, allocations_per_step_max;
+  long deadline_misses = 0;
+  long fallbacks = 0;  ///< steps the controller drove on its fallback (the MPC's rule controller)
+                       ///< ///< steps that ran past the next one's time, and periods skipped
   std::vector<ModeChange> mode_changes;
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   std::string realtime;               ///< what the control thread got (or why not)

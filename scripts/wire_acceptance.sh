@@ -12,6 +12,7 @@ shift 2 || true
 scenarios=("$@")
 [ ${#scenarios[@]} -eq 0 ] && scenarios=(config/scenarios/default.yaml config/scenarios/straight_at_speed.yaml)
 controllers=(${CONTROLLERS:-rule mpc})
+seeds=(${SEEDS:-scenario})  # SEEDS="1 2 3": those seeds instead of each scenario's own
 vcm="$build/app/vcm"
 port="${PORT:-47900}"
 mkdir -p "$out"
@@ -20,11 +21,15 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for sc in "${scenarios[@]}"; do
   name=$(basename "$sc" .yaml)
   for c in "${controllers[@]}"; do
-    d="$out/$name-$c"
+   for seed in "${seeds[@]}"; do
+    seedopt=()
+    tag="$name-$c"
+    if [ "$seed" != scenario ]; then seedopt=(--seed "$seed"); tag="$name-$c-s$seed"; fi
+    d="$out/$tag"
     rm -rf "$d"
     mkdir -p "$d"
-    "$vcm" sim --scenario "$sc" --controller "$c" --map truth --out "$d/sim" --quiet
-    "$vcm" vehicle --scenario "$sc" --listen "127.0.0.1:$port" --out "$d/veh" --no-cameras --quiet &
+    "$vcm" sim --scenario "$sc" --controller "$c" --map truth "${seedopt[@]}" --out "$d/sim" --quiet
+    "$vcm" vehicle --scenario "$sc" "${seedopt[@]}" --listen "127.0.0.1:$port" --out "$d/veh" --no-cameras --quiet &
     vpid=$!
     for _ in $(seq 100); do [ -f "$d/veh/prior_map.yaml" ] && break; sleep 0.05; done
     "$vcm" drive --vehicle "127.0.0.1:$port" --mission "$sc" --controller "$c" \
@@ -35,7 +40,8 @@ for sc in "${scenarios[@]}"; do
     for _ in $(seq 100); do kill -0 "$dpid" 2> /dev/null || break; sleep 0.1; done
     kill -TERM "$dpid" 2> /dev/null || true
     wait "$dpid" || true
-    python3 scripts/wire_compare.py "$sc" "$d" "$name" "$c"
+    python3 scripts/wire_compare.py "$sc" "$d" "$tag" "$c"
     port=$((port + 4))
+   done
   done
 done

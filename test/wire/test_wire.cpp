@@ -364,6 +364,29 @@ TEST_F(WireTest, AFaultLatchedBeforeTheRunIsNotClearedWithoutBeingAsked) {
   EXPECT_NE(third.err().find("clearing the unit's latched fault"), std::string::npos);
 }
 
+TEST_F(WireTest, PerceivedMapFromTheSensorStream) {
+  // A tree 6 m beside the route: the laser and the stereo pair come over the stream.
+  std::string sc = kStraight;
+  sc.replace(sc.find("obstacles: []"), 13, "obstacles: [{x: 45, y: 56, radius_m: 1.0}]");
+  write("m.yaml", sc);
+  std::vector<std::string> a = {
+      "vehicle",      "--scenario", (dir_ / "m.yaml").string(), "--listen",
+      vehicle_addr(), "--out",      (dir_ / "veh").string()};
+  Child veh(dir_, "vehicle", a);
+  Child drv = drive("m.yaml", {}, "drv", "perceived");
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["collisions"], 0);
+  EXPECT_EQ(vs["stream_dropped"], 0);
+  // Laser at 10 Hz and stereo at 5 Hz for the 12 s or so of the mission, all decoded.
+  EXPECT_GT(ds["records"].get<long>(), 150) << ds.dump(2);
+  EXPECT_EQ(ds["records_rejected"], 0);
+  EXPECT_EQ(vs["watchdog_trips"], 0);
+}
+
 TEST_F(WireTest, NoVehicleIsAClearError) {
   write("m.yaml", kStraight);
   Child drv = drive("m.yaml");

@@ -378,10 +378,10 @@ class WireTest : public ::testing::Test {
     return Child(dir_, "vehicle", a);
   }
   Child drive(const std::string& scenario, std::vector<std::string> extra = {},
-              const std::string& out = "drv") {
+              const std::string& out = "drv", const std::string& map = "none") {
     std::vector<std::string> a = {
         "drive", "--vehicle", vehicle_addr(), "--mission",          (dir_ / scenario).string(),
-        "--map", "none",      "--out",        (dir_ / out).string()};
+        "--map", map,         "--out",        (dir_ / out).string()};
     a.insert(a.end(), extra.begin(), extra.end());
     return Child(dir_, out == "drv" ? "drive" : out, a);
   }

@@ -16,9 +16,9 @@
 // that a listening unit learns the module's address. feedback() is the last report: ok only when a
 // report came within report_timeout_s and it says enabled, no override and no fault.
 //
-// pump() is the only call that touches the sockets: call it often (the drive loop does, between
-// its control steps); it never blocks. Nothing throws after construction: bad frames and records
-// are counted (counts()).
+// pump() receives and repeats: call it often (the drive loop does, between its control steps);
+// it never blocks. After construction nothing throws but send() on a command that is not
+// valid() (the DriveByWire contract); bad frames and records are counted (counts()).
 #pragma once
 
 #include <cstdint>

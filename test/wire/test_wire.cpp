@@ -387,6 +387,37 @@ TEST_F(WireTest, PerceivedMapFromTheSensorStream) {
   EXPECT_EQ(vs["watchdog_trips"], 0);
 }
 
+// The kernel's own impairment: both processes in a network namespace of their own whose loopback
+// delays every packet by 5 +- 2 ms and loses 5 % of them (TCP included). Needs unshare and the
+// netem qdisc; skips, saying which is missing, where they are not.
+TEST_F(WireTest, NetemDelayAndLossInANetworkNamespace) {
+  const std::string probe =
+      "unshare -n sh -c 'ip link set lo up && tc qdisc add dev lo root netem delay 5ms' "
+      "> probe.txt 2>&1";
+  const std::string cd = "cd '" + dir_.string() + "' && ";
+  if (std::system((cd + probe).c_str()) != 0) {
+    GTEST_SKIP() << "no network namespace with tc netem here: " << slurp_file(dir_ / "probe.txt");
+  }
+  write("m.yaml", kStraight);
+  const std::string vcm = VCM_BINARY;
+  const std::string addr = "127.0.0.1:" + std::to_string(port_);
+  const std::string script =
+      "ip link set lo up && tc qdisc add dev lo root netem delay 5ms 2ms loss 5% && "
+      "('" +
+      vcm + "' vehicle --scenario m.yaml --listen " + addr +
+      " --out veh --no-cameras --quiet > vehicle.err 2>&1 &) && sleep 0.5 && "
+      "timeout 60 '" +
+      vcm + "' drive --vehicle " + addr +
+      " --mission m.yaml --map none --out drv > drive.err 2>&1; sleep 2";
+  const int rc = std::system((cd + "unshare -n sh -c \"" + script + "\"").c_str());
+  ASSERT_EQ(rc, 0) << slurp_file(dir_ / "drive.err");
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["watchdog_trips"], 0);
+  EXPECT_EQ(ds["exit_reason"], "mission done");
+}
+
 TEST_F(WireTest, NoVehicleIsAClearError) {
   write("m.yaml", kStraight);
   Child drv = drive("m.yaml");

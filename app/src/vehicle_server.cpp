@@ -45,11 +45,6 @@ drivers::dbw::DriverInput driver_at(const std::vector<PedalPress>& presses, doub
   return in;
 }
 
-nlohmann::ordered_json opt(const std::optional<double>& v) {
-  if (!v || !std::isfinite(*v)) return nullptr;
-  return *v;
-}
-
 }  // namespace
 
 void VehicleServerOptions::validate() const {
@@ -67,34 +62,13 @@ void VehicleServerOptions::validate() const {
 }
 
 std::string vehicle_summary_json(const VehicleSummary& v) {
-  const Summary& s = v.base;
-  nlohmann::ordered_json j;
-  j["scenario"] = s.scenario;
-  j["controller"] = nullptr;  // the module's: not known on this side of the wire
-  j["solver"] = nullptr;
-  j["estimator"] = nullptr;
-  j["seed"] = s.seed;
-  j["completed"] = s.completed;
-  j["reason"] = s.reason;
-  j["sim_time_s"] = s.sim_time_s;
-  j["distance_m"] = s.distance_m;
-  j["waypoints_reached"] = s.waypoints_reached;
-  j["waypoints_total"] = s.waypoints_total;
-  j["cross_track_rms_m"] = opt(s.cross_track_rms_m);
-  j["cross_track_max_m"] = opt(s.cross_track_max_m);
-  j["heading_rms_deg"] = opt(s.heading_rms_deg);
-  j["speed_rms_mps"] = nullptr;  // the setpoints are the module's
-  j["collisions"] = s.collisions;
-  j["min_clearance_m"] = opt(s.min_clearance_m);
-  j["est_position_rms_m"] = nullptr;
-  j["est_heading_rms_deg"] = nullptr;
-  j["est_slip_rms"] = nullptr;
-  j["ctrl_ms_p50"] = nullptr;
-  j["ctrl_ms_p99"] = nullptr;
-  j["ctrl_ms_max"] = nullptr;
-  j["fallbacks"] = nullptr;
-  j["exceptions"] = nullptr;
-  j["wall_time_s"] = s.wall_time_s;
+  // The keys of vcm sim, then this side's; what only the module knows is null.
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(summary_to_json(v.base));
+  for (const char* k : {"controller", "solver", "estimator", "speed_rms_mps", "est_position_rms_m",
+                        "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99",
+                        "ctrl_ms_max", "fallbacks", "exceptions", "holds"}) {
+    j[k] = nullptr;
+  }
   j["watchdog_trips"] = v.watchdog_trips;
   j["frames_rejected"] = v.frames_rejected;
   j["dbw_faults"] = v.dbw_faults;

@@ -293,7 +293,13 @@ TEST_F(WireTest, DriverOverrideMidMissionHandsBackToManual) {
   const Csv v = read_csv(dir_ / "veh/vehicle.csv");
   bool overridden = false;
   for (size_t i = 0; i < v.rows.size(); ++i) {
-    if (v.str(i, "dbw_state") == "override") overridden = true;
+    if (v.str(i, "dbw_state") == "override") {
+      // The unit let go: the driver's 0.7 on both levers, no throttle.
+      EXPECT_EQ(v.num(i, "brake_l"), 0.7) << "row " << i;
+      EXPECT_EQ(v.num(i, "brake_r"), 0.7) << "row " << i;
+      EXPECT_EQ(v.num(i, "throttle"), 0.0) << "row " << i;
+      overridden = true;
+    }
     if (overridden) {
       EXPECT_NE(v.str(i, "dbw_state"), "enabled") << "row " << i;
     }

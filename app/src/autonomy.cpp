@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "vcm/core/error.hpp"
@@ -21,6 +22,9 @@ void AutonomyOptions::validate() const {
   }
   if (!(std::isfinite(estimate_retry_s) && estimate_retry_s > 0.0)) {
     throw ConfigError("estimate_retry_s must be > 0 s");
+  }
+  if (!(std::isfinite(map_max_age_s) && map_max_age_s > 0.0)) {
+    throw ConfigError("map_max_age_s must be > 0 s");
   }
   if (map == MapSource::kPerceived && !(map_size_m.allFinite() && map_size_m.minCoeff() > 0.0)) {
     throw ConfigError("map_size_m must be > 0 on both axes");
@@ -130,11 +134,22 @@ void Autonomy::perceive(double t, const VehicleState& est) {
   stereo_buf_.clear();
   dev_.laser->read(&scan_buf_);
   dev_.stereo->read(&stereo_buf_);
-  if (est.valid) {
-    for (auto& f : scan_buf_) pipe_->push(std::move(f), est.pose);
-    for (auto& f : stereo_buf_) pipe_->push(std::move(f), est.pose);
+  if (opt_.perception_wait) {
+    if (est.valid) {
+      for (auto& f : scan_buf_) pipe_->push(std::move(f), est.pose);
+      for (auto& f : stereo_buf_) pipe_->push(std::move(f), est.pose);
+    }
+    pipe_->wait();
+  } else if (est.valid && perception_error_.empty()) {
+    // On the wall clock: never wait for a busy stage; a failed one freezes the map.
+    try {
+      for (auto& f : scan_buf_) pipe_->try_push(std::move(f), est.pose);
+      for (auto& f : stereo_buf_) pipe_->try_push(std::move(f), est.pose);
+    } catch (const std::exception& e) {
+      perception_error_ = e.what();
+      join_event(&rec_.event, "perception failed (" + perception_error_ + "): the map is frozen");
+    }
   }
-  if (opt_.perception_wait) pipe_->wait();
   // The pipeline's immutable snapshot itself, shared (no copy): unknown cells stay unknown; its
   // distance field (for the MPC) counts them as free, and so does the navigator.
   obstacles_.map = pipe_->latest();
@@ -212,6 +227,24 @@ const StepRecord& Autonomy::step(double t) {
   si.dbw_ok = fb.ok;
   si.dbw_override = fb.override_active;
   si.dbw_reason = fb.fault;
+  if (pipe_ && !opt_.perception_wait) {
+    const double newest = pipe_->latest_t();
+    char buf[96];
+    if (!perception_error_.empty()) {
+      si.map_ok = false;
+      si.map_reason = "perceived map frozen: perception failed (" + perception_error_ + ")";
+    } else if (!(t - newest <= opt_.map_max_age_s)) {
+      si.map_ok = false;
+      if (std::isnan(newest)) {
+        si.map_reason = "no perceived map yet";
+      } else {
+        std::snprintf(buf, sizeof buf,
+                      "perceived map stale: newest frame %.2f s old (limit %.2f s)", t - newest,
+                      opt_.map_max_age_s);
+        si.map_reason = buf;
+      }
+    }
+  }
   rec_.decision = sup_.decide(si);
   const SupervisorDecision& d = rec_.decision;
   join_event(&rec_.event, d.event);

@@ -205,6 +205,8 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["reports"] = s.wire.reports;
   j["records"] = s.wire.records;
   j["records_rejected"] = s.wire.records_rejected;
+  j["perception_fused"] = s.perception_fused;
+  j["perception_dropped"] = s.perception_dropped;
   j["dropped"] = s.wire.dropped;
   return j.dump(2) + "\n";
 }
@@ -480,6 +482,10 @@ DriveSummary run_drive(const DriveOptions& opt) {
   control.join();
   if (failure) std::rethrow_exception(failure);
   sum.wire = dev.counts();
+  if (autonomy->perception()) {
+    sum.perception_dropped = static_cast<long>(autonomy->perception()->dropped());
+    sum.perception_fused = static_cast<long>(autonomy->perception()->fused());
+  }
   out.close();
   log.close();
   if (!log) throw std::runtime_error(opt.out_dir + "/log.csv: write error");

@@ -16,7 +16,6 @@ std::string num(double v) {
   return buf;
 }
 
-
 }  // namespace
 
 bool drives(Mode m) {
@@ -109,6 +108,7 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
     }
   }
   if (in.no_path) c.push_back("no safe path: " + in.no_path_reason);
+  if (!in.map_ok) c.push_back(in.map_reason.empty() ? "obstacle map not usable" : in.map_reason);
   if (!in.dbw_ok && !in.dbw_override) {
     c.push_back(in.dbw_reason.empty() ? "drive-by-wire unit not applying commands" : in.dbw_reason);
   }

@@ -1,11 +1,13 @@
 // The three-thread perception pipeline: A stereo, B laser, C fusion in sequence order.
 #include "vcm/perception/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -54,6 +56,8 @@ struct Pipeline::Impl {
   uint64_t next_seq = 0;
   uint64_t next_fuse = 0;
   std::shared_ptr<const GridMap> latest;
+  double latest_t = std::numeric_limits<double>::quiet_NaN();  // newest fused frame's t
+  uint64_t dropped = 0;                                        // try_push() found it full
   std::shared_ptr<const ObstacleTracker>
       published_tracker;  // thread C's, after its last laser frame
   bool reset_tracks = false;
@@ -101,6 +105,7 @@ struct Pipeline::Impl {
     ft.latency_ms = ms_between(pushed, t1);
     std::lock_guard<std::mutex> lk(m);
     latest = std::move(snap);
+    latest_t = std::isnan(latest_t) ? obs.t : std::max(latest_t, obs.t);
     if (laser && !reset_tracks) published_tracker = std::move(tracks);
     timings.push_back(ft);
     push_tp.push_back(pushed);
@@ -158,6 +163,25 @@ struct Pipeline::Impl {
         cv.notify_all();
       }
     }
+  }
+
+  // Threaded: false (the frame dropped and counted) when the stage's queue is full.
+  template <typename Frame, typename Fn>
+  bool try_push(std::deque<Job<Frame>>* q, Frame&& f, const Pose2& pose, Fn process) {
+    if (o.mode == PipelineOptions::Mode::kSynchronous) {
+      push(q, std::move(f), pose, process);
+      return true;
+    }
+    {
+      std::lock_guard<std::mutex> lk(m);
+      rethrow_locked();
+      if (static_cast<int>(q->size()) >= o.queue_capacity) {
+        ++dropped;
+        return false;
+      }
+    }
+    push(q, std::move(f), pose, process);  // only this caller adds: it has room
+    return true;
   }
 
   template <typename Frame, typename Fn>
@@ -254,6 +278,30 @@ void Pipeline::reset_tracks() {
   std::lock_guard<std::mutex> lk(impl_->m);
   impl_->reset_tracks = true;
   impl_->published_tracker.reset();
+}
+
+bool Pipeline::try_push(LaserScan scan, const Pose2& pose) {
+  Impl* p = impl_.get();
+  return p->try_push(&p->laser_q, std::move(scan), pose, [p](const Job<LaserScan>& j) {
+    return process_laser(j.frame, j.pose, p->o.laser);
+  });
+}
+
+bool Pipeline::try_push(StereoFrame frame, const Pose2& pose) {
+  Impl* p = impl_.get();
+  return p->try_push(&p->stereo_q, std::move(frame), pose, [p](const Job<StereoFrame>& j) {
+    return process_stereo(j.frame, j.pose, p->o.stereo);
+  });
+}
+
+double Pipeline::latest_t() const {
+  std::lock_guard<std::mutex> lk(impl_->m);
+  return impl_->latest_t;
+}
+
+uint64_t Pipeline::dropped() const {
+  std::lock_guard<std::mutex> lk(impl_->m);
+  return impl_->dropped;
 }
 
 uint64_t Pipeline::fused() const {

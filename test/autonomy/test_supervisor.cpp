@@ -55,6 +55,10 @@ TEST(Supervisor, EachCauseHoldsWithItsReason) {
        "no safe path: wall"},
       {"fault", [](SupervisorInput* i) { i->controller_fault = "EXCEPTION persisted"; },
        "controller fault: EXCEPTION persisted"},
+      {"map", [](SupervisorInput* i) { i->map_ok = false, i->map_reason = "perceived map stale"; },
+       "perceived map stale"},
+      {"dbw", [](SupervisorInput* i) { i->dbw_ok = false, i->dbw_reason = "no report"; },
+       "no report"},
   };
   for (const Case& c : cases) {
     Supervisor s;
@@ -67,6 +71,25 @@ TEST(Supervisor, EachCauseHoldsWithItsReason) {
     EXPECT_NE(d.reason.find(c.reason), std::string::npos) << c.what << ": " << d.reason;
     EXPECT_EQ(s.holds(), 1) << c.what;
   }
+}
+
+TEST(Supervisor, ADriverOverrideHandsBackToManualAndStaysThere) {
+  SupervisorOptions o;
+  o.auto_resume = false;
+  Supervisor s(o);
+  s.decide(healthy(s, 0.0));
+  ASSERT_EQ(s.mode(), Mode::kAuto);
+  SupervisorInput in = healthy(s, 0.05);
+  in.dbw_override = true;
+  in.dbw_ok = false;
+  const SupervisorDecision d = s.decide(in);
+  EXPECT_EQ(d.mode, Mode::kManual);
+  EXPECT_FALSE(d.drive);
+  EXPECT_NE(d.event.find("driver override"), std::string::npos) << d.event;
+  // The driver lets go: nobody but the operator takes the vehicle back.
+  EXPECT_EQ(s.decide(healthy(s, 0.1)).mode, Mode::kManual);
+  ASSERT_TRUE(s.request_mode(Mode::kAuto));
+  EXPECT_EQ(s.decide(healthy(s, 0.15)).mode, Mode::kAuto);
 }
 
 TEST(Supervisor, StaleStreamsByTheirOwnLimits) {

@@ -103,6 +103,23 @@ TEST(Pipeline, PrecisionAndRecallOnAShortDrive) {
   EXPECT_GE(s.recall, 0.90);
 }
 
+TEST(Pipeline, TryPushNeverWaitsAndDropsWhatAFullStageCannotTake) {
+  const Drive& d = drive();
+  PipelineOptions o;
+  o.queue_capacity = 1;
+  Pipeline p(o, d.spec.size_m);
+  EXPECT_TRUE(std::isnan(p.latest_t()));
+  size_t taken = 0;
+  for (size_t k = 0; k < d.frames.size(); ++k) taken += p.try_push(d.frames[k], d.poses[k]);
+  p.wait();
+  // Stereo frames take milliseconds each: pushed back to back, most find the stage busy.
+  EXPECT_EQ(taken + p.dropped(), d.frames.size());
+  EXPECT_GT(p.dropped(), 0u);
+  EXPECT_EQ(p.fused(), taken);
+  EXPECT_GT(p.latest_t(), 0.0);
+  EXPECT_LE(p.latest_t(), d.t_end);
+}
+
 TEST(Pipeline, StageErrorsReachTheCaller) {
   PipelineOptions o;
   Pipeline p(o, Vec2(50, 50));

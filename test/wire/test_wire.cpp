@@ -390,6 +390,8 @@ TEST_F(WireTest, PerceivedMapFromTheSensorStream) {
   // Laser at 10 Hz and stereo at 5 Hz for the 12 s or so of the mission, all decoded.
   EXPECT_GT(ds["records"].get<long>(), 150) << ds.dump(2);
   EXPECT_EQ(ds["records_rejected"], 0);
+  EXPECT_GT(ds["perception_fused"].get<long>(), 100);
+  EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();  // the map stayed fresh
   EXPECT_EQ(vs["watchdog_trips"], 0);
 }
 

@@ -54,6 +54,10 @@ struct AutonomyOptions {
   /// kPerceived: each step waits until its frames are fused (deterministic, the simulator's
   /// choice); false takes the newest snapshot and never waits (the wall-clock runtime's).
   bool perception_wait = true;
+  /// Without perception_wait: frames are dropped rather than waited for when a stage is busy, a
+  /// stage's failure freezes the map (logged), and a map whose newest frame is older than this
+  /// holds the vehicle [s].
+  double map_max_age_s = 1.0;
   double control_rate_hz = 20.0;
   /// An estimate lost again before it was valid after its reset is reset again this often [s].
   double estimate_retry_s = 5.0;
@@ -130,9 +134,10 @@ class Autonomy {
   Supervisor sup_;
   planning::ObstacleSnapshot obstacles_;
   StepRecord rec_;
-  bool est_recovering_ = false;  ///< reset after a loss; holding until valid again
-  double est_reset_t_ = 0.0;     ///< when the estimator was last reset [s]
-  bool refusing_ = false;        ///< the last step refused a sensor message
+  bool est_recovering_ = false;   ///< reset after a loss; holding until valid again
+  double est_reset_t_ = 0.0;      ///< when the estimator was last reset [s]
+  bool refusing_ = false;         ///< the last step refused a sensor message
+  std::string perception_error_;  ///< a stage failed (no wait): the map is frozen
   std::vector<EncoderReading> enc_buf_;
   std::vector<GnssFix> gnss_buf_;
   std::vector<ImuReading> imu_buf_;

@@ -68,6 +68,8 @@ struct DriveSummary {
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   std::string realtime;               ///< what the control thread got (or why not)
   drivers::WireCounts wire;
+  long perception_fused = 0;    ///< frames fused into the perceived map
+  long perception_dropped = 0;  ///< frames a busy perception stage could not take
 };
 
 /// drive.json.

@@ -61,6 +61,8 @@ struct SupervisorInput {
   bool dbw_ok = true;         ///< the drive-by-wire unit reports in time, enabled, no fault
   bool dbw_override = false;  ///< the driver has taken over
   std::string dbw_reason;     ///< why not ok
+  bool map_ok = true;         ///< the obstacle map is fresh enough to drive on
+  std::string map_reason;     ///< why not
 };
 
 struct SupervisorDecision {

@@ -64,6 +64,14 @@ class Pipeline {
   /// Queues a frame with the vehicle's pose estimate at its time; returns its sequence number.
   uint64_t push(LaserScan scan, const Pose2& pose);
   uint64_t push(StereoFrame frame, const Pose2& pose);
+  /// Like push(), but never waits: false (the frame dropped, counted in dropped()) when the
+  /// stage's queue is full. For a caller on the wall clock that must not block.
+  bool try_push(LaserScan scan, const Pose2& pose);
+  bool try_push(StereoFrame frame, const Pose2& pose);
+  /// Frames try_push() dropped.
+  uint64_t dropped() const;
+  /// The time of validity of the newest frame fused [s] (NaN before the first).
+  double latest_t() const;
   /// Blocks until every pushed frame is fused; rethrows a stage's exception.
   void wait();
   /// The latest snapshot (never null: an all-unknown grid before the first frame).

@@ -134,17 +134,44 @@ void Autonomy::perceive(double t, const VehicleState& est) {
   stereo_buf_.clear();
   dev_.laser->read(&scan_buf_);
   dev_.stereo->read(&stereo_buf_);
+  // Each frame with the pose at its own time: the estimate taken back along its velocity and
+  // yaw rate (a frame that waited for this step was taken up to a period earlier; a static tree
+  // placed with the pose of now would seem to move).
+  auto pose_at = [&](double tf) {
+    const double dt = std::clamp(est.t - tf, 0.0, 0.5);
+    if (dt == 0.0) return est.pose;
+    const double yaw = est.pose.yaw - est.wz * dt;
+    const double mid = 0.5 * (yaw + est.pose.yaw);
+    const double c = std::cos(mid), sn = std::sin(mid);
+    Pose2 p = est.pose;
+    p.x -= (est.vx * c - est.vy * sn) * dt;
+    p.y -= (est.vx * sn + est.vy * c) * dt;
+    p.yaw = wrap_angle(yaw);
+    return p;
+  };
   if (opt_.perception_wait) {
     if (est.valid) {
-      for (auto& f : scan_buf_) pipe_->push(std::move(f), est.pose);
-      for (auto& f : stereo_buf_) pipe_->push(std::move(f), est.pose);
+      for (auto& f : scan_buf_) {
+        const Pose2 at = pose_at(f.t);
+        pipe_->push(std::move(f), at);
+      }
+      for (auto& f : stereo_buf_) {
+        const Pose2 at = pose_at(f.t);
+        pipe_->push(std::move(f), at);
+      }
     }
     pipe_->wait();
   } else if (est.valid && perception_error_.empty()) {
     // On the wall clock: never wait for a busy stage; a failed one freezes the map.
     try {
-      for (auto& f : scan_buf_) pipe_->try_push(std::move(f), est.pose);
-      for (auto& f : stereo_buf_) pipe_->try_push(std::move(f), est.pose);
+      for (auto& f : scan_buf_) {
+        const Pose2 at = pose_at(f.t);
+        pipe_->try_push(std::move(f), at);
+      }
+      for (auto& f : stereo_buf_) {
+        const Pose2 at = pose_at(f.t);
+        pipe_->try_push(std::move(f), at);
+      }
     } catch (const std::exception& e) {
       perception_error_ = e.what();
       join_event(&rec_.event, "perception failed (" + perception_error_ + "): the map is frozen");

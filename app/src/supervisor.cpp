@@ -66,6 +66,9 @@ Supervisor::Supervisor(const SupervisorOptions& options, Mode requested)
   for (double& t : newest_) t = -std::numeric_limits<double>::infinity();
   if (requested_ == Mode::kHold || requested_ == Mode::kEstop) requested_ = Mode::kManual;
   hold_reason_ = "starting";
+  // Waiting for the operator is MANUAL from the start (the drive-by-wire unit released), not a
+  // hold on the way there.
+  if (requested_ == Mode::kManual) mode_ = Mode::kManual;
 }
 
 bool Supervisor::saw(Stream s, double t_msg, double now) {

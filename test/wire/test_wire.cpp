@@ -430,6 +430,30 @@ TEST_F(WireTest, NetemDelayAndLossInANetworkNamespace) {
   EXPECT_EQ(ds["exit_reason"], "mission done");
 }
 
+TEST_F(WireTest, WithoutAMissionTheModuleWaitsInManual) {
+  write("m.yaml", kStraight);
+  Child veh = vehicle("m.yaml");
+  std::vector<std::string> a = {"drive", "--vehicle", vehicle_addr(),         "--map",
+                                "none",  "--out",     (dir_ / "drv").string()};
+  Child drv(dir_, "drive", a);
+  usleep(2500000);
+  EXPECT_TRUE(drv.running()) << drv.err();
+  drv.signal(SIGTERM);
+  EXPECT_EQ(drv.wait(10.0), 0) << drv.err();
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0);
+  // Never enabled, never moved; the module's log says MANUAL throughout.
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  EXPECT_EQ(vs["enables"], 0);
+  EXPECT_LT(vs["distance_m"].get<double>(), 0.01);
+  const Csv log = read_csv(dir_ / "drv/log.csv");
+  ASSERT_GT(log.rows.size(), 30u);
+  for (size_t i = 0; i < log.rows.size(); ++i) ASSERT_EQ(log.str(i, "mode"), "MANUAL") << i;
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(ds["mission"].is_null());
+  EXPECT_TRUE(ds["failsafes"].empty());
+}
+
 TEST_F(WireTest, NoVehicleIsAClearError) {
   write("m.yaml", kStraight);
   Child drv = drive("m.yaml");

@@ -76,7 +76,8 @@ struct SupervisorDecision {
 
 class Supervisor {
  public:
-  /// Starts in HOLD with `requested` as the mode to go to (AUTO for a mission). Throws
+  /// Starts in HOLD with `requested` as the mode to go to (AUTO for a mission), or in MANUAL
+  /// when that is the mode asked for (HOLD and ESTOP are taken as MANUAL). Throws
   /// std::invalid_argument on bad options.
   explicit Supervisor(const SupervisorOptions& options = {}, Mode requested = Mode::kAuto);
 

@@ -234,8 +234,11 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     simulator.gnss().drain(now, &gnss_buf);
     for (const GnssFix& g : gnss_buf) {
       const std::string text = nmea.epoch(g);
-      if (nmea_srv.has_client() && !nmea_srv.client().write_all_or_drop(text.data(), text.size()))
+      // A client that has gone is not a slow one: only the latter's losses are drops.
+      if (nmea_srv.has_client() && !nmea_srv.client().write_all_or_drop(text.data(), text.size()) &&
+          nmea_srv.has_client()) {
         ++nmea_dropped;
+      }
     }
     if (opt.cameras) {
       scan_buf.clear();
@@ -246,7 +249,10 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
         if (!stream_srv.has_client()) return;
         record.clear();
         drivers::stream::encode_record(r, &record);
-        if (!stream_srv.client().write_all_or_drop(record.data(), record.size())) ++stream_dropped;
+        if (!stream_srv.client().write_all_or_drop(record.data(), record.size()) &&
+            stream_srv.has_client()) {
+          ++stream_dropped;
+        }
       };
       for (auto& s : scan_buf) serve(std::move(s));
       for (auto& s : stereo_buf) serve(std::move(s));

@@ -390,9 +390,11 @@ TEST_F(WireTest, PerceivedMapFromTheSensorStream) {
   EXPECT_TRUE(ds["mission_done"].get<bool>()) << ds.dump(2);
   EXPECT_GE(vs["distance_m"].get<double>(), 45.0);
   EXPECT_EQ(vs["collisions"], 0);
-  EXPECT_EQ(vs["stream_dropped"], 0);
-  // Laser at 10 Hz and stereo at 5 Hz for the 12 s or so of the mission, all decoded.
-  EXPECT_GT(ds["records"].get<long>(), 150) << ds.dump(2);
+  // A record may meet the module on its way out (it has stopped reading): at most one.
+  EXPECT_LE(vs["stream_dropped"].get<long>(), 1);
+  // Laser at 10 Hz and stereo at 5 Hz while the module ran, all but 5 % of them received.
+  const double ran_s = ds["steps"].get<double>() * ds["control_period_s"].get<double>();
+  EXPECT_GE(ds["records"].get<double>(), 0.95 * 15.0 * ran_s - 3.0) << ds.dump(2);
   EXPECT_EQ(ds["records_rejected"], 0);
   EXPECT_GT(ds["perception_fused"].get<long>(), 100);
   EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();  // the map stayed fresh

@@ -289,8 +289,7 @@ bool socketcan_available(const std::string& iface) {
 
 TcpStream TcpStream::connect(const HostPort& to, double timeout_s) {
   const sockaddr_in addr = to_sockaddr(to);
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   std::string last = "timed out";
   do {
     const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);

@@ -1,0 +1,2 @@
+law: sliding_mode
+smc_gain: 0.5

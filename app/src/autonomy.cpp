@@ -414,8 +414,10 @@ const StepRecord& Autonomy::step(double t) {
     in.progress = nav.follow_path ? &nav.progress : nullptr;
     in.map = obstacles_.map.get();
     in.setpoints = g.setpoints;
+    in.behavior = nav_->mission().behavior;
     rec_.control = ctrl_->update(in);
     rec_.controller_ran = true;
+    join_event(&rec_.event, rec_.control.event);
   } else {
     rec_.control = control::ControlOutput::safe(engaged, control::ControlStatus::kSafeStop,
                                                 std::string(to_string(d.mode)) + ": " + d.reason);

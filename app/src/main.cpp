@@ -175,7 +175,7 @@ int main(int argc, char** argv) {
   uint64_t seed = 0;
   CLI::App* sim = app.add_subcommand("sim", "Run one mission in the simulator");
   sim->add_option("--scenario", scenario_file, "Scenario YAML (default: the built-in mission)");
-  sim->add_option("--controller", opt.controller, "pid|rule|mpc")->capture_default_str();
+  sim->add_option("--controller", opt.controller, "pid|rule|mpc|auto")->capture_default_str();
   sim->add_option("--solver", opt.solver, "ipopt|nlopt (with --controller mpc)")
       ->capture_default_str();
   sim->add_option("--estimator", opt.estimator, "slip|noslip|truth")->capture_default_str();
@@ -253,7 +253,7 @@ int main(int argc, char** argv) {
                     "can://IFACE or udp://HOST:PORT: the CAN frames there instead");
   drive->add_option("--mission", drv_opt.mission_file,
                     "Scenario file whose mission to drive (default: wait in MANUAL)");
-  drive->add_option("--controller", drv_opt.controller, "pid|rule|mpc")->capture_default_str();
+  drive->add_option("--controller", drv_opt.controller, "pid|rule|mpc|auto")->capture_default_str();
   drive->add_option("--solver", drv_opt.solver, "ipopt|nlopt (with --controller mpc)")
       ->capture_default_str();
   drive->add_option("--estimator", drv_opt.estimator, "slip|noslip")->capture_default_str();

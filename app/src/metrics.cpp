@@ -78,6 +78,9 @@ std::string summary_to_json(const Summary& s) {
   j["laser_odometry_ok"] = opt_long(s.laser_odometry_ok);
   j["laser_odometry_degenerate"] = opt_long(s.laser_odometry_degenerate);
   j["laser_odometry_failed"] = opt_long(s.laser_odometry_failed);
+  j["switches"] =
+      s.switches ? nlohmann::ordered_json(*s.switches) : nlohmann::ordered_json(nullptr);
+  j["auto_mpc_share"] = opt(s.auto_mpc_share);
   return j.dump(2) + "\n";
 }
 
@@ -112,6 +115,12 @@ std::string summary_table(const Summary& s) {
   row("est. slip rms", num(s.est_slip_rms, "%.4f"));
   row("control p50 / p99", num(s.ctrl_ms_p50, "%.4f ms") + " / " + num(s.ctrl_ms_p99, "%.4f ms"));
   row("fallbacks / exceptions", std::to_string(s.fallbacks) + " / " + std::to_string(s.exceptions));
+  if (s.switches) {
+    row("auto: switches / mpc",
+        std::to_string(*s.switches) + " / " +
+            num(s.auto_mpc_share ? std::optional<double>(100.0 * *s.auto_mpc_share) : std::nullopt,
+                "%.0f %% of the time"));
+  }
   row("wall time", num(s.wall_time_s, "%.2f s"));
   if (s.perception_precision || s.perception_recall || s.perception_ms_p50) {
     row("perception prec / rec",

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "vcm/app/autonomy.hpp"
+#include "vcm/app/controller_selector.hpp"
 #include "vcm/app/factories.hpp"
 #include "vcm/app/log_writer.hpp"
 #include "vcm/core/error.hpp"
@@ -345,6 +346,15 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.ctrl_ms_p99 = percentile(ctrl_ms, 99.0);
   sum.ctrl_ms_max = percentile(ctrl_ms, 100.0);
   sum.holds = autonomy->supervisor().holds();
+  if (const auto* sel = dynamic_cast<const SwitchingController*>(&autonomy->controller())) {
+    sum.switches = sel->switches();
+    double total = 0.0, mpc = 0.0;
+    for (const auto& [name, s] : sel->drive_time_s()) {
+      total += s;
+      if (name.rfind("mpc:", 0) == 0) mpc += s;
+    }
+    if (total > 0.0) sum.auto_mpc_share = mpc / total;
+  }
   if (const Autonomy::OdometryCounts* oc = autonomy->laser_odometry_counts()) {
     sum.laser_odometry_ok = oc->ok;
     sum.laser_odometry_degenerate = oc->degenerate;

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "vcm/app/controller_selector.hpp"
 #include "vcm/control/pid_controller.hpp"
 #include "vcm/control/rule_controller.hpp"
 #include "vcm/core/error.hpp"
@@ -53,11 +54,11 @@ std::string config_dir() {
 }
 
 const std::vector<std::string>& controller_names() {
-  static const std::vector<std::string> v = {"pid", "rule", "mpc"};
+  static const std::vector<std::string> v = {"pid", "rule", "mpc", "auto"};
   return v;
 }
 const std::vector<std::string>& built_controller_names() {
-  static const std::vector<std::string> v = {"pid", "rule", "mpc"};
+  static const std::vector<std::string> v = {"pid", "rule", "mpc", "auto"};
   return v;
 }
 const std::vector<std::string>& estimator_names() {
@@ -107,6 +108,27 @@ std::unique_ptr<control::Controller> make_controller(const std::string& name,
   if (name == "rule") {
     return std::make_unique<control::RuleController>(
         control::load_rule_options(config_dir() + "/controllers/rule.yaml"));
+  }
+  if (name == "auto") {
+    const std::string file = config_dir() + "/controllers/auto.yaml";
+    SelectorTable table = load_selector_table(file);
+    SwitchingController::Candidates cand;
+    for (const std::string& c : table.controllers()) {
+      if (c == "rule:pid" || c == "rule:sliding_mode") {
+        control::RuleControllerOptions o =
+            control::load_rule_options(config_dir() + "/controllers/rule.yaml");
+        o.law =
+            c == "rule:pid" ? control::OrientationLaw::kPid : control::OrientationLaw::kSlidingMode;
+        cand[c] = std::make_unique<control::RuleController>(std::move(o));
+      } else {
+        cand[c] = make_controller("mpc", c.substr(4), vehicle);
+      }
+    }
+    try {
+      return std::make_unique<SwitchingController>(std::move(table), std::move(cand));
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(file + ": " + e.what());
+    }
   }
   throw NotBuiltError("--controller " + name + " is not built yet");
 }

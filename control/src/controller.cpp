@@ -64,6 +64,14 @@ std::optional<std::string> Controller::check_input(const ControlInput& in) const
   return std::nullopt;
 }
 
+void Controller::take_over(const ControlInput& in, const DbwCommand& applied) {
+  if (check_input(in) || !applied.valid()) {
+    restart();
+    return;
+  }
+  do_take_over(in, applied);
+}
+
 ControlOutput Controller::update(const ControlInput& in) {
   const auto t0 = std::chrono::steady_clock::now();
   ControlOutput out;

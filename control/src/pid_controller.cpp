@@ -101,6 +101,29 @@ ControlOutput PidController::do_update(const ControlInput& in) {
   return out;
 }
 
+void PidController::do_take_over(const ControlInput& in, const DbwCommand& applied) {
+  reset();
+  const VehicleState& s = in.state;
+  const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
+  const double v_sp = std::min(std::abs(in.setpoints.speed_mps), opt_.max_speed_mps);
+  if (v_sp < opt_.stop_speed_mps) return;
+  const auto demand = [](const std::optional<CalibrationTable>& t, double c) {
+    return t ? t->inverse(c) : c;
+  };
+  const double e = v_sp - dir * s.vx;
+  const double th = applied.throttle > 0.0 ? demand(opt_.throttle_table, applied.throttle) : 0.0;
+  speed_int_ = std::clamp(th - opt_.speed.kp * e, 0.0, opt_.throttle_integral_max);
+  prev_speed_err_ = e;
+  have_prev_ = true;
+  double bl = demand(opt_.brake_table, applied.brake_l);
+  double br = demand(opt_.brake_table, applied.brake_r);
+  if (dir < 0) std::swap(bl, br);
+  const double yaw_travel = dir > 0 ? s.pose.yaw : wrap_angle(s.pose.yaw + kPi);
+  const double eh = wrap_angle(in.setpoints.heading - yaw_travel);
+  heading_int_ = std::clamp((bl - br) - opt_.heading.kp * eh + opt_.heading.kd * s.wz,
+                            -opt_.heading_integral_max, opt_.heading_integral_max);
+}
+
 PidControllerOptions pid_options_from_yaml(const YAML::Node& node, const std::string& file,
                                            PidControllerOptions o) {
   YamlMap m(node, file, "");

@@ -220,6 +220,43 @@ ControlOutput RuleController::do_update(const ControlInput& in) {
   return out;
 }
 
+void RuleController::do_take_over(const ControlInput& in, const DbwCommand& applied) {
+  reset();
+  if (!opt_.throttle_table || !opt_.brake_table) return;
+  const VehicleState& s = in.state;
+  const int dir = speed_direction(in.setpoints.speed_mps);
+  const double sp = std::abs(truncate_setpoint(in.setpoints.speed_mps));
+  if (sp < opt_.very_small_speed_mps) return;
+  // Speed: the throttle demand that was applied, less this step's P term.
+  const double e = sp - dir * s.vx;
+  const double throttle =
+      applied.throttle > 0.0 ? opt_.throttle_table->inverse(applied.throttle) : 0.0;
+  speed_int_ = std::clamp(throttle - opt_.speed_kp * e, opt_.throttle_integral_min,
+                          opt_.throttle_integral_max);
+  prev_speed_err_ = e;
+  have_prev_ = true;
+  // Orientation: the applied differential as the orientation control, less the law's own terms.
+  const double yaw_travel = dir > 0 ? s.pose.yaw : wrap_angle(s.pose.yaw + kPi);
+  const double err = wrap_angle(in.setpoints.heading - yaw_travel);
+  if (std::abs(err) > opt_.integrator_reset_error_rad) return;
+  double bl = opt_.brake_table->inverse(applied.brake_l);
+  double br = opt_.brake_table->inverse(applied.brake_r);
+  if (dir < 0) std::swap(bl, br);
+  // Both tracks braked: mixed around a mean; one: the orientation control alone.
+  const double oc = std::min(bl, br) > 0.0 ? 0.5 * (bl - br) : bl - br;
+  const double v = std::abs(s.vx);
+  const double e_rate = in.setpoints.curvature * v - s.wz;
+  double law = 0.0;
+  if (opt_.law == OrientationLaw::kSlidingMode) {
+    law =
+        opt_.smc_gain * speed_factor(v) * sat((e_rate + opt_.smc_lambda * err) / opt_.smc_boundary);
+  } else {
+    const OrientationGains g = schedule_gains(v, err);
+    law = g.kp * err + g.kd * e_rate;
+  }
+  orient_int_ = std::clamp(oc - law, -opt_.orient_integral_max, opt_.orient_integral_max);
+}
+
 // ---- YAML ----
 
 void load_calibration(const std::string& path, RuleControllerOptions* o) {

@@ -194,6 +194,19 @@ void MpcController::restart() {
   off_path_ = false;
 }
 
+void MpcController::do_take_over(const ControlInput& in, const DbwCommand& applied) {
+  restart();
+  rule_->take_over(in, applied);
+  if (!opt_.throttle_table || !opt_.brake_table) return;
+  const int dir = in.setpoints.speed_mps < 0.0 ? -1 : 1;
+  direction_ = dir;
+  double bl = opt_.brake_table->inverse(applied.brake_l);
+  double br = opt_.brake_table->inverse(applied.brake_r);
+  if (dir < 0) std::swap(bl, br);
+  const double th = applied.throttle > 0.0 ? opt_.throttle_table->inverse(applied.throttle) : 0.0;
+  u_applied_ = InputVec(th, bl, br).cwiseMax(0.0).cwiseMin(1.0);
+}
+
 void MpcController::observe_disturbance(const ControlInput& in, int dir) {
   const VehicleState& st = in.state;
   StateVec s;

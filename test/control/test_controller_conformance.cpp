@@ -24,6 +24,10 @@ struct ControllerCase {
   std::string label;  ///< the test case's name
   std::string name;   ///< Controller::name()
   std::function<std::unique_ptr<Controller>()> make;
+  /// take_over(): how far beyond its own step change the first command may move from the
+  /// applied one (pid, rule: 10 % of the range; the MPC: its rate limits over one OCP stage,
+  /// 0.2 for the throttle and 0.4 for the brakes with the default options).
+  double takeover_throttle = 0.1, takeover_brake = 0.1;
 };
 
 // gtest prints the parameter with the test's name: the label, not the bytes.
@@ -50,8 +54,8 @@ const std::vector<ControllerCase>& controllers() {
          o.brake_table = CalibrationTable();
          return std::make_unique<RuleController>(std::move(o));
        }},
-      {"mpc_ipopt", "mpc", [] { return make_mpc("ipopt"); }},
-      {"mpc_nlopt", "mpc", [] { return make_mpc("nlopt"); }},
+      {"mpc_ipopt", "mpc", [] { return make_mpc("ipopt"); }, 0.2, 0.4},
+      {"mpc_nlopt", "mpc", [] { return make_mpc("nlopt"); }, 0.2, 0.4},
   };
   return kControllers;
 }
@@ -246,6 +250,50 @@ TEST_P(ControllerConformance, Deterministic) {
     if (k++ % 7 != 0) continue;  // a thinned grid keeps slow controllers affordable
     expect_same(c->update(in), d->update(in), "grid " + std::to_string(k));
   }
+}
+
+// Bumpless transfer: a fresh controller that takes over from another's command continues it.
+// The other is the same controller, driven to step 150 of the drive; the newcomer's first
+// command may differ from the applied one by the driven controller's own step change plus 10 %
+// of the range (the MPC: its rate limits), per channel.
+TEST_P(ControllerConformance, TakeOverContinuesTheAppliedCommand) {
+  const std::vector<ControlInput> seq = drive_sequence();
+  auto driven = make();
+  ControlOutput applied;
+  for (size_t k = 0; k <= 150; ++k) applied = driven->update(seq[k]);
+  const ControlOutput own = driven->update(seq[151]);
+  auto incoming = make();
+  incoming->take_over(seq[151], applied.command);
+  const ControlOutput first = incoming->update(seq[151]);
+  const double et = GetParam().takeover_throttle, eb = GetParam().takeover_brake;
+  const auto bound = [](double own_next, double applied_v, double extra) {
+    return std::abs(own_next - applied_v) + extra;
+  };
+  const DbwCommand& a = applied.command;
+  const DbwCommand& o = own.command;
+  EXPECT_LE(std::abs(first.command.throttle - a.throttle), bound(o.throttle, a.throttle, et));
+  EXPECT_LE(std::abs(first.command.brake_l - a.brake_l), bound(o.brake_l, a.brake_l, eb));
+  EXPECT_LE(std::abs(first.command.brake_r - a.brake_r), bound(o.brake_r, a.brake_r, eb));
+  // Guards the bound: started afresh instead, the newcomer jumps beyond it.
+  auto fresh = make();
+  const ControlOutput cold = fresh->update(seq[151]);
+  const bool jumps =
+      std::abs(cold.command.throttle - a.throttle) > bound(o.throttle, a.throttle, et) ||
+      std::abs(cold.command.brake_l - a.brake_l) > bound(o.brake_l, a.brake_l, eb) ||
+      std::abs(cold.command.brake_r - a.brake_r) > bound(o.brake_r, a.brake_r, eb);
+  EXPECT_TRUE(jumps) << "a cold start is bumpless here too: the test proves nothing";
+}
+
+TEST_P(ControllerConformance, TakeOverOnABadInputOnlyRestarts) {
+  const std::vector<ControlInput> seq = drive_sequence();
+  auto c = make();
+  ControlInput bad = seq[10];
+  bad.state.vx = std::numeric_limits<double>::quiet_NaN();
+  c->take_over(bad, DbwCommand{0.5, 0.0, 0.0, Gear::kForward});
+  DbwCommand invalid{2.0, 0.0, 0.0, Gear::kForward};
+  c->take_over(seq[10], invalid);
+  auto fresh = make();
+  expect_same(c->update(seq[10]), fresh->update(seq[10]), "after refused take-overs");
 }
 
 INSTANTIATE_TEST_SUITE_P(Controllers, ControllerConformance, ::testing::ValuesIn(controllers()),

@@ -68,6 +68,10 @@ struct Summary {
   std::optional<long> laser_odometry_ok;
   std::optional<long> laser_odometry_degenerate;
   std::optional<long> laser_odometry_failed;
+  /// --controller auto only (null otherwise): the selector's switches, and the share of the
+  /// time driven in which an MPC candidate drove.
+  std::optional<int> switches;
+  std::optional<double> auto_mpc_share;
 };
 
 /// Keys whose values are timings (they differ between otherwise identical runs).

@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "vcm/core/grid_map.hpp"
+#include "vcm/core/mission.hpp"
 #include "vcm/core/path_tracker.hpp"
 #include "vcm/core/types.hpp"
 
@@ -39,6 +40,8 @@ struct ControlInput {
   /// The estimate's projection onto *path this step (null without a path).
   const PathProgress* progress = nullptr;
   const GridMap* map = nullptr;  ///< obstacle map with distance field (may be null)
+  /// The behaviour in force (empty where no mission drives: tele-operation, tests).
+  std::optional<Behavior> behavior;
 };
 
 enum class ControlStatus {
@@ -55,6 +58,9 @@ struct ControlOutput {
   ControlStatus status = ControlStatus::kOk;
   std::string reason;    ///< why, when status is not kOk
   double time_ms = 0.0;  ///< wall time of the step, measured by Controller::update()
+  /// A note for the log that is not a status (a switch of the controller selector); usually
+  /// empty.
+  std::string event;
 
   /// The safe command (idle throttle, full brakes, `gear`) with a status and its reason.
   static ControlOutput safe(Gear gear, ControlStatus status, std::string reason) {
@@ -90,6 +96,12 @@ class Controller {
   /// hold): clears what belongs to the last command (integrators, applied input, warm start).
   /// May keep what was learnt of the terrain. Default: reset().
   virtual void restart() { reset(); }
+  /// Bumpless transfer: this controller takes over from another whose last command was
+  /// `applied`, on the input of the step it first drives. It presets what it can from that
+  /// command (integrators, the last applied input) after restart(), so that its first command
+  /// continues the applied one. An input that check_input() refuses, or an invalid `applied`,
+  /// only restarts it. Never throws.
+  void take_over(const ControlInput& in, const DbwCommand& applied);
   /// Why the controller refuses to drive until reset() (a latched EXCEPTION), if it does.
   virtual std::optional<std::string> fault() const { return std::nullopt; }
 
@@ -104,6 +116,12 @@ class Controller {
   virtual ControlOutput do_update(const ControlInput& in) = 0;
   /// What the backend itself needs (its calibration tables): empty when ready, else the reason.
   virtual std::optional<std::string> do_check() const { return std::nullopt; }
+  /// take_over() on a usable input and a valid command. Default: restart().
+  virtual void do_take_over(const ControlInput& in, const DbwCommand& applied) {
+    (void)in;
+    (void)applied;
+    restart();
+  }
   /// Called when update() refuses an input. Default: reset().
   virtual void on_bad_input() { reset(); }
 

@@ -51,6 +51,9 @@ class PidController final : public Controller {
 
  private:
   ControlOutput do_update(const ControlInput& in) override;
+  /// Presets both integrators so that this step's command continues the applied one (each
+  /// within its clamp).
+  void do_take_over(const ControlInput& in, const DbwCommand& applied) override;
   PidControllerOptions opt_;
   double speed_int_ = 0.0;
   double heading_int_ = 0.0;

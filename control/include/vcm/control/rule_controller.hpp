@@ -136,6 +136,10 @@ class RuleController final : public Controller {
  private:
   ControlOutput do_update(const ControlInput& in) override;
   std::optional<std::string> do_check() const override;
+  /// Presets the speed integrator to the applied throttle's demand less the P term, and, where
+  /// the orientation error is within the integrator's band, the orientation integrator to the
+  /// applied brake difference less the law's other terms (both within their clamps).
+  void do_take_over(const ControlInput& in, const DbwCommand& applied) override;
   void on_bad_input() override { reset_integrators(); }
   void reset_integrators();
   RuleControllerOptions opt_;

@@ -164,6 +164,9 @@ class MpcController final : public control::Controller {
   control::ControlOutput do_update(const control::ControlInput& in) override;
   std::optional<std::string> do_check() const override;
   void on_bad_input() override { restart(); }
+  /// restart(), then the applied command's demands as the last input: the first solve ramps
+  /// from it within the OCP's rate limits; the fallback rule controller takes over likewise.
+  void do_take_over(const control::ControlInput& in, const DbwCommand& applied) override;
   void observe_disturbance(const control::ControlInput& in, int dir);
   control::ControlOutput run_rule(const control::ControlInput& in, int dir, Handover why,
                                   std::string reason);

@@ -1,0 +1,33 @@
+# The controller selector (`--controller auto`): which controller drives, from the running
+# condition. The rules are tried in order; the first whose conditions all hold picks its
+# controller (`use`); when none holds, `default` drives. Candidates: rule:pid (the rule-based
+# controller with the PID orientation law), rule:sliding_mode (with the sliding-mode law),
+# mpc:ipopt, mpc:nlopt (config/controllers/rule.yaml and mpc.yaml give their gains).
+#
+# A numeric condition is {above: A} or {below: B}, with an optional release (hysteresis): it
+# holds once the value passes the threshold and until it passes the release back.
+# Variables: speed_mps, slip_max, slip_mean, position_sigma_m, turn_ahead_deg (the largest turn
+# at a path vertex within lookahead_m), cross_track_m, heading_error_deg, mpc_fallback_share
+# (share of the steps over window_s in which the MPC drove on a fallback), mpc_solve_ms (the
+# MPC's 90th-percentile step time over window_s). Others: behavior: [waypoints|path|point|
+# teleguide], has_path: true|false.
+default: mpc:ipopt
+min_dwell_s: 3.0      # no switch sooner than this after the last one [s]
+transfer_tau_s: 0.5   # the transfer offset decays with this time constant [s]
+window_s: 5.0         # the MPC statistics' window [s]
+lookahead_m: 20.0     # how far along the path turn_ahead_deg looks [m]
+rules:
+  # Tele-guidance: the operator's hints are heading steps, not a path; the rule controller
+  # steers to a heading directly.
+  - name: teleguide
+    use: rule:pid
+    when: {behavior: [teleguide]}
+  # No reference path: nothing for the MPC to predict along.
+  - name: no_path
+    use: rule:pid
+    when: {has_path: false}
+  # The MPC keeps falling back (solver failures, its own hand-overs): let the rule controller
+  # drive until the window has forgotten them.
+  - name: mpc_failing
+    use: rule:pid
+    when: {mpc_fallback_share: {above: 0.3, release: 0.05}}

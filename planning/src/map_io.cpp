@@ -154,7 +154,6 @@ PgmImage read_pgm(const std::string& path) {
   img.height = tok.next_int("the image height", 1, 1 << 16);
   img.maxval = tok.next_int("the maximum grey value", 1, 255);
   const size_t n = static_cast<size_t>(img.width) * img.height;
-  img.pixels.resize(n);
   if (magic == "P5") {
     const int header_line = tok.line();
     const size_t start = tok.binary_start();
@@ -163,8 +162,17 @@ PgmImage read_pgm(const std::string& path) {
               "binary data holds " + std::to_string(data.size() - std::min(start, data.size())) +
                   " bytes; expected " + std::to_string(n) + " (width x height)");
     }
+    img.pixels.resize(n);
     for (size_t i = 0; i < n; ++i) img.pixels[i] = static_cast<unsigned char>(data[start + i]);
   } else {
+    // A value takes a digit and a separator at least: the pixels are not allocated before the
+    // file could hold them.
+    if (data.size() / 2 + 1 < n) {
+      fail_at(path, tok.line(),
+              "ASCII data of " + std::to_string(data.size()) + " bytes cannot hold " +
+                  std::to_string(n) + " grey values (width x height)");
+    }
+    img.pixels.resize(n);
     for (size_t i = 0; i < n; ++i) img.pixels[i] = tok.next_int("a grey value", 0, img.maxval);
   }
   return img;
@@ -331,7 +339,7 @@ GridMap load_movingai_map(const std::string& path) {
     fail_at(path, 3, "width '" + ws + "'; expected a positive integer");
   }
   if (!header(3, "map").empty()) fail_at(path, 4, "'" + lines[3] + "'; expected 'map'");
-  GridMap map(width, height, 1.0, Vec2::Zero());
+  // Every row is there and as wide as said before the cells are allocated.
   for (int r = 0; r < height; ++r) {
     const size_t li = 4 + static_cast<size_t>(r);
     const int ln = static_cast<int>(li + 1);
@@ -340,12 +348,17 @@ GridMap load_movingai_map(const std::string& path) {
               "unexpected end of file after " + std::to_string(r) + " map rows; expected " +
                   std::to_string(height) + " rows (height)");
     }
-    const std::string& l = lines[li];
-    if (static_cast<int>(l.size()) != width) {
+    if (lines[li].size() != static_cast<size_t>(width)) {
       fail_at(path, ln,
-              "map row " + std::to_string(r) + " has " + std::to_string(l.size()) +
+              "map row " + std::to_string(r) + " has " + std::to_string(lines[li].size()) +
                   " characters; expected " + std::to_string(width) + " (width)");
     }
+  }
+  GridMap map(width, height, 1.0, Vec2::Zero());
+  for (int r = 0; r < height; ++r) {
+    const size_t li = 4 + static_cast<size_t>(r);
+    const int ln = static_cast<int>(li + 1);
+    const std::string& l = lines[li];
     for (int c = 0; c < width; ++c) {
       const char ch = l[static_cast<size_t>(c)];
       int8_t v = 0;

@@ -1,0 +1,12 @@
+image: map.pgm
+resolution: 0.5
+origin: [0, 0, 0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+
+#PGM#
+P2
+65536 65536
+255
+0 0

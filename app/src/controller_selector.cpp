@@ -170,16 +170,19 @@ SelectorTable load_selector_table(const std::string& path) {
         NumericCondition nc;
         nc.var = v;
         const bool above = c.has("above"), below = c.has("below");
+        double a = NAN, b = NAN, rel = NAN;
+        c.get("above", &a);
+        c.get("below", &b);
+        c.get("release", &rel);
+        c.finish();  // an unknown key (a misspelt 'above') is named first
         if (above == below) {
           throw ConfigError(yaml_where(cn, path, cp) +
                             ": needs exactly one of 'above' and 'below' (and an optional "
                             "'release')");
         }
         nc.above = above;
-        c.get(above ? "above" : "below", &nc.threshold);
-        nc.release = nc.threshold;
-        c.get("release", &nc.release);
-        c.finish();
+        nc.threshold = above ? a : b;
+        nc.release = std::isnan(rel) ? nc.threshold : rel;
         rule.numeric.push_back(nc);
       }
       if (w.has("behavior")) {

@@ -409,6 +409,10 @@ control::ControlOutput SwitchingController::do_update(const control::ControlInpu
     offset_pending_ = have_last_;
   }
   if (want == active_) active_rule_ = want_rule;
+  if (event.empty() && !have_last_) {
+    event = "auto: " + active_ + " drives (" +
+            (active_rule_ == "default" ? std::string("default") : "rule " + active_rule_) + ")";
+  }
 
   control::ControlOutput out = cand_.at(active_)->update(in);
   drive_s_[active_] += in.dt;

@@ -20,6 +20,7 @@
 #include <poll.h>
 #include <nlohmann/json.hpp>
 
+#include "vcm/app/controller_selector.hpp"
 #include "vcm/app/mission_file.hpp"
 #include "vcm/app/vehicle.hpp"
 #include "vcm/core/error.hpp"
@@ -213,6 +214,7 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["step_ms_max"] = s.step_ms_max;
   j["deadline_misses"] = s.deadline_misses;
   j["fallbacks"] = s.fallbacks;
+  j["switches"] = s.switches ? nlohmann::ordered_json(*s.switches) : nullptr;
   j["allocations_per_step_p50"] =
       s.allocations_per_step_p50 ? nlohmann::ordered_json(*s.allocations_per_step_p50) : nullptr;
   j["allocations_per_step_max"] =
@@ -723,6 +725,9 @@ DriveSummary run_drive(const DriveOptions& opt) {
     sum.ocu_dropped_slow = c.dropped_slow;
     sum.ocu_dropped_link = c.dropped_link;
     sum.ocu_handover_skipped = c.handover_skipped;
+  }
+  if (const auto* sel = dynamic_cast<const SwitchingController*>(&autonomy->controller())) {
+    sum.switches = sel->switches();
   }
   if (autonomy->perception()) {
     sum.perception_dropped = static_cast<long>(autonomy->perception()->dropped());

@@ -98,6 +98,29 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
   EXPECT_LT(std::abs(last_vx(v)), 0.1);
 }
 
+// The selector drives over the wire as any controller does (its table's default, the MPC, on
+// a straight path), and drive.json counts its switches.
+TEST_F(WireTest, ShortMissionCompletesWithTheControllerSelector) {
+  write("m.yaml", kStraight);
+  Child veh = vehicle("m.yaml", {"--seed", "4"});
+  Child drv = drive("m.yaml", {"--controller", "auto"});
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["collisions"], 0);
+  EXPECT_EQ(ds["controller"], "auto");
+  ASSERT_TRUE(ds["switches"].is_number()) << ds.dump(2);
+  EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();
+  const Csv log = read_csv(dir_ / "drv/log.csv");
+  bool chose = false;
+  for (size_t i = 0; i < log.rows.size() && !chose; ++i) {
+    chose = log.str(i, "event").find("auto: mpc:ipopt drives") != std::string::npos;
+  }
+  EXPECT_TRUE(chose) << "the selector's first choice is in the log";
+}
+
 // The controller's process frozen or killed at speed: the unit's watchdog stops the vehicle.
 class WireSignal : public WireTest, public ::testing::WithParamInterface<int> {};
 

@@ -68,7 +68,9 @@ struct DriveSummary {
   std::optional<double> allocations_per_step_p50, allocations_per_step_max;
   long deadline_misses = 0;
   long fallbacks = 0;  ///< steps the controller drove on its fallback (the MPC's rule controller)
-                       ///< ///< steps that ran past the next one's time, and periods skipped
+  std::optional<int>
+      switches;  ///< --controller auto: the selector's switches
+                 ///< ///< steps that ran past the next one's time, and periods skipped
   std::vector<ModeChange> mode_changes;
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   std::string realtime;               ///< what the control thread got (or why not)

@@ -6,12 +6,125 @@
 #include <pcl/point_types.h>
 
 #include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "vcm/perception/point_clouds.hpp"
 
 namespace vcm::perception {
 namespace {
+
+// PCL's reader trusts the header: an empty file, a count that does not fit the data or a
+// compressed block shorter than it claims crash it or make it allocate without bound. So the
+// header is checked first against the PCD v0.7 layout and the size of what follows it.
+[[noreturn]] void bad_pcd(const std::string& path, const std::string& what) {
+  throw std::runtime_error(path + ": not a PCD file PCL can read: " + what);
+}
+
+bool parse_count(const std::string& s, uint64_t* out) {
+  if (s.empty() || s.size() > 12) return false;
+  uint64_t v = 0;
+  for (const char c : s) {
+    if (c < '0' || c > '9') return false;
+    v = v * 10 + static_cast<uint64_t>(c - '0');
+  }
+  *out = v;
+  return true;
+}
+
+void check_pcd(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot read the PCD file");
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Keywords in the order the format gives them; VERSION, COUNT, HEIGHT and VIEWPOINT optional.
+  static const char* kOrder[] = {"VERSION", "FIELDS", "SIZE",      "TYPE",   "COUNT",
+                                 "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  int next = 0;
+  std::vector<std::string> fields;
+  std::vector<uint64_t> sizes, counts;
+  std::string types, data;
+  uint64_t width = 0, height = 1, points = 0;
+  size_t at = 0;
+  while (data.empty()) {
+    if (at >= file.size()) bad_pcd(path, "the header has no DATA line");
+    const size_t end = file.find('\n', at);
+    std::istringstream line(file.substr(at, end == std::string::npos ? end : end - at));
+    at = end == std::string::npos ? file.size() : end + 1;
+    std::string key;
+    if (!(line >> key) || key[0] == '#') continue;
+    std::vector<std::string> values;
+    for (std::string v; line >> v;) values.push_back(v);
+    int k = next;
+    while (k < 10 && key != kOrder[k]) ++k;
+    if (k == 10) bad_pcd(path, "'" + key + "' where the header expects " + kOrder[next]);
+    next = k + 1;
+    if (key == "FIELDS") {
+      fields = values;
+      counts.assign(fields.size(), 1);
+    } else if (key == "SIZE" || key == "COUNT") {
+      std::vector<uint64_t>& to = key == "SIZE" ? sizes : counts;
+      to.clear();
+      for (const std::string& v : values) {
+        uint64_t n = 0;
+        if (!parse_count(v, &n) || n < 1 || n > 4096) bad_pcd(path, key + " '" + v + "'");
+        to.push_back(n);
+      }
+    } else if (key == "TYPE") {
+      for (const std::string& v : values) {
+        if (v.size() != 1 || (v[0] != 'F' && v[0] != 'I' && v[0] != 'U')) {
+          bad_pcd(path, "TYPE '" + v + "' (expected F, I or U)");
+        }
+        types += v[0];
+      }
+    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+      uint64_t& to = key == "WIDTH" ? width : key == "HEIGHT" ? height : points;
+      if (values.size() != 1 || !parse_count(values[0], &to)) bad_pcd(path, key + " value");
+    } else if (key == "DATA") {
+      if (values.size() != 1 ||
+          (values[0] != "ascii" && values[0] != "binary" && values[0] != "binary_compressed")) {
+        bad_pcd(path, "DATA must be ascii, binary or binary_compressed");
+      }
+      data = values[0];
+    }
+  }
+  if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size() ||
+      counts.size() != fields.size()) {
+    bad_pcd(path, "FIELDS, SIZE, TYPE and COUNT must name every field once");
+  }
+  uint64_t point_bytes = 0, values_per_point = 0;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    const bool ok = types[i] == 'F' ? (sizes[i] == 4 || sizes[i] == 8)
+                                    : (sizes[i] == 1 || sizes[i] == 2 || sizes[i] == 4);
+    if (!ok) bad_pcd(path, "field '" + fields[i] + "' has a size its TYPE cannot have");
+    point_bytes += sizes[i] * counts[i];
+    values_per_point += counts[i];
+  }
+  constexpr uint64_t kMax32 = std::numeric_limits<uint32_t>::max();
+  if (width == 0 || height == 0 || width > kMax32 || height > kMax32 || points != width * height) {
+    bad_pcd(path, "POINTS must be WIDTH x HEIGHT, both above 0");
+  }
+  const uint64_t rest = file.size() - at;
+  if (data == "ascii") {
+    // A point per line: a character and a blank or line end per value at least.
+    if (points > rest / (2 * values_per_point) + 1) bad_pcd(path, "fewer lines than POINTS");
+  } else if (data == "binary") {
+    if (points > rest / point_bytes) bad_pcd(path, "fewer data bytes than POINTS need");
+  } else {
+    if (rest < 8) bad_pcd(path, "no compressed block sizes");
+    uint32_t sz[2];
+    file.copy(reinterpret_cast<char*>(sz), 8, at);  // little-endian, as PCL writes them
+    if (sz[0] > rest - 8 || sz[0] == 0) bad_pcd(path, "a compressed block longer than the file");
+    if (points > kMax32 / point_bytes || sz[1] != points * point_bytes) {
+      bad_pcd(path, "an uncompressed size other than POINTS need");
+    }
+  }
+}
 
 bool has_field(const pcl::PCLPointCloud2& c, const std::string& name) {
   for (const auto& f : c.fields) {
@@ -21,6 +134,7 @@ bool has_field(const pcl::PCLPointCloud2& c, const std::string& name) {
 }
 
 pcl::PCLPointCloud2 read(const std::string& path) {
+  check_pcd(path);
   pcl::PCLPointCloud2 blob;
   pcl::PCDReader reader;
   if (reader.read(path, blob) < 0) throw std::runtime_error(path + ": cannot read the PCD file");

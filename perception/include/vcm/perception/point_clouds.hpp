@@ -13,11 +13,12 @@ namespace vcm::perception {
 /// x, y, z of every point of a PCD file (ascii, binary or binary_compressed); NaN points of
 /// organized clouds are dropped when drop_nan. `rgba`, when not null, receives the packed rgba
 /// field per kept point (0 when the file has none). Throws std::runtime_error when the file cannot
-/// be read or has no x, y, z fields.
+/// be read, has no x, y, z fields, or its header is malformed or promises more data than the file
+/// holds (checked before PCL reads it).
 std::vector<Eigen::Vector3f> load_pcd_xyz(const std::string& path, bool drop_nan = true,
                                           std::vector<uint32_t>* rgba = nullptr);
 /// The rgba field of an organized PCD as an 8-bit grey image ((r + 2g + b) / 4), row-major.
-/// Throws std::runtime_error when unreadable or without an rgb/rgba field.
+/// Throws std::runtime_error when unreadable (as load_pcd_xyz) or without an rgb/rgba field.
 std::vector<uint8_t> load_pcd_grey_image(const std::string& path, int* width, int* height);
 
 /// Plane a x + b y + c z + d = 0 with (a, b, c) a unit normal.

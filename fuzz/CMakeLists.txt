@@ -53,6 +53,7 @@ endfunction()
 
 vcm_fuzz(nmea vcm_drivers)
 vcm_fuzz(can_frames vcm_drivers)
+vcm_fuzz(sensor_stream vcm_drivers)
 vcm_fuzz(scenario vcm_app)
 vcm_fuzz(rule_config vcm_control)
 vcm_fuzz(pid_config vcm_control)

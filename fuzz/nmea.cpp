@@ -1,8 +1,8 @@
 // NMEA 0183 reader: framing, the decoders and the epoch assembler. Checks that any chunking of
 // the stream frames the same sentences with the same counts, that every accepted sentence holds
-// its checksum and frames again to itself, that decoded values are in range, that fixes come in
-// strictly increasing time with finite positions, and that the writer's epoch of a fix reads back
-// at its position. Nothing may throw.
+// its checksum and frames again to itself, that decoded values are in range, that a sentence the
+// decoders refuse changes no fix, that fixes come in strictly increasing time with finite
+// positions, and that the writer's epoch of a fix reads back at its position. Nothing may throw.
 #include <cmath>
 #include <exception>
 #include <string>
@@ -48,6 +48,15 @@ void check_sentence(const NmeaSentence& s) {
   }
 }
 
+// False for a sentence of a decoded type that its decoder refuses.
+bool decodes(const NmeaSentence& s) {
+  if (s.type == "GGA") return decode_gga(s).has_value();
+  if (s.type == "RMC") return decode_rmc(s).has_value();
+  if (s.type == "GLL") return decode_gll(s).has_value();
+  if (s.type == "GST") return decode_gst(s).has_value();
+  return true;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -70,14 +79,23 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     require(chunked.size() == sentences.size() && same_counts(reader.counts(), whole),
             "framing does not depend on the chunking");
 
-    NmeaGnss gnss;
-    std::vector<vcm::GnssFix> fixes;
+    // A twin assembler that never sees the sentences the decoders refuse.
+    NmeaGnss gnss, twin;
+    std::vector<vcm::GnssFix> fixes, twin_fixes;
     for (size_t i = 0; i < sentences.size(); ++i) {
       require(chunked[i].text == sentences[i].text, "chunked sentences are the same");
       check_sentence(sentences[i]);
       gnss.add(sentences[i], &fixes);
+      if (decodes(sentences[i])) twin.add(sentences[i], &twin_fixes);
     }
     gnss.flush(&fixes);
+    twin.flush(&twin_fixes);
+    require(fixes.size() == twin_fixes.size(), "a refused sentence changes no fix");
+    for (size_t i = 0; i < fixes.size(); ++i) {
+      require(fixes[i].t == twin_fixes[i].t && fixes[i].x == twin_fixes[i].x &&
+                  fixes[i].y == twin_fixes[i].y && fixes[i].kind == twin_fixes[i].kind,
+              "a refused sentence changes no fix");
+    }
     for (size_t i = 0; i < fixes.size(); ++i) {
       const vcm::GnssFix& f = fixes[i];
       require(std::isfinite(f.x) && std::isfinite(f.y) && std::isfinite(f.t), "finite fix");

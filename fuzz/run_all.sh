@@ -27,7 +27,7 @@ for t in "${targets[@]}"; do
   rc=0
   "$bin" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
     -artifact_prefix="$build/fuzz-artifacts/$t/" "${dirs[@]}" > "$log" 2>&1 || rc=$?
-  last=$(grep -E '^#[0-9]+ +(DONE|pulse|NEW|REDUCE|INITED)' "$log" | tail -1 || true)
+  last=$(grep -E '^#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE|INITED)' "$log" | tail -1 | tr '\t' ' ' || true)
   eps=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
   echo "$t: rc=$rc execs/s=${eps:-?} $last corpus=$(find "$build/fuzz-corpus/$t" -type f | wc -l)"
   [ "$rc" -eq 0 ] || status=1

@@ -9,14 +9,16 @@
 #include "vcm/core/units.hpp"
 #include "vcm/core/validate.hpp"
 #include "vcm/core/yaml_config.hpp"
+#include "vcm/mpc/mpc_controller.hpp"
 
 namespace vcm::app {
 namespace {
 
-constexpr ConditionVar kVars[] = {
-    ConditionVar::kSpeed,         ConditionVar::kSlipMax,          ConditionVar::kSlipMean,
-    ConditionVar::kPositionSigma, ConditionVar::kTurnAhead,        ConditionVar::kCrossTrack,
-    ConditionVar::kHeadingError,  ConditionVar::kMpcFallbackShare, ConditionVar::kMpcSolveMs};
+constexpr ConditionVar kVars[] = {ConditionVar::kSpeed,           ConditionVar::kSlipMax,
+                                  ConditionVar::kSlipMean,        ConditionVar::kPositionSigma,
+                                  ConditionVar::kTurnAhead,       ConditionVar::kCrossTrack,
+                                  ConditionVar::kHeadingError,    ConditionVar::kMpcFallbackShare,
+                                  ConditionVar::kMpcFailureShare, ConditionVar::kMpcSolveMs};
 
 bool is_mpc(const std::string& name) {
   return name.rfind("mpc:", 0) == 0;
@@ -54,6 +56,8 @@ const char* to_string(ConditionVar v) {
       return "heading_error_deg";
     case ConditionVar::kMpcFallbackShare:
       return "mpc_fallback_share";
+    case ConditionVar::kMpcFailureShare:
+      return "mpc_failure_share";
     case ConditionVar::kMpcSolveMs:
       return "mpc_solve_ms";
   }
@@ -78,6 +82,8 @@ double RunningCondition::value(ConditionVar v) const {
       return heading_error_deg;
     case ConditionVar::kMpcFallbackShare:
       return mpc_fallback_share;
+    case ConditionVar::kMpcFailureShare:
+      return mpc_failure_share;
     case ConditionVar::kMpcSolveMs:
       return mpc_solve_ms;
   }
@@ -327,14 +333,17 @@ RunningCondition SwitchingController::measure(const control::ControlInput& in) {
   c.behavior = in.behavior;
   // The MPC's statistics over the window (steps it did not drive count as no fallback).
   while (!window_.empty() && window_.front().t < in.t - table_.window_s) window_.pop_front();
-  long n = 0, fb = 0;
+  long n = 0, fb = 0, fail = 0;
   std::vector<double> ms;
   for (const MpcStep& w : window_) {
     ++n;
     if (w.mpc && w.fallback) ++fb;
+    if (w.mpc && w.failure) ++fail;
     if (w.mpc) ms.push_back(w.time_ms);
   }
-  c.mpc_fallback_share = n > 0 ? static_cast<double>(fb) / static_cast<double>(n) : 0.0;
+  const double dn = static_cast<double>(std::max(n, 1L));
+  c.mpc_fallback_share = static_cast<double>(fb) / dn;
+  c.mpc_failure_share = static_cast<double>(fail) / dn;
   if (!ms.empty()) {
     const size_t k = std::min(ms.size() - 1, static_cast<size_t>(0.9 * ms.size()));
     std::nth_element(ms.begin(), ms.begin() + static_cast<long>(k), ms.end());
@@ -416,8 +425,14 @@ control::ControlOutput SwitchingController::do_update(const control::ControlInpu
 
   control::ControlOutput out = cand_.at(active_)->update(in);
   drive_s_[active_] += in.dt;
-  window_.push_back(
-      {in.t, is_mpc(active_), out.status == control::ControlStatus::kFallback, out.time_ms});
+  bool failure = false;
+  if (const auto* m = dynamic_cast<const mpc::MpcController*>(cand_.at(active_).get())) {
+    failure = m->drive() == mpc::MpcController::Drive::kShifted ||
+              (m->drive() == mpc::MpcController::Drive::kRule &&
+               m->handover() == mpc::MpcController::Handover::kSolverFailures);
+  }
+  window_.push_back({in.t, is_mpc(active_), out.status == control::ControlStatus::kFallback,
+                     failure, out.time_ms});
 
   // Bumpless transfer: the incoming controller's commands carry the difference to the applied
   // command, decaying; a stop or safe command passes at once.

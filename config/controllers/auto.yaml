@@ -9,8 +9,8 @@
 # Variables: speed_mps, slip_max, slip_mean, position_sigma_m, turn_ahead_deg (the largest turn
 # at a path vertex within lookahead_m), cross_track_m, heading_error_deg, mpc_fallback_share
 # (share of the steps over window_s in which the MPC drove on a fallback), mpc_solve_ms (the
-# MPC's 90th-percentile step time over window_s). Others: behavior: [waypoints|path|point|
-# teleguide], has_path: true|false.
+# MPC's 90th-percentile step time over window_s), mpc_failure_share (the share in which its
+# solve failed). Others: behavior: [waypoints|path|point|teleguide], has_path: true|false.
 default: mpc:ipopt
 min_dwell_s: 3.0      # no switch sooner than this after the last one [s]
 transfer_tau_s: 0.5   # the transfer offset decays with this time constant [s]
@@ -26,8 +26,23 @@ rules:
   - name: no_path
     use: rule:pid
     when: {has_path: false}
-  # The MPC keeps falling back (solver failures, its own hand-overs): let the rule controller
-  # drive until the window has forgotten them.
+  # Far from the reference as guidance projects it (which holds a waypoint to visit until it is
+  # reached): beyond the goal tolerance the waypoint has been passed wide, and the rule
+  # controller steers back to it on guidance's heading; the MPC tracks the polyline onwards.
+  - name: off_reference
+    use: rule:pid
+    when: {cross_track_m: {above: 2.0, release: 0.5}}
+  # Dead reckoning (a GNSS outage): once the estimate's position is uncertain by more than the
+  # MPC's own dead-reckoning discount starts (0.5 m), its precision on the cross-track error is
+  # below the estimate's, and its braking on a drifting estimate excites the slip transients
+  # that dead reckoning follows least well.
+  - name: dead_reckoning
+    use: rule:pid
+    when: {position_sigma_m: {above: 0.5, release: 0.3}}
+  # The MPC's solver keeps failing (no convergence within the budget: its shifted solution or
+  # the rule controller drives): the rule controller drives until the window has forgotten the
+  # failures. (Its own hand-overs, a spinning track or the end of the path, are not failures:
+  # it resumes from them at once, which measured better than holding the rule controller.)
   - name: mpc_failing
     use: rule:pid
-    when: {mpc_fallback_share: {above: 0.3, release: 0.05}}
+    when: {mpc_failure_share: {above: 0.3, release: 0.05}}

@@ -11,6 +11,7 @@
 #include "vcm/app/vehicle.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
+#include "vcm/mpc/mpc_controller.hpp"
 
 namespace vcm::app {
 namespace {
@@ -285,6 +286,54 @@ TEST(ControllerSelector, TheMpcFallbackShareIsCountedOverItsWindowAndForgotten) 
   EXPECT_EQ(sel.active(), "mpc:ipopt");
   EXPECT_GE(steps, 15) << "back only once the window has (nearly) forgotten the fallbacks";
   EXPECT_LE(steps, 21);
+}
+
+// A real MPC whose budget no solve can meet: its failures (the shifted solution, then the rule
+// controller after K of them) are counted; its hand-overs would only be fallbacks.
+TEST(ControllerSelector, TheMpcFailureShareCountsOnlyItsSolverFailures) {
+  SelectorTable t;
+  t.default_controller = "mpc:ipopt";
+  t.min_dwell_s = 0.0;
+  t.window_s = 1.0;
+  SelectorRule r;
+  r.name = "mpc_failing";
+  r.use = "rule:pid";
+  r.numeric.push_back({ConditionVar::kMpcFailureShare, true, 0.3, 0.05});
+  t.rules.push_back(r);
+  mpc::MpcControllerOptions mo;
+  mo.throttle_table = CalibrationTable();
+  mo.brake_table = CalibrationTable();
+  mo.budget_fraction = 1e-6;  // 50 ns: every solve times out
+  SwitchingController::Candidates c;
+  c["rule:pid"] = std::make_unique<Fake>("rule:pid", kA);
+  c["mpc:ipopt"] = std::make_unique<mpc::MpcController>(mo);
+  SwitchingController sel(std::move(t), std::move(c));
+  Rig rig;
+  double t0 = 0.0;
+  int steps = 0;
+  while (sel.active() == "mpc:ipopt" && steps < 40) {
+    sel.update(rig.at(t0));
+    t0 += 0.05;
+    ++steps;
+  }
+  EXPECT_EQ(sel.active(), "rule:pid");
+  EXPECT_GT(sel.condition().mpc_failure_share, 0.3);
+  EXPECT_LE(steps, 9) << "more than 30 % of a 1 s window failed";
+
+  // A path too short for the MPC: its hand-over to the rule controller is a fallback, no failure.
+  SelectorTable t2 = sel.table();
+  SwitchingController::Candidates c2;
+  c2["rule:pid"] = std::make_unique<Fake>("rule:pid", kA);
+  mo.budget_fraction = 0.5;
+  c2["mpc:ipopt"] = std::make_unique<mpc::MpcController>(mo);
+  SwitchingController sel2(std::move(t2), std::move(c2));
+  Rig rig2;
+  rig2.in.path = nullptr;
+  rig2.in.progress = nullptr;
+  for (int i = 0; i < 30; ++i) sel2.update(rig2.at(0.05 * i));
+  EXPECT_EQ(sel2.active(), "mpc:ipopt");
+  EXPECT_GT(sel2.condition().mpc_fallback_share, 0.9);
+  EXPECT_DOUBLE_EQ(sel2.condition().mpc_failure_share, 0.0);
 }
 
 TEST(ControllerSelector, TheMpcSolveTimeIsItsOwnStepTime) {

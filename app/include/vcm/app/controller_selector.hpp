@@ -3,8 +3,8 @@
 //
 // Each step it measures the running condition (speed, the tracks' slips, the estimate's
 // position sigma, the largest turn of the path ahead, the tracking error, the MPC's recent
-// fallbacks and solve times, the behaviour in force), takes the first rule of its table
-// (config/controllers/auto.yaml) whose conditions all hold, and lets that rule's controller
+// fallbacks, solver failures and solve times, the behaviour in force), takes the first rule of its
+// table (config/controllers/auto.yaml) whose conditions all hold, and lets that rule's controller
 // drive; none holds: the table's default. A numeric condition has a threshold and a release
 // (hysteresis): `{above: A, release: R}` holds once the value exceeds A and until it falls
 // below R. No switch comes sooner than min_dwell_s after the last one, nor while a gear change
@@ -42,6 +42,7 @@ enum class ConditionVar {
   kCrossTrack,        ///< cross_track_m: |cross-track error| against the reference path [m]
   kHeadingError,      ///< heading_error_deg: |heading setpoint - yaw of travel| [deg]
   kMpcFallbackShare,  ///< mpc_fallback_share: MPC steps on a fallback / steps, over window_s
+  kMpcFailureShare,   ///< mpc_failure_share: MPC steps whose solve failed / steps, over window_s
   kMpcSolveMs,        ///< mpc_solve_ms: the MPC's 90th-percentile step time over window_s [ms]
 };
 /// The YAML name of a variable ("speed_mps").
@@ -94,6 +95,7 @@ struct RunningCondition {
   double cross_track_m = 0.0;
   double heading_error_deg = 0.0;
   double mpc_fallback_share = 0.0;
+  double mpc_failure_share = 0.0;
   double mpc_solve_ms = 0.0;
   bool has_path = false;
   std::optional<Behavior> behavior;
@@ -140,6 +142,7 @@ class SwitchingController final : public control::Controller {
     double t = 0.0;
     bool mpc = false;  ///< an MPC candidate drove
     bool fallback = false;
+    bool failure = false;  ///< the MPC's solve failed (its shifted solution or the rule drove)
     double time_ms = 0.0;
   };
 

@@ -29,6 +29,48 @@ bool passes_at_once(control::ControlStatus s) {
          s == control::ControlStatus::kException;
 }
 
+// One step of a condition's hysteresis: holds once past the threshold, until past the release.
+bool update_latch(const NumericCondition& nc, double v, bool on) {
+  if (nc.above) return on ? v > nc.release : v > nc.threshold;
+  return on ? v < nc.release : v < nc.threshold;
+}
+
+void check_numeric(const check::Fields& f, const NumericCondition& c, const std::string& k) {
+  f.require(check::finite(c.threshold) && check::finite(c.release), k, "must be finite");
+  f.require(
+      c.above ? c.release <= c.threshold : c.release >= c.threshold, k + ".release",
+      c.above ? "must be <= the threshold of 'above'" : "must be >= the threshold of 'below'");
+}
+
+// The numeric conditions of a `when` (or hold_when) map, each {above|below: X, release: Y}.
+std::vector<NumericCondition> parse_numeric(YamlMap* w, const std::string& path) {
+  std::vector<NumericCondition> out;
+  for (ConditionVar v : kVars) {
+    const std::string key = to_string(v);
+    if (!w->has(key)) continue;
+    const YAML::Node cn = w->take(key);
+    const std::string cp = w->child_path(key);
+    YamlMap c(cn, path, cp);
+    NumericCondition nc;
+    nc.var = v;
+    const bool above = c.has("above"), below = c.has("below");
+    double a = NAN, b = NAN, rel = NAN;
+    c.get("above", &a);
+    c.get("below", &b);
+    c.get("release", &rel);
+    c.finish();  // an unknown key (a misspelt 'above') is named first
+    if (above == below) {
+      throw ConfigError(yaml_where(cn, path, cp) +
+                        ": needs exactly one of 'above' and 'below' (and an optional 'release')");
+    }
+    nc.above = above;
+    nc.threshold = above ? a : b;
+    nc.release = std::isnan(rel) ? nc.threshold : rel;
+    out.push_back(nc);
+  }
+  return out;
+}
+
 std::string describe(const NumericCondition& c, double value) {
   char buf[120];
   std::snprintf(buf, sizeof buf, "%s %.3g %s %.3g", to_string(c.var), value, c.above ? ">" : "<",
@@ -109,6 +151,9 @@ void SelectorTable::validate() const {
   f.require(check::nonnegative(transfer_tau_s), "transfer_tau_s", "must be >= 0");
   f.require(check::positive(window_s), "window_s", "must be > 0");
   f.require(check::positive(lookahead_m), "lookahead_m", "must be > 0");
+  for (const NumericCondition& c : hold_when) {
+    check_numeric(f, c, std::string("hold_when.") + to_string(c.var));
+  }
   for (size_t i = 0; i < rules.size(); ++i) {
     const SelectorRule& r = rules[i];
     const std::string at = "rules[" + std::to_string(i) + "] (" + r.name + ")";
@@ -119,11 +164,7 @@ void SelectorTable::validate() const {
     f.require(!r.numeric.empty() || !r.behaviors.empty() || r.has_path.has_value(), at + ".when",
               "has no condition (a rule that always holds is the default)");
     for (const NumericCondition& c : r.numeric) {
-      const std::string k = at + ".when." + to_string(c.var);
-      f.require(check::finite(c.threshold) && check::finite(c.release), k, "must be finite");
-      f.require(
-          c.above ? c.release <= c.threshold : c.release >= c.threshold, k + ".release",
-          c.above ? "must be <= the threshold of 'above'" : "must be >= the threshold of 'below'");
+      check_numeric(f, c, at + ".when." + to_string(c.var));
     }
     for (size_t j = 0; j < i; ++j) {
       f.require(rules[j].name != r.name, at + ".name", "repeats rule " + std::to_string(j));
@@ -149,6 +190,11 @@ SelectorTable load_selector_table(const std::string& path) {
   m.get("window_s", &t.window_s);
   m.get("lookahead_m", &t.lookahead_m);
   const YAML::Node rules = m.take("rules");
+  if (const YAML::Node hn = m.take("hold_when"); hn.IsDefined() && !hn.IsNull()) {
+    YamlMap h(hn, path, "hold_when");
+    t.hold_when = parse_numeric(&h, path);
+    h.finish();
+  }
   m.finish();
   if (rules.IsDefined() && !rules.IsNull()) {
     if (!rules.IsSequence()) {
@@ -167,30 +213,7 @@ SelectorTable load_selector_table(const std::string& path) {
       const YAML::Node wn = r.take_required("when");
       r.finish();
       YamlMap w(wn, path, rp + ".when");
-      for (ConditionVar v : kVars) {
-        const std::string key = to_string(v);
-        if (!w.has(key)) continue;
-        const YAML::Node cn = w.take(key);
-        const std::string cp = w.child_path(key);
-        YamlMap c(cn, path, cp);
-        NumericCondition nc;
-        nc.var = v;
-        const bool above = c.has("above"), below = c.has("below");
-        double a = NAN, b = NAN, rel = NAN;
-        c.get("above", &a);
-        c.get("below", &b);
-        c.get("release", &rel);
-        c.finish();  // an unknown key (a misspelt 'above') is named first
-        if (above == below) {
-          throw ConfigError(yaml_where(cn, path, cp) +
-                            ": needs exactly one of 'above' and 'below' (and an optional "
-                            "'release')");
-        }
-        nc.above = above;
-        nc.threshold = above ? a : b;
-        nc.release = std::isnan(rel) ? nc.threshold : rel;
-        rule.numeric.push_back(nc);
-      }
+      rule.numeric = parse_numeric(&w, path);
       if (w.has("behavior")) {
         const YAML::Node bn = w.take("behavior");
         const std::string bp = w.child_path("behavior");
@@ -282,6 +305,7 @@ void SwitchingController::reset() {
   for (size_t i = 0; i < table_.rules.size(); ++i) {
     latched_[i].assign(table_.rules[i].numeric.size(), false);
   }
+  hold_latched_.assign(table_.hold_when.size(), false);
   window_.clear();
   restart();
 }
@@ -361,12 +385,7 @@ int SwitchingController::select(const RunningCondition& c) {
     for (size_t j = 0; j < r.numeric.size(); ++j) {
       const NumericCondition& nc = r.numeric[j];
       const double v = c.value(nc.var);
-      bool on = latched_[i][j];
-      if (nc.above) {
-        on = on ? v > nc.release : v > nc.threshold;
-      } else {
-        on = on ? v < nc.release : v < nc.threshold;
-      }
+      const bool on = update_latch(nc, v, latched_[i][j]);
       latched_[i][j] = on;
       holds = holds && on;
     }
@@ -380,15 +399,27 @@ int SwitchingController::select(const RunningCondition& c) {
   return chosen;
 }
 
+bool SwitchingController::held(const RunningCondition& c) {
+  bool any = false;
+  for (size_t j = 0; j < table_.hold_when.size(); ++j) {
+    const NumericCondition& nc = table_.hold_when[j];
+    hold_latched_[j] = update_latch(nc, c.value(nc.var), hold_latched_[j]);
+    any = any || hold_latched_[j];
+  }
+  return any;
+}
+
 control::ControlOutput SwitchingController::do_update(const control::ControlInput& in) {
   cond_ = measure(in);
   const int rule = select(cond_);
+  const bool hold = held(cond_);
   const std::string& want = rule >= 0 ? table_.rules[rule].use : table_.default_controller;
   const std::string want_rule = rule >= 0 ? table_.rules[rule].name : "default";
   std::string event;
-  // No switch within the dwell, nor while the last command was changing gear or stopping.
+  // No switch within the dwell, nor while the last command was changing gear or stopping, nor
+  // while a hold_when condition holds.
   const bool settled =
-      !have_last_ || (last_cmd_.gear == in.engaged_gear && !passes_at_once(last_status_));
+      !have_last_ || (last_cmd_.gear == in.engaged_gear && !passes_at_once(last_status_) && !hold);
   if (want != active_ && in.t - last_switch_t_ >= table_.min_dwell_s && settled) {
     std::string why;
     if (rule >= 0) {

@@ -16,6 +16,11 @@ min_dwell_s: 3.0      # no switch sooner than this after the last one [s]
 transfer_tau_s: 0.5   # the transfer offset decays with this time constant [s]
 window_s: 5.0         # the MPC statistics' window [s]
 lookahead_m: 20.0     # how far along the path turn_ahead_deg looks [m]
+# No switch while a corner of more than 30 degrees (the MPC's own corner) is within lookahead_m:
+# the incoming controller would start inside the turn without the outgoing one's plan for it
+# (measured: the MPC taking over at a corner on soft ground braked to a pivot and stalled).
+hold_when:
+  turn_ahead_deg: {above: 30}
 rules:
   # Tele-guidance: the operator's hints are heading steps, not a path; the rule controller
   # steers to a heading directly.

@@ -197,6 +197,37 @@ INSTANTIATE_TEST_SUITE_P(EveryMeasuredVariable, SelectorRuleTest,
                                            ConditionVar::kHeadingError),
                          [](const auto& info) { return std::string(to_string(info.param)); });
 
+TEST(ControllerSelector, NoSwitchWhileAHoldConditionHolds) {
+  SelectorTable t;
+  t.default_controller = "rule:pid";
+  t.min_dwell_s = 0.0;
+  t.hold_when.push_back({ConditionVar::kTurnAhead, true, 30.0, 30.0});
+  SelectorRule r;
+  r.name = "slip";
+  r.use = "mpc:ipopt";
+  r.numeric.push_back({ConditionVar::kSlipMax, true, 0.3, 0.2});
+  t.rules.push_back(r);
+  SwitchingController::Candidates c;
+  c["rule:pid"] = std::make_unique<Fake>("rule:pid", kA);
+  c["mpc:ipopt"] = std::make_unique<Fake>("mpc:ipopt", kB);
+  SwitchingController sel(std::move(t), std::move(c));
+  Rig rig;
+  set_value(&rig, ConditionVar::kTurnAhead, 60.0);  // a corner 10 m ahead
+  rig.in.state.slip_l = 0.5;
+  // The first choice is not held.
+  sel.update(rig.at(0.0));
+  EXPECT_EQ(sel.active(), "mpc:ipopt");
+  rig.in.state.slip_l = 0.0;
+  for (int i = 1; i < 10; ++i) sel.update(rig.at(0.05 * i));
+  EXPECT_EQ(sel.active(), "mpc:ipopt") << "held: the corner is ahead";
+  EXPECT_EQ(sel.switches(), 0);
+  rig.progress.segment = 1;  // past the corner
+  rig.progress.reference = rig.path.points[1];
+  sel.update(rig.at(0.5));
+  EXPECT_EQ(sel.active(), "rule:pid");
+  EXPECT_EQ(sel.switches(), 1);
+}
+
 TEST(ControllerSelector, BelowConditionsHoldBelowTheirThreshold) {
   SelectorRule r;
   r.numeric.push_back({ConditionVar::kSpeed, false, 1.0, 2.0});
@@ -508,6 +539,7 @@ TEST(SelectorTable, ABadTableIsRefusedWithFileAndLine) {
       {"rules:\n  - name: a\n    use: rule:pid\n    when: {has_path: false}\n    dwell: 3\n",
        ":5:", "dwell"},
       {"min_dwell_s: -1\n", ":1:", "min_dwell_s: must be >= 0"},
+      {"hold_when: {turn_ahead: {above: 30}}\n", ":1:", "turn_ahead"},
       {"default: pid\n", ":1:", "unknown controller 'pid'"},
       {"rules: {name: a}\n", ":1:", "must be a list of rules"},
       {"rules:\n  - name: a\n    use: rule:pid\n    when: {has_path: false}\n  - name: a\n"

@@ -71,6 +71,9 @@ struct SelectorTable {
   double window_s = 5.0;            ///< the MPC statistics' window [s]
   double lookahead_m = 20.0;        ///< turn_ahead_deg looks this far along the path [m]
   std::vector<SelectorRule> rules;  ///< in order: the first that holds wins
+  /// While any of these holds no switch is made (a sharp corner close ahead: the incoming
+  /// controller would start inside it); the first choice is not held.
+  std::vector<NumericCondition> hold_when;
   /// Throws std::invalid_argument naming the bad field (rules by their index and name).
   void validate() const;
   /// The candidates the table uses: the default first, then the rules' in order, each once.
@@ -81,8 +84,9 @@ struct SelectorTable {
 const std::vector<std::string>& selector_candidates();
 
 /// Reads config/controllers/auto.yaml (keys: default, min_dwell_s, transfer_tau_s, window_s,
-/// lookahead_m, rules: [{name, use, when: {VAR: {above|below: X, release: Y}, behavior: [..],
-/// has_path: bool}}]). Throws ConfigError "FILE:LINE:COL: KEY: what; expected ...".
+/// lookahead_m, hold_when: {VAR: {above|below: X, release: Y}}, rules: [{name, use, when: {VAR:
+/// {above|below: X, release: Y}, behavior: [..], has_path: bool}}]). Throws ConfigError
+/// "FILE:LINE:COL: KEY: what; expected ...".
 SelectorTable load_selector_table(const std::string& path);
 
 /// The running condition of one step.
@@ -137,6 +141,8 @@ class SwitchingController final : public control::Controller {
   RunningCondition measure(const control::ControlInput& in);
   /// The first rule that holds (updating the latches); -1: none.
   int select(const RunningCondition& c);
+  /// True while a hold_when condition holds (updating its latches).
+  bool held(const RunningCondition& c);
 
   struct MpcStep {
     double t = 0.0;
@@ -151,6 +157,7 @@ class SwitchingController final : public control::Controller {
   std::string active_;
   std::string active_rule_ = "default";
   std::vector<std::vector<bool>> latched_;  ///< per rule, per numeric condition
+  std::vector<bool> hold_latched_;          ///< per hold_when condition
   RunningCondition cond_;
   std::deque<MpcStep> window_;
   double last_switch_t_ = -1e300;

@@ -93,6 +93,25 @@ void check_pcd(const std::string& path) {
       data = values[0];
     }
   }
+  // PCL goes on reading header lines after DATA until one is neither blank, a comment nor a
+  // keyword (by prefix), and takes the last values: a second header inside the data would change
+  // the layout after the buffer was sized for the first.
+  for (size_t p = at; p < file.size();) {
+    const size_t end = file.find('\n', p);
+    const std::string l = file.substr(p, end == std::string::npos ? end : end - p);
+    p = end == std::string::npos ? file.size() : end + 1;
+    if (l.empty()) continue;
+    std::istringstream line(l);
+    std::string first;
+    if (!(line >> first)) break;
+    if (first[0] == '#') continue;
+    for (const char* k : {"VERSION", "FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT", "WIDTH",
+                          "HEIGHT", "VIEWPOINT", "POINTS", "DATA"}) {
+      if (first.rfind(k, 0) == 0)
+        bad_pcd(path, std::string("a header line (") + k + ") after DATA");
+    }
+    break;
+  }
   if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size() ||
       counts.size() != fields.size()) {
     bad_pcd(path, "FIELDS, SIZE, TYPE and COUNT must name every field once");

@@ -151,6 +151,7 @@ void SelectorTable::validate() const {
   f.require(check::nonnegative(transfer_tau_s), "transfer_tau_s", "must be >= 0");
   f.require(check::positive(window_s), "window_s", "must be > 0");
   f.require(check::positive(lookahead_m), "lookahead_m", "must be > 0");
+  f.require(check::nonnegative(confirm_s), "confirm_s", "must be >= 0");
   for (const NumericCondition& c : hold_when) {
     check_numeric(f, c, std::string("hold_when.") + to_string(c.var));
   }
@@ -189,6 +190,7 @@ SelectorTable load_selector_table(const std::string& path) {
   m.get("transfer_tau_s", &t.transfer_tau_s);
   m.get("window_s", &t.window_s);
   m.get("lookahead_m", &t.lookahead_m);
+  m.get("confirm_s", &t.confirm_s);
   const YAML::Node rules = m.take("rules");
   if (const YAML::Node hn = m.take("hold_when"); hn.IsDefined() && !hn.IsNull()) {
     YamlMap h(hn, path, "hold_when");
@@ -306,6 +308,8 @@ void SwitchingController::reset() {
     latched_[i].assign(table_.rules[i].numeric.size(), false);
   }
   hold_latched_.assign(table_.hold_when.size(), false);
+  holds_since_.assign(table_.rules.size(), NAN);
+  active_rule_index_ = -1;
   window_.clear();
   restart();
 }
@@ -376,7 +380,7 @@ RunningCondition SwitchingController::measure(const control::ControlInput& in) {
   return c;
 }
 
-int SwitchingController::select(const RunningCondition& c) {
+int SwitchingController::select(const RunningCondition& c, double t) {
   int chosen = -1;
   for (size_t i = 0; i < table_.rules.size(); ++i) {
     const SelectorRule& r = table_.rules[i];
@@ -394,7 +398,15 @@ int SwitchingController::select(const RunningCondition& c) {
               std::find(r.behaviors.begin(), r.behaviors.end(), *c.behavior) != r.behaviors.end();
     }
     if (r.has_path) holds = holds && c.has_path == *r.has_path;
-    if (holds && chosen < 0) chosen = static_cast<int>(i);
+    if (!holds) {
+      holds_since_[i] = NAN;
+    } else if (std::isnan(holds_since_[i])) {
+      holds_since_[i] = t;
+    }
+    // A rule that drives already needs no confirmation to go on.
+    const bool confirmed = holds && (t - holds_since_[i] >= table_.confirm_s - 1e-9 ||
+                                     static_cast<int>(i) == active_rule_index_);
+    if (confirmed && chosen < 0) chosen = static_cast<int>(i);
   }
   return chosen;
 }
@@ -411,7 +423,7 @@ bool SwitchingController::held(const RunningCondition& c) {
 
 control::ControlOutput SwitchingController::do_update(const control::ControlInput& in) {
   cond_ = measure(in);
-  const int rule = select(cond_);
+  const int rule = select(cond_, in.t);
   const bool hold = held(cond_);
   const std::string& want = rule >= 0 ? table_.rules[rule].use : table_.default_controller;
   const std::string want_rule = rule >= 0 ? table_.rules[rule].name : "default";
@@ -448,7 +460,10 @@ control::ControlOutput SwitchingController::do_update(const control::ControlInpu
     last_switch_t_ = in.t;
     offset_pending_ = have_last_;
   }
-  if (want == active_) active_rule_ = want_rule;
+  if (want == active_) {
+    active_rule_ = want_rule;
+    active_rule_index_ = rule;
+  }
   if (event.empty() && !have_last_) {
     event = "auto: " + active_ + " drives (" +
             (active_rule_ == "default" ? std::string("default") : "rule " + active_rule_) + ")";

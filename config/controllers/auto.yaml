@@ -16,6 +16,7 @@ min_dwell_s: 3.0      # no switch sooner than this after the last one [s]
 transfer_tau_s: 0.5   # the transfer offset decays with this time constant [s]
 window_s: 5.0         # the MPC statistics' window [s]
 lookahead_m: 20.0     # how far along the path turn_ahead_deg looks [m]
+confirm_s: 0.25       # a rule's conditions must hold this long before it switches [s]
 # No switch while a corner of more than 30 degrees (the MPC's own corner) is within lookahead_m:
 # the incoming controller would start inside the turn without the outgoing one's plan for it
 # (measured: the MPC taking over at a corner on soft ground braked to a pivot and stalled).
@@ -43,7 +44,7 @@ rules:
   # that dead reckoning follows least well.
   - name: dead_reckoning
     use: rule:pid
-    when: {position_sigma_m: {above: 0.5, release: 0.3}}
+    when: {position_sigma_m: {above: 0.15, release: 0.1}}
   # The MPC's solver keeps failing (no convergence within the budget: its shifted solution or
   # the rule controller drives): the rule controller drives until the window has forgotten the
   # failures. (Its own hand-overs, a spinning track or the end of the path, are not failures:

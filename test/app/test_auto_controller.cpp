@@ -50,7 +50,7 @@ const char* kZigZag =
 
 // A table that switches among three candidates by the corner ahead and the speed.
 const char* kChattyTable =
-    "default: rule:pid\nmin_dwell_s: 1.0\ntransfer_tau_s: 0.5\n"
+    "default: rule:pid\nmin_dwell_s: 1.0\nconfirm_s: 0.25\ntransfer_tau_s: 0.5\n"
     "rules:\n"
     "  - name: corner\n    use: mpc:ipopt\n"
     "    when: {turn_ahead_deg: {above: 30, release: 20}}\n"

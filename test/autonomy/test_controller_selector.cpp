@@ -88,6 +88,7 @@ struct Selector {
     SelectorTable t;
     t.default_controller = "rule:pid";
     t.min_dwell_s = dwell;
+    t.confirm_s = 0.0;
     t.transfer_tau_s = 0.5;
     t.window_s = 1.0;
     rule.name = rule.name.empty() ? "r" : rule.name;
@@ -201,6 +202,7 @@ TEST(ControllerSelector, NoSwitchWhileAHoldConditionHolds) {
   SelectorTable t;
   t.default_controller = "rule:pid";
   t.min_dwell_s = 0.0;
+  t.confirm_s = 0.0;
   t.hold_when.push_back({ConditionVar::kTurnAhead, true, 30.0, 30.0});
   SelectorRule r;
   r.name = "slip";
@@ -226,6 +228,42 @@ TEST(ControllerSelector, NoSwitchWhileAHoldConditionHolds) {
   sel.update(rig.at(0.5));
   EXPECT_EQ(sel.active(), "rule:pid");
   EXPECT_EQ(sel.switches(), 1);
+}
+
+TEST(ControllerSelector, AOneSampleSpikeDoesNotSwitchAConfirmedConditionDoes) {
+  SelectorTable t;
+  t.default_controller = "rule:pid";
+  t.min_dwell_s = 0.0;
+  t.confirm_s = 0.25;
+  SelectorRule r;
+  r.name = "dr";
+  r.use = "mpc:ipopt";
+  r.numeric.push_back({ConditionVar::kPositionSigma, true, 0.5, 0.3});
+  t.rules.push_back(r);
+  SwitchingController::Candidates c;
+  c["rule:pid"] = std::make_unique<Fake>("rule:pid", kA);
+  c["mpc:ipopt"] = std::make_unique<Fake>("mpc:ipopt", kB);
+  SwitchingController sel(std::move(t), std::move(c));
+  Rig rig;
+  double t0 = 0.0;
+  for (int i = 0; i < 5; ++i, t0 += 0.05) sel.update(rig.at(t0));
+  rig.in.state.position_sigma_m = 6.7;  // one sample
+  sel.update(rig.at(t0));
+  t0 += 0.05;
+  rig.in.state.position_sigma_m = 0.05;
+  for (int i = 0; i < 10; ++i, t0 += 0.05) sel.update(rig.at(t0));
+  EXPECT_EQ(sel.active(), "rule:pid");
+  EXPECT_EQ(sel.switches(), 0);
+  // Held: the switch comes 0.25 s (5 steps) after the condition began.
+  rig.in.state.position_sigma_m = 0.8;
+  int steps = 0;
+  while (sel.active() == "rule:pid" && steps < 20) {
+    sel.update(rig.at(t0));
+    t0 += 0.05;
+    ++steps;
+  }
+  EXPECT_EQ(steps, 6);
+  EXPECT_EQ(sel.active(), "mpc:ipopt");
 }
 
 TEST(ControllerSelector, BelowConditionsHoldBelowTheirThreshold) {
@@ -278,6 +316,7 @@ TEST(ControllerSelector, TheMpcFallbackShareIsCountedOverItsWindowAndForgotten) 
   SelectorTable t;
   t.default_controller = "mpc:ipopt";
   t.min_dwell_s = 0.0;
+  t.confirm_s = 0.0;
   t.window_s = 1.0;
   SelectorRule r;
   r.name = "mpc_failing";
@@ -325,6 +364,7 @@ TEST(ControllerSelector, TheMpcFailureShareCountsOnlyItsSolverFailures) {
   SelectorTable t;
   t.default_controller = "mpc:ipopt";
   t.min_dwell_s = 0.0;
+  t.confirm_s = 0.0;
   t.window_s = 1.0;
   SelectorRule r;
   r.name = "mpc_failing";
@@ -371,6 +411,7 @@ TEST(ControllerSelector, TheMpcSolveTimeIsItsOwnStepTime) {
   SelectorTable t;
   t.default_controller = "mpc:ipopt";
   t.min_dwell_s = 0.0;
+  t.confirm_s = 0.0;
   t.window_s = 0.5;
   SelectorRule r;
   r.name = "slow";
@@ -539,6 +580,7 @@ TEST(SelectorTable, ABadTableIsRefusedWithFileAndLine) {
       {"rules:\n  - name: a\n    use: rule:pid\n    when: {has_path: false}\n    dwell: 3\n",
        ":5:", "dwell"},
       {"min_dwell_s: -1\n", ":1:", "min_dwell_s: must be >= 0"},
+      {"confirm_s: -0.1\n", ":1:", "confirm_s: must be >= 0"},
       {"hold_when: {turn_ahead: {above: 30}}\n", ":1:", "turn_ahead"},
       {"default: pid\n", ":1:", "unknown controller 'pid'"},
       {"rules: {name: a}\n", ":1:", "must be a list of rules"},

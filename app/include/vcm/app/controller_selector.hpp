@@ -66,10 +66,13 @@ struct SelectorRule {
 
 struct SelectorTable {
   std::string default_controller = "mpc:ipopt";
-  double min_dwell_s = 3.0;         ///< no switch sooner after the last one [s]
-  double transfer_tau_s = 0.5;      ///< the transfer offset's time constant [s]
-  double window_s = 5.0;            ///< the MPC statistics' window [s]
-  double lookahead_m = 20.0;        ///< turn_ahead_deg looks this far along the path [m]
+  double min_dwell_s = 3.0;     ///< no switch sooner after the last one [s]
+  double transfer_tau_s = 0.5;  ///< the transfer offset's time constant [s]
+  double window_s = 5.0;        ///< the MPC statistics' window [s]
+  double lookahead_m = 20.0;    ///< turn_ahead_deg looks this far along the path [m]
+  /// A rule's conditions must have held this long without a break before it is taken (a
+  /// one-sample spike of an estimate does not switch) [s]
+  double confirm_s = 0.25;
   std::vector<SelectorRule> rules;  ///< in order: the first that holds wins
   /// While any of these holds no switch is made (a sharp corner close ahead: the incoming
   /// controller would start inside it); the first choice is not held.
@@ -84,8 +87,8 @@ struct SelectorTable {
 const std::vector<std::string>& selector_candidates();
 
 /// Reads config/controllers/auto.yaml (keys: default, min_dwell_s, transfer_tau_s, window_s,
-/// lookahead_m, hold_when: {VAR: {above|below: X, release: Y}}, rules: [{name, use, when: {VAR:
-/// {above|below: X, release: Y}, behavior: [..], has_path: bool}}]). Throws ConfigError
+/// lookahead_m, confirm_s, hold_when: {VAR: {above|below: X, release: Y}}, rules: [{name, use,
+/// when: {VAR: {above|below: X, release: Y}, behavior: [..], has_path: bool}}]). Throws ConfigError
 /// "FILE:LINE:COL: KEY: what; expected ...".
 SelectorTable load_selector_table(const std::string& path);
 
@@ -139,8 +142,8 @@ class SwitchingController final : public control::Controller {
   control::ControlOutput do_update(const control::ControlInput& in) override;
   void on_bad_input() override;
   RunningCondition measure(const control::ControlInput& in);
-  /// The first rule that holds (updating the latches); -1: none.
-  int select(const RunningCondition& c);
+  /// The first rule that has held for confirm_s at t (updating the latches); -1: none.
+  int select(const RunningCondition& c, double t);
   /// True while a hold_when condition holds (updating its latches).
   bool held(const RunningCondition& c);
 
@@ -156,8 +159,10 @@ class SwitchingController final : public control::Controller {
   Candidates cand_;
   std::string active_;
   std::string active_rule_ = "default";
+  int active_rule_index_ = -1;  ///< the rule that picked the driving candidate (-1: default)
   std::vector<std::vector<bool>> latched_;  ///< per rule, per numeric condition
   std::vector<bool> hold_latched_;          ///< per hold_when condition
+  std::vector<double> holds_since_;         ///< per rule: when its conditions began to hold
   RunningCondition cond_;
   std::deque<MpcStep> window_;
   double last_switch_t_ = -1e300;

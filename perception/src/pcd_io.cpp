@@ -57,7 +57,9 @@ void check_pcd(const std::string& path) {
     std::istringstream line(file.substr(at, end == std::string::npos ? end : end - at));
     at = end == std::string::npos ? file.size() : end + 1;
     std::string key;
-    if (!(line >> key) || key[0] == '#') continue;
+    if (line.str().empty() || (line >> key && key[0] == '#')) continue;
+    // PCL ends its header at a line of blanks alone (one without DATA reads from nowhere).
+    if (key.empty()) bad_pcd(path, "a line of blanks in the header");
     std::vector<std::string> values;
     for (std::string v; line >> v;) values.push_back(v);
     int k = next;

@@ -8,6 +8,11 @@ option(VCM_BUILD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 set(VCM_FUZZ_ENGINE OFF)
 if(VCM_BUILD_FUZZ)
   if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    if(VCM_BUILD_TESTS OR VCM_BUILD_BENCH)
+      # The instrumented libraries need the sanitizer runtimes in every program that links them.
+      message(FATAL_ERROR "VCM_BUILD_FUZZ instruments the libraries: configure it in a build "
+                          "folder of its own with -DVCM_BUILD_TESTS=OFF -DVCM_BUILD_BENCH=OFF")
+    endif()
     set(VCM_FUZZ_ENGINE ON)
     set(VCM_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
     foreach(lib core sim drivers drivers_sim estimation control perception mpc planning ocu

@@ -14,11 +14,11 @@
 namespace vcm::app {
 namespace {
 
-constexpr ConditionVar kVars[] = {ConditionVar::kSpeed,           ConditionVar::kSlipMax,
-                                  ConditionVar::kSlipMean,        ConditionVar::kPositionSigma,
-                                  ConditionVar::kTurnAhead,       ConditionVar::kCrossTrack,
-                                  ConditionVar::kHeadingError,    ConditionVar::kMpcFallbackShare,
-                                  ConditionVar::kMpcFailureShare, ConditionVar::kMpcSolveMs};
+constexpr ConditionVar kVars[] = {
+    ConditionVar::kSpeed,           ConditionVar::kSlipMax,      ConditionVar::kSlipMean,
+    ConditionVar::kPositionSigma,   ConditionVar::kNoFix,        ConditionVar::kTurnAhead,
+    ConditionVar::kCrossTrack,      ConditionVar::kHeadingError, ConditionVar::kMpcFallbackShare,
+    ConditionVar::kMpcFailureShare, ConditionVar::kMpcSolveMs};
 
 bool is_mpc(const std::string& name) {
   return name.rfind("mpc:", 0) == 0;
@@ -90,6 +90,8 @@ const char* to_string(ConditionVar v) {
       return "slip_mean";
     case ConditionVar::kPositionSigma:
       return "position_sigma_m";
+    case ConditionVar::kNoFix:
+      return "no_fix_s";
     case ConditionVar::kTurnAhead:
       return "turn_ahead_deg";
     case ConditionVar::kCrossTrack:
@@ -116,6 +118,8 @@ double RunningCondition::value(ConditionVar v) const {
       return slip_mean;
     case ConditionVar::kPositionSigma:
       return position_sigma_m;
+    case ConditionVar::kNoFix:
+      return no_fix_s;
     case ConditionVar::kTurnAhead:
       return turn_ahead_deg;
     case ConditionVar::kCrossTrack:
@@ -309,6 +313,7 @@ void SwitchingController::reset() {
   }
   hold_latched_.assign(table_.hold_when.size(), false);
   holds_since_.assign(table_.rules.size(), NAN);
+  prev_sigma_ = fix_t_ = NAN;
   active_rule_index_ = -1;
   window_.clear();
   restart();
@@ -350,6 +355,10 @@ RunningCondition SwitchingController::measure(const control::ControlInput& in) {
   c.slip_max = std::max(std::abs(s.slip_l), std::abs(s.slip_r));
   c.slip_mean = std::abs(0.5 * (s.slip_l + s.slip_r));
   c.position_sigma_m = s.position_sigma_m;
+  // A fix shrinks the sigma; dead reckoning only grows it.
+  if (std::isnan(fix_t_) || !(s.position_sigma_m >= prev_sigma_ - 1e-9)) fix_t_ = in.t;
+  prev_sigma_ = s.position_sigma_m;
+  c.no_fix_s = in.t - fix_t_;
   c.has_path = in.path && in.path->points.size() >= 2 && in.progress;
   if (c.has_path) {
     c.turn_ahead_deg = rad_to_deg(turn_ahead(*in.path, *in.progress, table_.lookahead_m));
@@ -403,9 +412,9 @@ int SwitchingController::select(const RunningCondition& c, double t) {
     } else if (std::isnan(holds_since_[i])) {
       holds_since_[i] = t;
     }
-    // A rule that drives already needs no confirmation to go on.
+    // A rule that drives already needs no confirmation to go on, nor the first choice.
     const bool confirmed = holds && (t - holds_since_[i] >= table_.confirm_s - 1e-9 ||
-                                     static_cast<int>(i) == active_rule_index_);
+                                     static_cast<int>(i) == active_rule_index_ || !have_last_);
     if (confirmed && chosen < 0) chosen = static_cast<int>(i);
   }
   return chosen;

@@ -6,7 +6,8 @@
 #
 # A numeric condition is {above: A} or {below: B}, with an optional release (hysteresis): it
 # holds once the value passes the threshold and until it passes the release back.
-# Variables: speed_mps, slip_max, slip_mean, position_sigma_m, turn_ahead_deg (the largest turn
+# Variables: speed_mps, slip_max, slip_mean, position_sigma_m, no_fix_s (time since the position
+# sigma last fell: since the last position fix), turn_ahead_deg (the largest turn
 # at a path vertex within lookahead_m), cross_track_m, heading_error_deg, mpc_fallback_share
 # (share of the steps over window_s in which the MPC drove on a fallback), mpc_solve_ms (the
 # MPC's 90th-percentile step time over window_s), mpc_failure_share (the share in which its
@@ -32,19 +33,14 @@ rules:
   - name: no_path
     use: rule:pid
     when: {has_path: false}
-  # Far from the reference as guidance projects it (which holds a waypoint to visit until it is
-  # reached): beyond the goal tolerance the waypoint has been passed wide, and the rule
-  # controller steers back to it on guidance's heading; the MPC tracks the polyline onwards.
-  - name: off_reference
-    use: rule:pid
-    when: {cross_track_m: {above: 2.0, release: 0.5}}
-  # Dead reckoning (a GNSS outage): once the estimate's position is uncertain by more than the
-  # MPC's own dead-reckoning discount starts (0.5 m), its precision on the cross-track error is
-  # below the estimate's, and its braking on a drifting estimate excites the slip transients
-  # that dead reckoning follows least well.
+  # Dead reckoning (a GNSS outage: no fix for a second, the position sigma growing): once the
+  # estimate's position is uncertain by more than the MPC's own tracking precision (0.15 m rms
+  # on the shipped scenarios), its precision is below the estimate's, and its braking on a
+  # drifting estimate excites the slip transients that dead reckoning follows least well. (The
+  # start, where the sigma falls from the first fix's, is not dead reckoning.)
   - name: dead_reckoning
     use: rule:pid
-    when: {position_sigma_m: {above: 0.15, release: 0.1}}
+    when: {position_sigma_m: {above: 0.15, release: 0.1}, no_fix_s: {above: 1.0, release: 0.0}}
   # The MPC's solver keeps failing (no convergence within the budget: its shifted solution or
   # the rule controller drives): the rule controller drives until the window has forgotten the
   # failures. (Its own hand-overs, a spinning track or the end of the path, are not failures:

@@ -245,8 +245,15 @@ TEST(ControllerSelector, AOneSampleSpikeDoesNotSwitchAConfirmedConditionDoes) {
   c["mpc:ipopt"] = std::make_unique<Fake>("mpc:ipopt", kB);
   SwitchingController sel(std::move(t), std::move(c));
   Rig rig;
+  // The first choice needs no confirmation.
+  rig.in.state.position_sigma_m = 0.8;
+  sel.update(rig.at(0.0));
+  EXPECT_EQ(sel.active(), "mpc:ipopt");
+  sel.reset();
+  rig.in.state.position_sigma_m = 0.05;
   double t0 = 0.0;
   for (int i = 0; i < 5; ++i, t0 += 0.05) sel.update(rig.at(t0));
+  EXPECT_EQ(sel.active(), "rule:pid");
   rig.in.state.position_sigma_m = 6.7;  // one sample
   sel.update(rig.at(t0));
   t0 += 0.05;
@@ -264,6 +271,35 @@ TEST(ControllerSelector, AOneSampleSpikeDoesNotSwitchAConfirmedConditionDoes) {
   }
   EXPECT_EQ(steps, 6);
   EXPECT_EQ(sel.active(), "mpc:ipopt");
+}
+
+TEST(ControllerSelector, NoFixCountsTheTimeTheSigmaHasNotFallen) {
+  Selector s(above(ConditionVar::kNoFix, 1.0, 0.0), 0.0);
+  Rig rig;
+  double t = 0.0, sigma = 0.3;
+  // Converging after the first fix: the sigma falls every step.
+  for (int i = 0; i < 20; ++i, t += 0.05, sigma *= 0.95) {
+    rig.in.state.position_sigma_m = sigma;
+    s.sel->update(rig.at(t));
+    EXPECT_DOUBLE_EQ(s.sel->condition().no_fix_s, 0.0);
+  }
+  // An outage: the sigma grows; after 1 s the rule holds.
+  const double t_loss = t - 0.05;
+  while (t < t_loss + 1.5) {
+    sigma += 0.01;
+    rig.in.state.position_sigma_m = sigma;
+    s.sel->update(rig.at(t));
+    EXPECT_NEAR(s.sel->condition().no_fix_s, t - t_loss, 1e-9);
+    EXPECT_EQ(s.sel->active(), s.sel->condition().no_fix_s > 1.0 ? "mpc:ipopt" : "rule:pid")
+        << t - t_loss;
+    t += 0.05;
+  }
+  EXPECT_EQ(s.sel->active(), "mpc:ipopt");
+  // A fix: the sigma falls, the condition is released.
+  rig.in.state.position_sigma_m = 0.05;
+  s.sel->update(rig.at(t));
+  EXPECT_DOUBLE_EQ(s.sel->condition().no_fix_s, 0.0);
+  EXPECT_EQ(s.sel->active(), "rule:pid");
 }
 
 TEST(ControllerSelector, BelowConditionsHoldBelowTheirThreshold) {

@@ -21,6 +21,7 @@
 // and line; the constructor throws std::invalid_argument; update() never throws.
 #pragma once
 
+#include <cmath>
 #include <deque>
 #include <map>
 #include <memory>
@@ -38,6 +39,7 @@ enum class ConditionVar {
   kSlipMax,           ///< slip_max: the larger |track slip| [-]
   kSlipMean,          ///< slip_mean: |mean of the track slips| [-]
   kPositionSigma,     ///< position_sigma_m: the estimate's position 1-sigma [m]
+  kNoFix,             ///< no_fix_s: time since the position sigma last fell (a fix) [s]
   kTurnAhead,         ///< turn_ahead_deg: the largest turn at a path vertex within lookahead_m
   kCrossTrack,        ///< cross_track_m: |cross-track error| against the reference path [m]
   kHeadingError,      ///< heading_error_deg: |heading setpoint - yaw of travel| [deg]
@@ -98,6 +100,7 @@ struct RunningCondition {
   double slip_max = 0.0;
   double slip_mean = 0.0;
   double position_sigma_m = 0.0;
+  double no_fix_s = 0.0;
   double turn_ahead_deg = 0.0;
   double cross_track_m = 0.0;
   double heading_error_deg = 0.0;
@@ -163,6 +166,8 @@ class SwitchingController final : public control::Controller {
   std::vector<std::vector<bool>> latched_;  ///< per rule, per numeric condition
   std::vector<bool> hold_latched_;          ///< per hold_when condition
   std::vector<double> holds_since_;         ///< per rule: when its conditions began to hold
+  double prev_sigma_ = NAN;                 ///< the position sigma of the last step [m]
+  double fix_t_ = NAN;                      ///< when the position sigma last fell [s]
   RunningCondition cond_;
   std::deque<MpcStep> window_;
   double last_switch_t_ = -1e300;

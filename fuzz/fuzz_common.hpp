@@ -1,5 +1,6 @@
 // What the fuzz targets share: the abort on a broken promise, and scratch files for the loaders
-// that take only a path (one folder per process, in memory where /dev/shm exists).
+// that take only a path (one folder per process, in memory where /dev/shm exists; removed at a
+// normal exit, left behind by a crash or a -merge run).
 #pragma once
 
 #include <unistd.h>
@@ -29,7 +30,7 @@ inline void require(bool ok, const char* what) {
   std::abort();
 }
 
-/// This process's scratch folder, removed at exit.
+/// This process's scratch folder.
 inline const std::filesystem::path& scratch_dir() {
   static const std::filesystem::path dir = [] {
     namespace fs = std::filesystem;

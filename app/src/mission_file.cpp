@@ -147,6 +147,11 @@ MissionFile load_mission_file(const std::string& path) {
   apply(load_yaml_file(path), path, &mf);
   mf.source = path;
   require_targets(mf.mission, path);
+  try {
+    mf.mission.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(path + ": mission: " + e.what());
+  }
   return mf;
 }
 

@@ -374,6 +374,11 @@ void Scenario::validate() const {
     fail("mission.hints: behavior teleguide needs at least one hint");
   }
   try {
+    mission.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(std::string("mission: ") + e.what());
+  }
+  try {
     vehicle.validate();
   } catch (const std::invalid_argument& e) {
     fail(std::string("vehicle: ") + e.what());

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <string>
 
+#include "vcm/app/mission_file.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 
@@ -173,6 +175,20 @@ TEST(Scenario, HintsInDegrees) {
   EXPECT_NEAR(s.mission.hints[0].heading, kPi / 2, 1e-12);
   EXPECT_NEAR(s.mission.hints[1].heading, -kPi / 4, 1e-12);
   EXPECT_DOUBLE_EQ(s.mission.hints[1].speed_mps, 3.0);
+}
+
+TEST(Scenario, HintsOutOfTimeOrderAreRefusedByTheScenarioAndTheMissionLoader) {
+  const char* yaml = "mission: {behavior: teleguide, hints: [[0, 0, 4], [25, 45, 4], [4, 0, 4]]}\n";
+  expect_config_error(yaml, {"test.yaml", "hints[2]", "time order"});
+  const std::string path = ::testing::TempDir() + "/vcm_hints_order.yaml";
+  std::ofstream(path) << yaml;
+  try {
+    load_mission_file(path);
+    ADD_FAILURE() << "the mission file loader accepted hints out of time order";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("time order"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Scenario, ShippedScenariosLoad) {

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "vcm/app/mission_file.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/core/validate.hpp"
 #include "vcm/core/yaml_config.hpp"
@@ -153,7 +154,7 @@ void SelectorTable::validate() const {
                 "' (expected rule:pid, rule:sliding_mode, mpc:ipopt or mpc:nlopt)");
   f.require(check::nonnegative(min_dwell_s), "min_dwell_s", "must be >= 0");
   f.require(check::nonnegative(transfer_tau_s), "transfer_tau_s", "must be >= 0");
-  f.require(check::positive(window_s), "window_s", "must be > 0");
+  f.require(check::positive(window_s) && window_s <= 60.0, "window_s", "must be in (0, 60]");
   f.require(check::positive(lookahead_m), "lookahead_m", "must be > 0");
   f.require(check::nonnegative(confirm_s), "confirm_s", "must be >= 0");
   for (const NumericCondition& c : hold_when) {
@@ -228,20 +229,7 @@ SelectorTable load_selector_table(const std::string& path) {
                             ": must be a list of behaviours (waypoints, path, point, teleguide)");
         }
         for (size_t j = 0; j < bn.size(); ++j) {
-          const std::string s = yaml_string(bn[j], path, bp);
-          const Behavior all[] = {Behavior::kWaypoints, Behavior::kPath, Behavior::kPoint,
-                                  Behavior::kTeleguide};
-          bool found = false;
-          for (Behavior b : all) {
-            if (s == to_string(b)) {
-              rule.behaviors.push_back(b);
-              found = true;
-            }
-          }
-          if (!found) {
-            throw ConfigError(yaml_where(bn[j], path, bp) + ": unknown behaviour '" + s +
-                              "'; expected waypoints, path, point or teleguide");
-          }
+          rule.behaviors.push_back(parse_behavior(bn[j], path, bp));
         }
       }
       if (w.has("has_path")) {
@@ -371,7 +359,8 @@ RunningCondition SwitchingController::measure(const control::ControlInput& in) {
   // The MPC's statistics over the window (steps it did not drive count as no fallback).
   while (!window_.empty() && window_.front().t < in.t - table_.window_s) window_.pop_front();
   long n = 0, fb = 0, fail = 0;
-  std::vector<double> ms;
+  std::vector<double>& ms = solve_ms_;  // reused: no allocation per step
+  ms.clear();
   for (const MpcStep& w : window_) {
     ++n;
     if (w.mpc && w.fallback) ++fb;
@@ -435,7 +424,8 @@ control::ControlOutput SwitchingController::do_update(const control::ControlInpu
   const int rule = select(cond_, in.t);
   const bool hold = held(cond_);
   const std::string& want = rule >= 0 ? table_.rules[rule].use : table_.default_controller;
-  const std::string want_rule = rule >= 0 ? table_.rules[rule].name : "default";
+  static const std::string kDefault = "default";
+  const std::string& want_rule = rule >= 0 ? table_.rules[rule].name : kDefault;
   std::string event;
   // No switch within the dwell, nor while the last command was changing gear or stopping, nor
   // while a hold_when condition holds.

@@ -206,7 +206,8 @@ int main(int argc, char** argv) {
   bool no_report = false;
   CLI::App* trial = app.add_subcommand("trial", "A/B trial over scenarios, controllers and seeds");
   trial->add_option("--scenarios", trial_opt.scenarios, "Scenario files");
-  trial->add_option("--controllers", controllers_csv, "Comma-separated: pid,rule,mpc,mpc:ipopt,auto");
+  trial->add_option("--controllers", controllers_csv,
+                    "Comma-separated: pid,rule,mpc,mpc:ipopt,auto");
   trial->add_option("--seeds", seeds, "Seed range A-B (or one seed)")->capture_default_str();
   trial->add_option("--jobs", trial_opt.jobs, "Parallel runs (default: the number of cores)");
   trial->add_option("--map", trial_opt.map, "truth|perceived: the obstacle map of every run")

@@ -9,7 +9,6 @@
 #include "vcm/core/yaml_config.hpp"
 
 namespace vcm::app {
-namespace {
 
 Behavior parse_behavior(const YAML::Node& n, const std::string& file, const std::string& path) {
   const std::string s = yaml_string(n, file, path);
@@ -20,6 +19,8 @@ Behavior parse_behavior(const YAML::Node& n, const std::string& file, const std:
   throw ConfigError(yaml_where(n, file, path) + ": unknown behavior '" + s +
                     "' (expected waypoints, path, point or teleguide)");
 }
+
+namespace {
 
 // The mission, start and world size of one document on top of *out; other keys skipped.
 void apply(const YAML::Node& root, const std::string& file, MissionFile* out) {

@@ -70,7 +70,7 @@ struct SelectorTable {
   std::string default_controller = "mpc:ipopt";
   double min_dwell_s = 3.0;     ///< no switch sooner after the last one [s]
   double transfer_tau_s = 0.5;  ///< the transfer offset's time constant [s]
-  double window_s = 5.0;        ///< the MPC statistics' window [s]
+  double window_s = 5.0;        ///< the MPC statistics' window, at most 60 [s]
   double lookahead_m = 20.0;    ///< turn_ahead_deg looks this far along the path [m]
   /// A rule's conditions must have held this long without a break before it is taken (a
   /// one-sample spike of an estimate does not switch) [s]
@@ -170,6 +170,7 @@ class SwitchingController final : public control::Controller {
   double fix_t_ = NAN;                      ///< when the position sigma last fell [s]
   RunningCondition cond_;
   std::deque<MpcStep> window_;
+  std::vector<double> solve_ms_;  ///< scratch for the solve-time percentile
   double last_switch_t_ = -1e300;
   bool have_last_ = false;
   DbwCommand last_cmd_;

@@ -31,6 +31,9 @@ MissionFile load_mission_file(const std::string& path);
 /// loader). Throw ConfigError with file, line and key.
 void parse_mission(const YAML::Node& node, const std::string& file, Mission* out);
 void parse_start(const YAML::Node& node, const std::string& file, Pose2* out);
+/// A behaviour's name (waypoints, path, point, teleguide). Throws ConfigError with file, line
+/// and key on another.
+Behavior parse_behavior(const YAML::Node& n, const std::string& file, const std::string& path);
 /// operator_station: {x, y, video_range_m, data_range_m}.
 OperatorStation parse_operator_station(const YAML::Node& node, const std::string& file);
 

@@ -15,7 +15,7 @@
 default: mpc:ipopt
 min_dwell_s: 3.0      # no switch sooner than this after the last one [s]
 transfer_tau_s: 0.5   # the transfer offset decays with this time constant [s]
-window_s: 5.0         # the MPC statistics' window [s]
+window_s: 5.0         # the MPC statistics' window (at most 60) [s]
 lookahead_m: 20.0     # how far along the path turn_ahead_deg looks [m]
 confirm_s: 0.25       # a rule's conditions must hold this long before it switches [s]
 # No switch while a corner of more than 30 degrees (the MPC's own corner) is within lookahead_m:

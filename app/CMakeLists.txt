@@ -4,6 +4,7 @@
 set(VCM_AUTONOMY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/autonomy.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/supervisor.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/controller_selector.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/health_monitor.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/vehicle.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/mission_file.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/drive.cpp)

@@ -60,7 +60,11 @@ Autonomy::Autonomy(const Devices& devices, const VehicleDescription& vehicle,
     : dev_(devices),
       vehicle_(vehicle),
       opt_(std::move(options)),
-      sup_((opt_.validate(), opt_.supervisor), opt_.start_mode) {
+      sup_((opt_.validate(), opt_.supervisor), opt_.start_mode),
+      health_(load_health_table(opt_.health_config.empty()
+                                    ? config_dir() + "/health/tracked_15t.yaml"
+                                    : opt_.health_config)) {
+  health_buf_.reserve(64);
   vehicle_.validate();
   if (!dev_.dbw || !dev_.encoders || !dev_.gnss || !dev_.imu) {
     throw std::invalid_argument(
@@ -140,6 +144,10 @@ void Autonomy::read_sensors(double t) {
   dev_.encoders->read(&enc_buf_);
   dev_.gnss->read(&gnss_buf_);
   dev_.imu->read(&imu_buf_);
+  // The temperatures: the vehicle's (with the runtime's own added since the last step).
+  if (dev_.health) dev_.health->read(&health_buf_);
+  join_event(&rec_.event, health_.update(t, health_buf_).event);
+  health_buf_.clear();
   scan_buf_.clear();
   if (dev_.laser && (odo_ || pipe_)) dev_.laser->read(&scan_buf_);
   // A message stamped in the future beyond the tolerance is refused here: the estimator would
@@ -353,6 +361,11 @@ const StepRecord& Autonomy::step(double t) {
       }
     }
   }
+  const HealthStatus& hs = health_.status();
+  si.health_stop = hs.stop;
+  si.health_reason = hs.stop_reason;
+  rec_.speed_factor = hs.speed_factor;
+  rec_.throttle_ceiling = hs.throttle_ceiling;
   si.teleop_age_s = t - op_.teleop_t;
   si.link_watched = op_.link_watched;
   si.link_age_s = t - op_.heard_t;
@@ -391,7 +404,7 @@ const StepRecord& Autonomy::step(double t) {
     in.state = est;
     in.engaged_gear = engaged;
     in.map = obstacles_.map.get();
-    in.setpoints.speed_mps = op_.drive * opt_.teleop_speed_limit_mps;
+    in.setpoints.speed_mps = op_.drive * opt_.teleop_speed_limit_mps * hs.speed_factor;
     // The controllers take the heading of the direction of travel: backwards, the tail's.
     in.setpoints.heading = op_.drive < 0.0 ? wrap_angle(teleop_heading_ + kPi) : teleop_heading_;
     in.setpoints.curvature = std::abs(est.vx) > 0.5 ? wz / est.vx : 0.0;
@@ -414,6 +427,13 @@ const StepRecord& Autonomy::step(double t) {
     in.progress = nav.follow_path ? &nav.progress : nullptr;
     in.map = obstacles_.map.get();
     in.setpoints = g.setpoints;
+    if (hs.speed_factor < 1.0) {
+      // Derated: the setpoint below the derated limit by the governor's margin.
+      const double cap =
+          std::max(0.0, kSemiAutonomousSpeedLimit * hs.speed_factor - opt_.governor_margin_mps);
+      in.setpoints.speed_mps = std::clamp(in.setpoints.speed_mps, -cap, cap);
+      g.setpoints.speed_mps = in.setpoints.speed_mps;
+    }
     in.behavior = nav_->mission().behavior;
     rec_.control = ctrl_->update(in);
     rec_.controller_ran = true;
@@ -430,8 +450,13 @@ const StepRecord& Autonomy::step(double t) {
   accel_ += 0.3 * (accel - accel_);
   if (d.drive) {
     const double limit =
-        d.mode == Mode::kTeleop ? opt_.teleop_speed_limit_mps : kSemiAutonomousSpeedLimit;
+        (d.mode == Mode::kTeleop ? opt_.teleop_speed_limit_mps : kSemiAutonomousSpeedLimit) *
+        hs.speed_factor;
     rec_.speed_limit_mps = limit;
+    if (rec_.command.throttle > hs.throttle_ceiling) {
+      rec_.command.throttle = hs.throttle_ceiling;
+      rec_.governed = true;
+    }
     const double v =
         std::abs(est.vx) + std::max(0.0, est.vx >= 0.0 ? accel_ : -accel_) * kGovernorLookaheadS;
     if (v > limit - opt_.governor_margin_mps && rec_.command.throttle > 0.0) {

@@ -302,6 +302,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
   ao.solver = opt.solver;
   ao.estimator = opt.estimator;
   ao.estimator_config = opt.estimator_config;
+  ao.health_config = opt.health_config;
   ao.map = perceived ? MapSource::kPerceived : MapSource::kExternal;
   ao.map_size_m = mf.world_size_m;
   ao.perception_wait = false;

@@ -9,7 +9,9 @@ namespace vcm::app {
 const char* LogWriter::header() {
   return "t,x,y,yaw,vx,wz,slip_l,slip_r,est_x,est_y,est_yaw,est_slip_l,est_slip_r,throttle,"
          "brake_l,brake_r,gear,ref_x,ref_y,cross_track,heading_err,speed_sp,ctrl_ms,"
-         "vy,roll,pitch,v_l,v_r,clearance,est_sigma,gear_engaged,ctrl_status,mode,event";
+         "vy,roll,pitch,v_l,v_r,clearance,est_sigma,gear_engaged,ctrl_status,mode,"
+         "speed_factor,throttle_ceiling,temp_coolant,temp_trans_oil,temp_brake_l,temp_brake_r,"
+         "temp_electronics,event";
 }
 
 LogWriter::LogWriter(const std::string& path) : path_(path) {
@@ -35,14 +37,17 @@ void LogWriter::write(const LogRow& r) {
     }
     ev += '"';
   }
-  std::fprintf(f_,
-               "%.3f,%.4f,%.4f,%.6f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f,"
-               "%d,%.4f,%.4f,%.4f,%.6f,%.4f,%.4f,%.4f,%.6f,%.6f,%.4f,%.4f,%.3f,%.4f,%d,%s,%s,%s\n",
-               r.t, r.x, r.y, r.yaw, r.vx, r.wz, r.slip_l, r.slip_r, r.est_x, r.est_y, r.est_yaw,
-               r.est_slip_l, r.est_slip_r, r.throttle, r.brake_l, r.brake_r, r.gear, r.ref_x,
-               r.ref_y, r.cross_track, r.heading_err, r.speed_sp, r.ctrl_ms, r.vy, r.roll, r.pitch,
-               r.v_l, r.v_r, r.clearance, r.est_sigma, r.gear_engaged, r.ctrl_status, r.mode,
-               ev.c_str());
+  std::fprintf(
+      f_,
+      "%.3f,%.4f,%.4f,%.6f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f,"
+      "%d,%.4f,%.4f,%.4f,%.6f,%.4f,%.4f,%.4f,%.6f,%.6f,%.4f,%.4f,%.3f,%.4f,%d,%s,%s,%.3f,%.3f,"
+      "%.1f,%.1f,%.1f,%.1f,%.1f,%s\n",
+      r.t, r.x, r.y, r.yaw, r.vx, r.wz, r.slip_l, r.slip_r, r.est_x, r.est_y, r.est_yaw,
+      r.est_slip_l, r.est_slip_r, r.throttle, r.brake_l, r.brake_r, r.gear, r.ref_x, r.ref_y,
+      r.cross_track, r.heading_err, r.speed_sp, r.ctrl_ms, r.vy, r.roll, r.pitch, r.v_l, r.v_r,
+      r.clearance, r.est_sigma, r.gear_engaged, r.ctrl_status, r.mode, r.speed_factor,
+      r.throttle_ceiling, r.temp_coolant, r.temp_trans_oil, r.temp_brake_l, r.temp_brake_r,
+      r.temp_electronics, ev.c_str());
 }
 
 void LogWriter::close() {

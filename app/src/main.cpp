@@ -181,6 +181,8 @@ int main(int argc, char** argv) {
   sim->add_option("--estimator", opt.estimator, "slip|noslip|truth")->capture_default_str();
   sim->add_option("--estimator-config", opt.estimator_config,
                   "The estimator's tuning YAML (default: config/estimator/slip.yaml)");
+  sim->add_option("--health-config", opt.health_config,
+                  "The health monitor's table (default: config/health/tracked_15t.yaml)");
   sim->add_flag("--laser-odometry", opt.laser_odometry,
                 "Laser odometry (scan-to-scan registration) into the estimator");
   // DESIGN.md: `--map perceived` by default once it exists (RunOptions' library default and
@@ -260,6 +262,8 @@ int main(int argc, char** argv) {
   drive->add_option("--estimator", drv_opt.estimator, "slip|noslip")->capture_default_str();
   drive->add_option("--estimator-config", drv_opt.estimator_config,
                     "The estimator's tuning YAML (default: config/estimator/slip.yaml)");
+  drive->add_option("--health-config", drv_opt.health_config,
+                    "The health monitor's table (default: config/health/tracked_15t.yaml)");
   drive->add_option("--map", drv_opt.map, "perceived|none|FILE (a map_server YAML)")
       ->capture_default_str();
   drive->add_option("--vehicle-config", drv_opt.vehicle_file,

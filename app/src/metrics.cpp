@@ -81,6 +81,9 @@ std::string summary_to_json(const Summary& s) {
   j["switches"] =
       s.switches ? nlohmann::ordered_json(*s.switches) : nlohmann::ordered_json(nullptr);
   j["auto_mpc_share"] = opt(s.auto_mpc_share);
+  j["derating_s"] = opt(s.derating_s);
+  j["health_stops"] =
+      s.health_stops ? nlohmann::ordered_json(*s.health_stops) : nlohmann::ordered_json(nullptr);
   return j.dump(2) + "\n";
 }
 

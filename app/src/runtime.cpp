@@ -91,6 +91,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   so.encoders = sc.encoders;
   so.gnss = sc.gnss;
   so.imu = sc.imu;
+  so.ambient_c = sc.world.ambient_c;
+  so.thermal_initial = sc.thermal_initial;
   const bool perceived = opt.map == "perceived";
   if (perceived || opt.laser_odometry) so.laser_enabled = true;
   if (perceived) {
@@ -114,8 +116,9 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ao.map_size_m = sc.world.size_m;
   ao.control_rate_hz = rate;
   ao.guidance = gopt;
-  Devices devices{dev.dbw.get(), dev.encoders.get(), dev.gnss.get(),
-                  dev.imu.get(), dev.laser.get(),    dev.stereo.get()};
+  ao.health_config = opt.health_config;
+  Devices devices{dev.dbw.get(),   dev.encoders.get(), dev.gnss.get(),  dev.imu.get(),
+                  dev.laser.get(), dev.stereo.get(),   dev.health.get()};
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(
@@ -313,6 +316,14 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       row.gear_engaged = static_cast<int>(tr.gear);
       row.ctrl_status = control::to_string(out.status);
       row.mode = to_string(r.decision.mode);
+      row.speed_factor = r.speed_factor;
+      row.throttle_ceiling = r.throttle_ceiling;
+      const HealthStatus& hs = autonomy->health().status();
+      row.temp_coolant = hs[HealthSensor::kCoolant].temp_c;
+      row.temp_trans_oil = hs[HealthSensor::kTransOil].temp_c;
+      row.temp_brake_l = hs[HealthSensor::kBrakeL].temp_c;
+      row.temp_brake_r = hs[HealthSensor::kBrakeR].temp_c;
+      row.temp_electronics = hs[HealthSensor::kElectronics].temp_c;
       row.event = event;
       if (!reason.empty()) join_event(&row.event, "end: " + reason);
       log->write(row);
@@ -346,6 +357,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   sum.ctrl_ms_p99 = percentile(ctrl_ms, 99.0);
   sum.ctrl_ms_max = percentile(ctrl_ms, 100.0);
   sum.holds = autonomy->supervisor().holds();
+  sum.derating_s = autonomy->health().derating_s();
+  sum.health_stops = autonomy->health().stops();
   if (const auto* sel = dynamic_cast<const SwitchingController*>(&autonomy->controller())) {
     sum.switches = sel->switches();
     double total = 0.0, mpc = 0.0;

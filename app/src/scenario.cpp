@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -66,6 +67,13 @@ void parse_world(const YAML::Node& node, const std::string& file, sim::WorldSpec
       }
     }
     t.finish();
+  }
+  if (YAML::Node an = m.take("ambient_c"); an.IsDefined()) {
+    w->ambient_c = yaml_double(an, file, "world.ambient_c");
+    if (!(w->ambient_c >= -40.0 && w->ambient_c <= 65.0)) {
+      throw ConfigError(yaml_where(an, file, "world.ambient_c") +
+                        ": must be in [-40, 65] deg C (the vehicle is rated up to 65)");
+    }
   }
   if (YAML::Node hn = m.take("hills"); hn.IsDefined()) {
     if (!hn.IsSequence())
@@ -298,6 +306,31 @@ void parse_driver(const YAML::Node& node, const std::string& file, Scenario* s) 
   m.finish();
 }
 
+void parse_thermal(const YAML::Node& node, const std::string& file, sim::ThermalInitial* t) {
+  YamlMap m(node, file, "thermal");
+  if (YAML::Node in = m.take("initial_c"); in.IsDefined()) {
+    YamlMap i(in, file, "thermal.initial_c");
+    const std::pair<const char*, std::optional<double>*> keys[] = {
+        {"coolant", &t->coolant_c},
+        {"transmission_oil", &t->trans_oil_c},
+        {"brake_l", &t->brake_l_c},
+        {"brake_r", &t->brake_r_c},
+        {"electronics", &t->electronics_c}};
+    for (const auto& [key, dst] : keys) {
+      if (YAML::Node v = i.take(key); v.IsDefined()) {
+        const std::string p = std::string("thermal.initial_c.") + key;
+        const double c = yaml_double(v, file, p);
+        if (!(c >= -40.0 && c <= 400.0)) {
+          throw ConfigError(yaml_where(v, file, p) + ": must be in [-40, 400] deg C");
+        }
+        *dst = c;
+      }
+    }
+    i.finish();
+  }
+  m.finish();
+}
+
 // Applies the YAML document on top of *s.
 void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
   if (!root.IsDefined() || root.IsNull()) return;
@@ -335,6 +368,9 @@ void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
   if (YAML::Node mn = m.take("mission"); mn.IsDefined()) parse_mission(mn, file, &s->mission);
   if (YAML::Node sn = m.take("sensors"); sn.IsDefined()) parse_sensors(sn, file, s);
   if (YAML::Node dn = m.take("driver"); dn.IsDefined()) parse_driver(dn, file, s);
+  if (YAML::Node tn = m.take("thermal"); tn.IsDefined()) {
+    parse_thermal(tn, file, &s->thermal_initial);
+  }
   if (YAML::Node on = m.take("operator_station"); on.IsDefined()) {
     s->operator_station = parse_operator_station(on, file);
   }

@@ -130,6 +130,7 @@ std::vector<std::string> Supervisor::causes(const SupervisorInput& in) {
                   " (limit " + num(opt_.link_loss_s) + " s)");
     }
   }
+  if (in.health_stop) c.push_back(in.health_reason.empty() ? "health: stop" : in.health_reason);
   if (!in.dbw_ok && !in.dbw_override) {
     c.push_back(in.dbw_reason.empty() ? "drive-by-wire unit not applying commands" : in.dbw_reason);
   }

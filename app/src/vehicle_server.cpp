@@ -114,6 +114,8 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   so.encoders = sc.encoders;
   so.gnss = sc.gnss;
   so.imu = sc.imu;
+  so.ambient_c = sc.world.ambient_c;
+  so.thermal_initial = sc.thermal_initial;
   so.laser_enabled = opt.cameras;
   so.stereo_enabled = opt.cameras;
   so.stereo.rate_hz = kStereoRateHz;
@@ -156,9 +158,10 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   bool completed = false;
   double standing_since = -1.0;
   double next_row = 0.0, next_report = 0.0, next_progress = 0.0;
-  uint8_t enc_counter = 0, imu_counter = 0;
+  uint8_t enc_counter = 0, imu_counter = 0, health_counter = 0;
   std::vector<EncoderReading> enc_buf;
   std::vector<ImuReading> imu_buf;
+  std::vector<HealthReading> health_buf;
   std::vector<GnssFix> gnss_buf;
   std::vector<LaserScan> scan_buf;
   std::vector<StereoFrame> stereo_buf;
@@ -244,6 +247,23 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       s.pitch = m.pitch;
       s.counter = imu_counter;
       bus->send(drivers::frames::encode(s));
+    }
+    health_buf.clear();
+    simulator.health().drain(now, &health_buf);
+    for (const HealthReading& h : health_buf) {
+      health_counter = static_cast<uint8_t>((health_counter + 1) & 0x0F);
+      drivers::frames::HealthPowertrain p;
+      p.coolant_c = h[HealthSensor::kCoolant];
+      p.trans_oil_c = h[HealthSensor::kTransOil];
+      p.electronics_c = h[HealthSensor::kElectronics];
+      p.counter = health_counter;
+      bus->send(drivers::frames::encode(p));
+      drivers::frames::HealthBrakes b;
+      b.brake_l_c = h[HealthSensor::kBrakeL];
+      b.brake_r_c = h[HealthSensor::kBrakeR];
+      b.ambient_c = h.ambient_c;
+      b.counter = health_counter;
+      bus->send(drivers::frames::encode(b));
     }
     gnss_buf.clear();
     simulator.gnss().drain(now, &gnss_buf);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 namespace vcm::drivers::frames {
@@ -46,6 +47,21 @@ void put16(std::array<uint8_t, 8>& d, size_t at, int16_t v) {
 
 int16_t get16(const std::array<uint8_t, 8>& d, size_t at) {
   return static_cast<int16_t>(static_cast<uint16_t>(d[at] | (d[at + 1] << 8)));
+}
+
+constexpr double kTempScale = 10.0;  // 0.1 deg C per bit
+constexpr int16_t kTempNotAvailable = -32768;
+
+int16_t temp_raw(double c) {
+  if (std::isnan(c)) return kTempNotAvailable;
+  const double scaled = c * kTempScale;
+  if (scaled >= 32767.0) return 32767;
+  if (scaled <= -32767.0) return -32767;
+  return static_cast<int16_t>(std::lround(scaled));
+}
+
+double temp_value(int16_t raw) {
+  return raw == kTempNotAvailable ? std::numeric_limits<double>::quiet_NaN() : raw / kTempScale;
 }
 
 dbw::CanFrame sealed(uint32_t id, const std::array<uint8_t, 8>& d) {
@@ -115,8 +131,29 @@ dbw::CanFrame encode(const ImuRates& m) {
   return sealed(kImuRatesId, d);
 }
 
+dbw::CanFrame encode(const HealthPowertrain& m) {
+  check_counter(m.counter);
+  std::array<uint8_t, 8> d{};
+  put16(d, 0, temp_raw(m.coolant_c));
+  put16(d, 2, temp_raw(m.trans_oil_c));
+  put16(d, 4, temp_raw(m.electronics_c));
+  d[6] = m.counter;
+  return sealed(kHealthPowertrainId, d);
+}
+
+dbw::CanFrame encode(const HealthBrakes& m) {
+  check_counter(m.counter);
+  std::array<uint8_t, 8> d{};
+  put16(d, 0, temp_raw(m.brake_l_c));
+  put16(d, 2, temp_raw(m.brake_r_c));
+  put16(d, 4, temp_raw(m.ambient_c));
+  d[6] = m.counter;
+  return sealed(kHealthBrakesId, d);
+}
+
 bool is_device_id(uint32_t id) {
-  return id == kEncodersId || id == kImuId || id == kImuAccelId || id == kImuRatesId;
+  return id == kEncodersId || id == kImuId || id == kImuAccelId || id == kImuRatesId ||
+         id == kHealthPowertrainId || id == kHealthBrakesId;
 }
 
 DeviceDecoded decode_device(const dbw::CanFrame& f) {
@@ -141,6 +178,24 @@ DeviceDecoded decode_device(const dbw::CanFrame& f) {
     EncoderCounts m;
     m.left = get24(d, 0);
     m.right = get24(d, 3);
+    m.counter = d[6];
+    out.message = m;
+    return out;
+  }
+  if (f.id == kHealthPowertrainId) {
+    HealthPowertrain m;
+    m.coolant_c = temp_value(get16(d, 0));
+    m.trans_oil_c = temp_value(get16(d, 2));
+    m.electronics_c = temp_value(get16(d, 4));
+    m.counter = d[6];
+    out.message = m;
+    return out;
+  }
+  if (f.id == kHealthBrakesId) {
+    HealthBrakes m;
+    m.brake_l_c = temp_value(get16(d, 0));
+    m.brake_r_c = temp_value(get16(d, 2));
+    m.ambient_c = temp_value(get16(d, 4));
     m.counter = d[6];
     out.message = m;
     return out;

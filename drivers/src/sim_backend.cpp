@@ -83,6 +83,15 @@ class SimStereoCamera final : public StereoCamera {
   sim::Simulator& sim_;
 };
 
+class SimHealth final : public Health {
+ public:
+  explicit SimHealth(sim::Simulator& s) : sim_(s) {}
+  void read(std::vector<HealthReading>* out) override { sim_.health().drain(sim_.now(), out); }
+
+ private:
+  sim::Simulator& sim_;
+};
+
 }  // namespace
 
 SimDevices make_sim_devices(sim::Simulator& sim) {
@@ -91,6 +100,7 @@ SimDevices make_sim_devices(sim::Simulator& sim) {
   d.encoders = std::make_unique<SimEncoders>(sim);
   d.gnss = std::make_unique<SimGnss>(sim);
   d.imu = std::make_unique<SimImu>(sim);
+  d.health = std::make_unique<SimHealth>(sim);
   if (sim.laser()) d.laser = std::make_unique<SimLaser>(sim);
   if (sim.stereo()) d.stereo = std::make_unique<SimStereoCamera>(sim);
   if (sim.video()) d.video = std::make_unique<SimVideoCamera>(sim);

@@ -64,6 +64,12 @@ class WireDevices::WireImu final : public Imu {
   std::vector<ImuReading> q;
 };
 
+class WireDevices::WireHealth final : public Health {
+ public:
+  void read(std::vector<HealthReading>* out) override { drain_into(&q, out); }
+  std::vector<HealthReading> q;
+};
+
 class WireDevices::WireGnss final : public Gnss {
  public:
   void read(std::vector<GnssFix>* out) override { drain_into(&q, out); }
@@ -159,6 +165,7 @@ WireDevices::WireDevices(const WireOptions& options, Clock clock)
   enc_clock_.emplace(1.0 / opt_.encoder_rate_hz);
   imu_clock_.emplace(1.0 / opt_.imu_rate_hz);
   imu_ = std::make_unique<WireImu>(opt_.max_queue);
+  health_ = std::make_unique<WireHealth>();
   gnss_q_ = std::make_unique<WireGnss>();
   bus_ =
       open_can_bus(opt_.can.empty() ? "udp://" + opt_.vehicle.str() : opt_.can, UdpRole::kConnect);
@@ -187,6 +194,10 @@ Encoders& WireDevices::encoders() {
 Gnss& WireDevices::gnss() {
   return *gnss_q_;
 }
+Health& WireDevices::health() {
+  return *health_;
+}
+
 Imu& WireDevices::imu() {
   return *imu_;
 }
@@ -327,6 +338,30 @@ void WireDevices::on_frame(const dbw::CanFrame& f, double t) {
     rates_counter_ = r->counter;
     imu_rates_ = *r;
     have_imu_rates_ = true;
+  } else if (const auto* h = std::get_if<frames::HealthPowertrain>(&d.message)) {
+    if (have_health_counter_[0] && !dbw::counter_advanced(health_counter_[0], h->counter)) {
+      return reject("health (powertrain): counter did not advance");
+    }
+    have_health_counter_[0] = true;
+    health_counter_[0] = h->counter;
+    HealthReading m;
+    m.t = t - opt_.can_latency_s;
+    m[HealthSensor::kCoolant] = h->coolant_c;
+    m[HealthSensor::kTransOil] = h->trans_oil_c;
+    m[HealthSensor::kElectronics] = h->electronics_c;
+    enqueue(&health_->q, std::move(m), opt_.max_queue, &counts_.dropped);
+  } else if (const auto* b = std::get_if<frames::HealthBrakes>(&d.message)) {
+    if (have_health_counter_[1] && !dbw::counter_advanced(health_counter_[1], b->counter)) {
+      return reject("health (brakes): counter did not advance");
+    }
+    have_health_counter_[1] = true;
+    health_counter_[1] = b->counter;
+    HealthReading m;
+    m.t = t - opt_.can_latency_s;
+    m[HealthSensor::kBrakeL] = b->brake_l_c;
+    m[HealthSensor::kBrakeR] = b->brake_r_c;
+    m.ambient_c = b->ambient_c;
+    enqueue(&health_->q, std::move(m), opt_.max_queue, &counts_.dropped);
   }
 }
 

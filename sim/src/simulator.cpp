@@ -33,6 +33,11 @@ void SimulatorOptions::validate() const {
   if (stereo_enabled) stereo.validate();
   if (video_enabled) video.validate();
   if (laser_enabled || stereo_enabled || video_enabled) obstacle_heights.validate();
+  if (!(std::isfinite(ambient_c) && ambient_c >= -40.0 && ambient_c <= 65.0)) {
+    throw std::invalid_argument("SimulatorOptions.ambient_c must be in [-40, 65] deg C");
+  }
+  thermal.validate();
+  health.validate();
 }
 
 Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const SimulatorOptions& options,
@@ -42,7 +47,9 @@ Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const Simula
       plant_(std::make_unique<TrackedVehiclePlant>(vehicle, *world_)),
       encoders_(options_.encoders, vehicle.sprocket_radius_m),
       gnss_(options_.gnss, Rng(options_.seed).split(SimulatorOptions::kGnssStream)),
-      imu_(options_.imu, Rng(options_.seed).split(SimulatorOptions::kImuStream)) {
+      imu_(options_.imu, Rng(options_.seed).split(SimulatorOptions::kImuStream)),
+      thermal_(options_.thermal, options_.ambient_c, options_.thermal_initial),
+      health_(options_.health) {
   if (options_.laser_enabled) {
     laser_ = std::make_unique<LaserModel>(options_.laser, *world_, options_.obstacle_heights,
                                           Rng(options_.seed).split(SimulatorOptions::kLaserStream));
@@ -70,6 +77,8 @@ void Simulator::update_sensors() {
   if (laser_) laser_->update(s);
   if (stereo_) stereo_->update(s);
   if (video_) video_->update(s);
+  thermal_.update(s, plant_->params());
+  health_.update(s, thermal_);
 }
 
 void Simulator::advance(double duration) {

@@ -42,10 +42,11 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
       "est_position_rms_m", "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99",
       "ctrl_ms_max", "fallbacks", "exceptions", "wall_time_s",
       // after the contract's keys: perception (null: not perceived), the supervisor's holds,
-      // laser odometry (null: not used), the controller selector (null: another controller)
+      // laser odometry (null: not used), the controller selector (null: another controller),
+      // the health monitor (null: none ran)
       "perception_precision", "perception_recall", "perception_ms_p50", "perception_ms_p99",
       "holds", "laser_odometry_ok", "laser_odometry_degenerate", "laser_odometry_failed",
-      "switches", "auto_mpc_share"};
+      "switches", "auto_mpc_share", "derating_s", "health_stops"};
   ASSERT_EQ(j.size(), keys.size());
   size_t i = 0;
   for (auto it = j.begin(); it != j.end(); ++it, ++i) EXPECT_EQ(it.key(), keys[i]);
@@ -53,6 +54,8 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
   EXPECT_TRUE(j["laser_odometry_ok"].is_null());
   EXPECT_TRUE(j["switches"].is_null());
   EXPECT_TRUE(j["auto_mpc_share"].is_null());
+  EXPECT_TRUE(j["derating_s"].is_null());
+  EXPECT_TRUE(j["health_stops"].is_null());
   EXPECT_TRUE(j["est_slip_rms"].is_null());
   EXPECT_TRUE(j["min_clearance_m"].is_null());
   EXPECT_TRUE(j["perception_precision"].is_null());

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -238,7 +240,7 @@ double value(const CanFrame& f, const DbcSignal& s) {
 
 TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
-  ASSERT_EQ(dbc.size(), 8u);
+  ASSERT_EQ(dbc.size(), 10u);
   const auto& cmd = dbc.at(kCommandId);
   const CanFrame c = encode(Command{0.25, 0.5, 0.9876, Gear::kReverse, 13});
   EXPECT_NEAR(raw(c, cmd.at("Throttle")) * cmd.at("Throttle").scale, 0.25, 1e-9);
@@ -271,7 +273,8 @@ TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   EXPECT_EQ(raw(encode(Disable{1}), dbc.at(kDisableId).at("Magic")), 209u);
   for (const auto& [id, signals] : dbc) {
     if (id != frames::kEncodersId && id != frames::kImuId && id != frames::kImuAccelId &&
-        id != frames::kImuRatesId) {
+        id != frames::kImuRatesId && id != frames::kHealthPowertrainId &&
+        id != frames::kHealthBrakesId) {
       for (const auto& [name, s] : signals) EXPECT_FALSE(s.is_signed) << name;
     }
   }
@@ -341,6 +344,47 @@ TEST(DbwCodec, TheDbcFileDescribesTheDeviceFrames) {
     EXPECT_EQ(raw(rf, rates.at("Counter")), rm.counter);
     EXPECT_EQ(raw(rf, rates.at("Crc")), rf.data[7]);
   }
+}
+
+TEST(DbwCodec, TheHealthFramesRoundTripAndTheDbcReadsThem) {
+  const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
+  const auto& pt = dbc.at(frames::kHealthPowertrainId);
+  const auto& br = dbc.at(frames::kHealthBrakesId);
+  ASSERT_EQ(pt.size(), 5u);
+  ASSERT_EQ(br.size(), 5u);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> temp(-40.0, 600.0);
+  for (int k = 0; k < 200; ++k) {
+    const auto c = static_cast<uint8_t>(rng() % 16);
+    const CanFrame pf =
+        frames::encode(frames::HealthPowertrain{temp(rng), temp(rng), temp(rng), c});
+    const frames::DeviceDecoded pd = frames::decode_device(pf);
+    ASSERT_EQ(pd.status, DecodeStatus::kOk) << pd.reason;
+    const auto pm = std::get<frames::HealthPowertrain>(pd.message);
+    EXPECT_NEAR(value(pf, pt.at("Coolant")), pm.coolant_c, 1e-9);
+    EXPECT_NEAR(value(pf, pt.at("TransOil")), pm.trans_oil_c, 1e-9);
+    EXPECT_NEAR(value(pf, pt.at("Electronics")), pm.electronics_c, 1e-9);
+    EXPECT_EQ(raw(pf, pt.at("Counter")), pm.counter);
+    EXPECT_EQ(raw(pf, pt.at("Crc")), pf.data[7]);
+    const CanFrame bf = frames::encode(frames::HealthBrakes{temp(rng), temp(rng), temp(rng), c});
+    const auto bm = std::get<frames::HealthBrakes>(frames::decode_device(bf).message);
+    EXPECT_NEAR(value(bf, br.at("BrakeL")), bm.brake_l_c, 1e-9);
+    EXPECT_NEAR(value(bf, br.at("BrakeR")), bm.brake_r_c, 1e-9);
+    EXPECT_NEAR(value(bf, br.at("Ambient")), bm.ambient_c, 1e-9);
+  }
+  // 0.1 deg C resolution; NaN travels as "not available"; beyond the range, saturated.
+  const auto m = std::get<frames::HealthPowertrain>(
+      frames::decode_device(frames::encode(frames::HealthPowertrain{
+                                101.26, std::numeric_limits<double>::quiet_NaN(), 1e9, 3}))
+          .message);
+  EXPECT_NEAR(m.coolant_c, 101.3, 1e-9);
+  EXPECT_TRUE(std::isnan(m.trans_oil_c));
+  EXPECT_NEAR(m.electronics_c, 3276.7, 1e-9);
+  EXPECT_THROW(frames::encode(frames::HealthBrakes{1.0, 2.0, 3.0, 16}), std::invalid_argument);
+  // A corrupted frame is refused.
+  CanFrame bad = frames::encode(frames::HealthBrakes{1.0, 2.0, 3.0, 1});
+  bad.data[0] ^= 0x01;
+  EXPECT_EQ(frames::decode_device(bad).status, DecodeStatus::kBadChecksum);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "vcm/app/health_monitor.hpp"
 #include "vcm/app/supervisor.hpp"
 #include "vcm/app/vehicle.hpp"
 #include "vcm/control/controller.hpp"
@@ -40,6 +41,7 @@ struct Devices {
   drivers::Imu* imu = nullptr;
   drivers::Laser* laser = nullptr;          ///< needed with MapSource::kPerceived
   drivers::StereoCamera* stereo = nullptr;  ///< likewise
+  drivers::Health* health = nullptr;        ///< optional: the vehicle's temperatures
 };
 
 enum class MapSource {
@@ -70,6 +72,8 @@ struct AutonomyOptions {
   /// An estimate lost again before it was valid after its reset is reset again this often [s].
   double estimate_retry_s = 5.0;
   SupervisorOptions supervisor;
+  /// The health monitor's table; empty: config_dir()/health/tracked_15t.yaml.
+  std::string health_config;
   Mode start_mode = Mode::kAuto;
   /// Guidance; its cruise speed and goal tolerance are the mission's.
   control::GuidanceOptions guidance;
@@ -103,7 +107,9 @@ struct StepRecord {
   control::ControlOutput control;  ///< the controller's output, or the supervisor's hold
   DbwCommand command;              ///< what was sent
   bool governed = false;           ///< the speed governor cut the throttle or braked
-  double speed_limit_mps = 0.0;    ///< the mode's limit (0 where it does not drive)
+  double speed_limit_mps = 0.0;    ///< the mode's limit, derated (0 where it does not drive)
+  double speed_factor = 1.0;       ///< the health monitor's derating of the speed limit
+  double throttle_ceiling = 1.0;   ///< and of the throttle
   std::string event;               ///< this step's events, "; "-joined
 };
 
@@ -158,6 +164,9 @@ class Autonomy {
   const perception::Pipeline* perception() const { return pipe_.get(); }
   const planning::ObstacleSnapshot& obstacles() const { return obstacles_; }
   const AutonomyOptions& options() const { return opt_; }
+  /// A reading of the runtime's own (the computer's temperature) for the next step.
+  void add_health(const HealthReading& r) { health_buf_.push_back(r); }
+  const HealthMonitor& health() const { return health_; }
   /// The newest GNSS fix the supervisor took (nullopt before the first).
   const std::optional<GnssFix>& last_fix() const { return last_fix_; }
 
@@ -187,6 +196,8 @@ class Autonomy {
   bool odo_was_ok_ = false;
   double last_scan_t_ = -1e9;
   Supervisor sup_;
+  HealthMonitor health_;
+  std::vector<HealthReading> health_buf_;
   planning::ObstacleSnapshot obstacles_;
   StepRecord rec_;
   bool est_recovering_ = false;   ///< reset after a loss; holding until valid again

@@ -31,6 +31,7 @@ struct DriveOptions {
   std::string solver = "ipopt";
   std::string estimator = "slip";
   std::string estimator_config;   ///< tuning YAML; empty: config/estimator/slip.yaml
+  std::string health_config;      ///< health table; empty: config/health/tracked_15t.yaml
   std::string map = "perceived";  ///< perceived | none | a map_server YAML (a prior map)
   std::string vehicle_file;       ///< config/vehicles/NAME.yaml ("" : tracked_15t)
   std::string ocu;                ///< HOST:PORT of the operator station ("" : none)

@@ -19,7 +19,12 @@ struct LogRow {
   int gear_engaged = 0;
   const char* ctrl_status = "";
   const char* mode = "";  ///< the supervisor's mode (MANUAL, TELEOP, AUTO, HOLD, ESTOP)
-  std::string event;      ///< reason of a status change, fault or fallback; usually empty
+  double speed_factor = 1.0, throttle_ceiling = 1.0;  ///< the health monitor's derating
+  /// The monitor's newest temperatures [deg C] (NaN: none yet): coolant, transmission oil,
+  /// brakes, electronics.
+  double temp_coolant = 0, temp_trans_oil = 0, temp_brake_l = 0, temp_brake_r = 0,
+         temp_electronics = 0;
+  std::string event;  ///< reason of a status change, fault or fallback; usually empty
 };
 
 class LogWriter {

@@ -72,6 +72,10 @@ struct Summary {
   /// time driven in which an MPC candidate drove.
   std::optional<int> switches;
   std::optional<double> auto_mpc_share;
+  /// The health monitor (DESIGN.md section 6; null where none runs): time derated [s] and stops
+  /// for a temperature past its limit.
+  std::optional<double> derating_s;
+  std::optional<int> health_stops;
 };
 
 /// Keys whose values are timings (they differ between otherwise identical runs).

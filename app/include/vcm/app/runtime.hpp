@@ -18,6 +18,7 @@ struct RunOptions {
   std::string estimator = "slip";         ///< slip, noslip, truth (the oracle)
   std::string estimator_config;           ///< tuning YAML; empty: config/estimator/slip.yaml
   bool laser_odometry = false;            ///< laser odometry into the estimator
+  std::string health_config;              ///< the health table; empty: the shipped one
   std::string map = "truth";              ///< truth | perceived (laser + stereo into the grid)
   std::optional<uint64_t> seed;           ///< overrides the scenario's seed
   std::optional<double> control_rate_hz;  ///< overrides the scenario's control_rate_hz

@@ -11,6 +11,7 @@
 #include "vcm/core/mission.hpp"
 #include "vcm/core/types.hpp"
 #include "vcm/sim/sensors.hpp"
+#include "vcm/sim/thermal.hpp"
 #include "vcm/sim/vehicle_params.hpp"
 #include "vcm/sim/world.hpp"
 
@@ -43,6 +44,9 @@ struct Scenario {
   sim::EncoderParams encoders;
   sim::GnssParams gnss;
   sim::ImuParams imu;
+  /// Key `thermal.initial_c`: temperatures at the start (a vehicle that has been working); the
+  /// others start warmed up at idle in world.ambient_c.
+  sim::ThermalInitial thermal_initial;
   std::vector<PedalPress> driver_presses;           ///< `vcm vehicle` only
   std::optional<OperatorStation> operator_station;  ///< `vcm drive --ocu`: a simulated link
   std::string source;  ///< file it came from ("built-in" for the default)

@@ -11,7 +11,8 @@
 // Safe stops (AUTO -> HOLD, each with its reason): the estimate lost or not valid yet, a stale
 // sensor stream (no valid message for longer than its limit: encoders, IMU, GNSS beyond the
 // longest dead reckoning allowed), no safe path, a controller's fault (its latched EXCEPTION),
-// the drive-by-wire unit not applying commands (no report, disabled, a fault). A driver's
+// the drive-by-wire unit not applying commands (no report, disabled, a fault), a temperature past
+// its limit (the health monitor, in AUTO and TELEOP alike). A driver's
 // override hands the vehicle back: MANUAL, with the reason. The operator's failsafes: in TELEOP
 // no teleop message for teleop_timeout_s; in AUTO, once an operator has held control, the
 // operator's link not heard for link_loss_s. No path and a stale map hold AUTO only (in TELEOP
@@ -68,6 +69,8 @@ struct SupervisorInput {
   bool dbw_ok = true;         ///< the drive-by-wire unit reports in time, enabled, no fault
   bool dbw_override = false;  ///< the driver has taken over
   std::string dbw_reason;     ///< why not ok
+  bool health_stop = false;   ///< a temperature past its limit (the health monitor)
+  std::string health_reason;  ///< which one
   bool map_ok = true;         ///< the obstacle map is fresh enough to drive on
   std::string map_reason;     ///< why not
   double teleop_age_s = std::numeric_limits<double>::infinity();  ///< the operator's last teleop

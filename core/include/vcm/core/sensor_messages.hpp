@@ -3,7 +3,10 @@
 // vehicle's clock; positions are in the local world frame (ENU, metres).
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -131,6 +134,33 @@ struct StereoFrame {
   double mount_z_m = 0.0;
   std::vector<uint8_t> left;   ///< width * height * channels bytes
   std::vector<uint8_t> right;  ///< likewise
+};
+
+/// The temperatures the vehicle's health monitor watches.
+enum class HealthSensor : uint8_t {
+  kCoolant,      ///< engine coolant
+  kTransOil,     ///< transmission oil
+  kBrakeL,       ///< left brake (disc)
+  kBrakeR,       ///< right brake
+  kElectronics,  ///< the electronics box (the drive-by-wire unit and the computer's enclosure)
+  kComputer,     ///< the computer's own die, where Linux shows it (/sys/class/thermal)
+};
+constexpr size_t kHealthSensorCount = 6;
+/// "coolant", "transmission_oil", "brake_l", "brake_r", "electronics", "computer".
+const char* to_string(HealthSensor s);
+/// False (and *out unchanged) for a name that is none of to_string's.
+bool parse_health_sensor(const std::string& text, HealthSensor* out);
+
+/// Temperatures sampled at t [deg C]; NaN for one that this reading does not carry (a frame on the
+/// wire carries some of them, a computer without a thermal zone none).
+struct HealthReading {
+  double t = 0.0;
+  std::array<double, kHealthSensorCount> temp_c;
+  double ambient_c = std::numeric_limits<double>::quiet_NaN();  ///< the air around the vehicle, NaN
+                                                                ///< when not measured
+  HealthReading() { temp_c.fill(std::numeric_limits<double>::quiet_NaN()); }
+  double& operator[](HealthSensor s) { return temp_c[static_cast<size_t>(s)]; }
+  double operator[](HealthSensor s) const { return temp_c[static_cast<size_t>(s)]; }
 };
 
 }  // namespace vcm

@@ -13,6 +13,10 @@
 //         int16, 1e-4 rad/s per bit; bytes 4-5 zero
 //   A 6-axis sample is sent as 0x072, 0x073, then 0x071, the three with the same counter: the
 //   receiver joins them by it.
+//   0x074 health, powertrain (1 Hz): bytes 0-1 engine coolant, 2-3 transmission oil, 4-5
+//         electronics box, int16, 0.1 deg C per bit (range +-3276.7, saturated); -32768: not
+//         available
+//   0x075 health, brakes (1 Hz): bytes 0-1 left brake, 2-3 right brake, 4-5 ambient air, likewise
 //
 // The frames carry no time: the receiver stamps them at arrival (minus a known latency), as a
 // CAN driver does. decode_device() never throws; it refuses a frame whose byte 6 has a bit set
@@ -33,6 +37,8 @@ enum FrameId : uint32_t {
   kImuId = 0x071,
   kImuAccelId = 0x072,
   kImuRatesId = 0x073,
+  kHealthPowertrainId = 0x074,
+  kHealthBrakesId = 0x075,
 };
 
 struct EncoderCounts {
@@ -59,7 +65,19 @@ struct ImuRates {
   uint8_t counter = 0;
 };
 
-using DeviceMessage = std::variant<EncoderCounts, ImuSample, ImuAccel, ImuRates>;
+/// Temperatures [deg C]; NaN: not available.
+struct HealthPowertrain {
+  double coolant_c = 0.0, trans_oil_c = 0.0, electronics_c = 0.0;
+  uint8_t counter = 0;
+};
+
+struct HealthBrakes {
+  double brake_l_c = 0.0, brake_r_c = 0.0, ambient_c = 0.0;
+  uint8_t counter = 0;
+};
+
+using DeviceMessage =
+    std::variant<EncoderCounts, ImuSample, ImuAccel, ImuRates, HealthPowertrain, HealthBrakes>;
 
 struct DeviceDecoded {
   dbw::DecodeStatus status = dbw::DecodeStatus::kOk;
@@ -73,6 +91,9 @@ dbw::CanFrame encode(const EncoderCounts& m);
 dbw::CanFrame encode(const ImuSample& m);
 dbw::CanFrame encode(const ImuAccel& m);
 dbw::CanFrame encode(const ImuRates& m);
+/// An infinite temperature is sent saturated; NaN as "not available".
+dbw::CanFrame encode(const HealthPowertrain& m);
+dbw::CanFrame encode(const HealthBrakes& m);
 /// kForeignId for any other identifier (a drive-by-wire frame included: decode it with dbw).
 DeviceDecoded decode_device(const dbw::CanFrame& f);
 

@@ -79,4 +79,12 @@ class VideoCamera {
   virtual void read(std::vector<CompressedImage>* out) = 0;
 };
 
+/// The vehicle's temperature sensors (engine, transmission, brakes, electronics), as its
+/// controllers report them; each reading carries the temperatures it has (NaN for the others).
+class Health {
+ public:
+  virtual ~Health() = default;
+  virtual void read(std::vector<HealthReading>* out) = 0;
+};
+
 }  // namespace vcm::drivers

@@ -17,6 +17,7 @@ struct SimDevices {
   std::unique_ptr<Laser> laser;          ///< nullptr unless the simulator has the laser enabled
   std::unique_ptr<StereoCamera> stereo;  ///< nullptr unless it has the stereo camera enabled
   std::unique_ptr<VideoCamera> video;    ///< nullptr unless it has the video camera enabled
+  std::unique_ptr<Health> health;
 };
 
 /// Devices reading `sim` at its current time. The simulator must outlive them.

@@ -123,6 +123,9 @@ class WireDevices {
   Encoders& encoders();
   Gnss& gnss();
   Imu& imu();
+  /// The temperatures of the vehicle's controllers (0x074, 0x075): each frame one reading with
+  /// the three temperatures it carries, stamped at its arrival.
+  Health& health();
   Laser* laser();          ///< null without the sensor stream
   StereoCamera* stereo();  ///< likewise
   VideoCamera* video();    ///< likewise
@@ -139,6 +142,7 @@ class WireDevices {
   friend class WireDbw;
   class WireEncoders;
   class WireImu;
+  class WireHealth;
   class WireGnss;
   class WireLaser;
   class WireStereo;
@@ -160,6 +164,7 @@ class WireDevices {
   WireDbw dbw_;
   std::unique_ptr<WireEncoders> encoders_;
   std::unique_ptr<WireImu> imu_;
+  std::unique_ptr<WireHealth> health_;
   std::unique_ptr<WireGnss> gnss_q_;
   std::vector<GnssFix> fix_buf_;
   std::unique_ptr<WireLaser> laser_;
@@ -182,6 +187,8 @@ class WireDevices {
   uint8_t imu_counter_ = 0;
   bool have_accel_counter_ = false, have_rates_counter_ = false;
   uint8_t accel_counter_ = 0, rates_counter_ = 0;
+  bool have_health_counter_[2] = {false, false};
+  uint8_t health_counter_[2] = {0, 0};
   bool have_imu_accel_ = false, have_imu_rates_ = false;  ///< awaiting their 0x071
   frames::ImuAccel imu_accel_;
   frames::ImuRates imu_rates_;

@@ -9,6 +9,7 @@
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/stereo_camera.hpp"
+#include "vcm/sim/thermal.hpp"
 #include "vcm/sim/video_camera.hpp"
 #include "vcm/sim/world.hpp"
 
@@ -36,6 +37,11 @@ struct SimulatorOptions {
   bool video_enabled = false;  ///< the operator's JPEG video (the left camera)
   VideoCameraParams video;
   ObstacleHeights obstacle_heights;  ///< what the laser and the cameras see of the obstacles
+  /// The vehicle's temperatures (world.ambient_c of the scenario) and their sensors.
+  double ambient_c = 25.0;
+  ThermalParams thermal;
+  ThermalInitial thermal_initial;
+  HealthSensorParams health;
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
 };
@@ -71,6 +77,8 @@ class Simulator {
   LaserModel* laser() { return laser_.get(); }
   StereoCameraModel* stereo() { return stereo_.get(); }
   VideoCameraModel* video() { return video_.get(); }
+  const ThermalModel& thermal() const { return thermal_; }
+  HealthSensorModel& health() { return health_; }
 
  private:
   SimulatorOptions options_;
@@ -82,6 +90,8 @@ class Simulator {
   std::unique_ptr<LaserModel> laser_;
   std::unique_ptr<StereoCameraModel> stereo_;
   std::unique_ptr<VideoCameraModel> video_;
+  ThermalModel thermal_;
+  HealthSensorModel health_;
   double t_start_ = 0.0;  ///< origin of the physics grid
   uint64_t steps_ = 0;    ///< grid points reached
   void update_sensors();

@@ -52,6 +52,7 @@ struct WorldSpec {
   std::vector<CircleObstacle> circles;
   std::vector<PolygonObstacle> polygons;
   std::vector<MovingObstacle> moving;
+  double ambient_c = 25.0;  ///< the air temperature [deg C], in [-40, 65]
 };
 
 /// Pitch (positive nose down) and roll (positive left side up) [rad] of a body with heading `yaw`

@@ -5,6 +5,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -227,6 +228,12 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   };
   j["mode_changes"] = changes(s.mode_changes);
   j["failsafes"] = changes(s.failsafes);
+  j["derating_s"] = s.derating_s;
+  j["health_stops"] = s.health_stops;
+  j["computer_temp"] = s.computer_temp;
+  nlohmann::ordered_json he = nlohmann::ordered_json::array();
+  for (const ModeChange& m : s.health_events) he.push_back({{"t", m.t}, {"event", m.reason}});
+  j["health_events"] = he;
   j["frames_in"] = s.wire.frames_in;
   j["frames_rejected"] = s.wire.frames_rejected;
   j["frames_foreign"] = s.wire.frames_foreign;
@@ -310,7 +317,8 @@ DriveSummary run_drive(const DriveOptions& opt) {
   ao.supervisor.auto_resume = false;
   ao.supervisor.teleop_enabled = !opt.ocu.empty();
   ao.start_mode = have_mission ? Mode::kAuto : Mode::kManual;
-  Devices devices{&dev.dbw(), &dev.encoders(), &dev.gnss(), &dev.imu(), dev.laser(), dev.stereo()};
+  Devices devices{&dev.dbw(),  &dev.encoders(), &dev.gnss(),  &dev.imu(),
+                  dev.laser(), dev.stereo(),    &dev.health()};
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(devices, vd, mf.mission, mf.start, ao);
@@ -355,6 +363,25 @@ DriveSummary run_drive(const DriveOptions& opt) {
 
   DriveSummary sum;
   std::exception_ptr failure;
+  // The computer's own temperature, read once a second by a thread of its own (a file read has
+  // no place on the control thread), where Linux shows it.
+  std::string cpu_why;
+  const std::optional<double> cpu_first = read_computer_temp_c(opt.thermal_root, &cpu_why);
+  sum.computer_temp = cpu_first ? "read from " + opt.thermal_root : cpu_why;
+  std::atomic<double> cpu_temp{cpu_first ? *cpu_first : NAN};
+  std::atomic<bool> cpu_stop{false};
+  std::thread cpu_poller;
+  if (cpu_first) {
+    cpu_poller = std::thread([&] {
+      while (!cpu_stop.load()) {
+        for (int i = 0; i < 20 && !cpu_stop.load(); ++i) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        const std::optional<double> c = read_computer_temp_c(opt.thermal_root);
+        cpu_temp.store(c ? *c : NAN);
+      }
+    });
+  }
   // The control thread.
   auto loop = [&] {
     try {
@@ -375,7 +402,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
       std::vector<LaserScan> scratch_scans;
       std::vector<StereoFrame> scratch_pairs;
       std::shared_ptr<const GridMap> map_last;
-      double next_paths_t = 0.0;
+      double next_paths_t = 0.0, next_cpu_t = 0.0;
       bool operator_mission = false;
       ocu::Teleop tp;  // the operator's newest, taken once a step
       Mode last_mode = autonomy->supervisor().mode();
@@ -538,6 +565,13 @@ DriveSummary run_drive(const DriveOptions& opt) {
           autonomy->set_operator(oi);
         }
 
+        if (cpu_first && t >= next_cpu_t) {
+          next_cpu_t = t + 1.0;
+          HealthReading hr;
+          hr.t = t;
+          hr[HealthSensor::kComputer] = cpu_temp.load();
+          autonomy->add_health(hr);  // NaN when the read failed: the sensor goes stale
+        }
         const long a0 = vcm_thread_allocations ? vcm_thread_allocations() : 0;
         const StepRecord& r = autonomy->step(t);
         const double t_end = clock();
@@ -554,6 +588,9 @@ DriveSummary run_drive(const DriveOptions& opt) {
         if (r.estimate.valid)
           sum.speed_max_mps = std::max(sum.speed_max_mps, std::abs(r.estimate.vx));
         join_event(&events, r.event);
+        if (const std::string& he = autonomy->health().status().event; !he.empty()) {
+          sum.health_events.push_back({t, "health", he});
+        }
 
         // Mode changes: the log, the summary, the terminal; MANUAL releases the unit.
         const Mode mode = r.decision.mode;
@@ -616,9 +653,16 @@ DriveSummary run_drive(const DriveOptions& opt) {
           s.slip_l = e.slip_l;
           s.slip_r = e.slip_r;
           s.est_valid = e.valid;
-          s.speed_limit_mps = mode == Mode::kTeleop ? ao.teleop_speed_limit_mps
-                              : mode == Mode::kAuto ? kSemiAutonomousSpeedLimit
-                                                    : 0.0;
+          const HealthStatus& hs = autonomy->health().status();
+          s.speed_limit_mps = (mode == Mode::kTeleop ? ao.teleop_speed_limit_mps
+                               : mode == Mode::kAuto ? kSemiAutonomousSpeedLimit
+                                                     : 0.0) *
+                              hs.speed_factor;
+          s.health_reason = health_summary(hs, &s.health);
+          if (s.health_reason == "ok") s.health_reason.clear();
+          s.speed_factor = hs.speed_factor;
+          s.throttle_ceiling = hs.throttle_ceiling;
+          for (size_t i = 0; i < kHealthSensorCount; ++i) s.temps_c[i] = hs.sensors[i].temp_c;
           const auto& fix = autonomy->last_fix();
           s.gnss_fix = fix ? to_string(fix->kind) : "none";
           if (fix) s.gnss_age_s = t - fix->t;
@@ -715,6 +759,10 @@ DriveSummary run_drive(const DriveOptions& opt) {
   };
   std::thread control(loop);
   control.join();
+  cpu_stop.store(true);
+  if (cpu_poller.joinable()) cpu_poller.join();
+  sum.derating_s = autonomy->health().derating_s();
+  sum.health_stops = autonomy->health().stops();
   if (failure) std::rethrow_exception(failure);
   sum.wire = dev.counts();
   if (station) {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "vcm/core/validate.hpp"
@@ -224,6 +226,55 @@ const HealthStatus& HealthMonitor::update(double t, const std::vector<HealthRead
   st_.stop = stop;
   st_.stop_reason = stop ? "health: " + stop_reason : std::string();
   return st_;
+}
+
+std::optional<double> read_computer_temp_c(const std::string& root, std::string* why) {
+  std::error_code ec;
+  std::optional<double> hottest;
+  int zones = 0;
+  for (const auto& e : std::filesystem::directory_iterator(root, ec)) {
+    if (e.path().filename().string().rfind("thermal_zone", 0) != 0) continue;
+    ++zones;
+    std::ifstream f(e.path() / "temp");
+    long milli = 0;
+    if (!(f >> milli)) continue;
+    const double c = milli / 1000.0;
+    if (std::isfinite(c) && c > -50.0 && c < 200.0 && (!hottest || c > *hottest)) hottest = c;
+  }
+  if (!hottest && why) {
+    *why = ec           ? "not available: " + root + ": " + ec.message()
+           : zones == 0 ? "not available: no thermal zone under " + root
+                        : "not available: no readable temperature in the thermal zones of " + root;
+  }
+  return hottest;
+}
+
+std::string health_summary(const HealthStatus& s, std::string* state) {
+  HealthLevel worst = HealthLevel::kOk;
+  auto rank = [](HealthLevel l) {
+    return l == HealthLevel::kOver       ? 3
+           : l == HealthLevel::kStale    ? 2
+           : l == HealthLevel::kDerating ? 1
+                                         : 0;
+  };
+  for (const HealthSensorStatus& x : s.sensors) {
+    if (rank(x.level) > rank(worst)) worst = x.level;
+  }
+  if (state) {
+    *state = worst == HealthLevel::kOver ? "stop"
+             : worst == HealthLevel::kOk ? "ok"
+                                         : to_string(worst);
+  }
+  if (worst == HealthLevel::kOk) return "ok";
+  std::string out = worst == HealthLevel::kOver ? "stop:" : std::string(to_string(worst)) + ":";
+  char buf[64];
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    if (s.sensors[i].level != worst) continue;
+    std::snprintf(buf, sizeof buf, " %s %.1f C", to_string(static_cast<HealthSensor>(i)),
+                  s.sensors[i].temp_c);
+    out += buf;
+  }
+  return out;
 }
 
 }  // namespace vcm::app

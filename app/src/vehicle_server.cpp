@@ -78,8 +78,16 @@ std::string vehicle_summary_json(const VehicleSummary& v) {
   j["resyncs"] = v.resyncs;
   j["stream_dropped"] = v.stream_dropped;
   j["nmea_dropped"] = v.nmea_dropped;
-  j["derating_s"] = nullptr;  // no health monitor yet
+  // The health monitor runs in the module (vcm drive: drive.json), not in this process.
+  j["derating_s"] = nullptr;
   j["health_stops"] = nullptr;
+  nlohmann::ordered_json tm = nlohmann::ordered_json::object();
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    const double c = v.temp_max_c[i];
+    tm[to_string(static_cast<HealthSensor>(i))] =
+        std::isfinite(c) ? nlohmann::ordered_json(c) : nlohmann::ordered_json(nullptr);
+  }
+  j["temp_max_c"] = tm;
   return j.dump(2) + "\n";
 }
 
@@ -146,6 +154,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   }
 
   VehicleSummary vs;
+  vs.temp_max_c.fill(std::numeric_limits<double>::quiet_NaN());
   Summary& sum = vs.base;
   sum.scenario = sc.name;
   sum.seed = seed;
@@ -251,6 +260,13 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     health_buf.clear();
     simulator.health().drain(now, &health_buf);
     for (const HealthReading& h : health_buf) {
+      for (size_t i = 0; i < kHealthSensorCount; ++i) {
+        if (std::isfinite(h.temp_c[i])) {
+          vs.temp_max_c[i] = std::isfinite(vs.temp_max_c[i])
+                                 ? std::max(vs.temp_max_c[i], h.temp_c[i])
+                                 : h.temp_c[i];
+        }
+      }
       health_counter = static_cast<uint8_t>((health_counter + 1) & 0x0F);
       drivers::frames::HealthPowertrain p;
       p.coolant_c = h[HealthSensor::kCoolant];

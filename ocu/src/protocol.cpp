@@ -60,6 +60,16 @@ std::string state_schema() {
                             R"("distance_m":{"type":"number"},"simulated":{"type":"boolean"},)"
                             R"("data":{"type":"boolean"},"video":{"type":"boolean"},)"
                             R"("loss":{"type":"number"},"latency_ms":{"type":"number"})"));
+  std::string temps;
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    temps += std::string(i ? "," : "") + "\"" + to_string(static_cast<HealthSensor>(i)) +
+             R"(":{"type":["number","null"]})";
+  }
+  add("health",
+      object_schema(R"("state":{"type":"string","enum":["ok","derating","stale","stop"]},)"
+                    R"("reason":{"type":"string"},"speed_factor":{"type":"number"},)"
+                    R"("throttle_ceiling":{"type":"number"},"temps_c":)" +
+                    object_schema(temps)));
   add("event", s);
   add("seq", R"({"type":"integer"})");
   return object_schema(p);
@@ -253,6 +263,16 @@ std::string encode_state(const StateSnapshot& s, const OperatorLink& link, doubl
                {"simulated", l.simulated}, {"distance_m", num(l.distance_m)},
                {"data", l.data},           {"video", l.video},
                {"loss", num(l.loss)},      {"latency_ms", num(l.latency_ms)}};
+  ojson temps = ojson::object();
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    const double c = s.temps_c[i];
+    temps[to_string(static_cast<HealthSensor>(i))] = std::isfinite(c) ? ojson(c) : ojson(nullptr);
+  }
+  j["health"] = {{"state", s.health},
+                 {"reason", s.health_reason},
+                 {"speed_factor", num(s.speed_factor)},
+                 {"throttle_ceiling", num(s.throttle_ceiling)},
+                 {"temps_c", temps}};
   j["event"] = s.event;
   j["seq"] = seq;
   return j.dump(-1, ' ', false, json::error_handler_t::replace);

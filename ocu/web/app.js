@@ -359,6 +359,17 @@
       (s.estop_latched === true ? " · ESTOP latched" : ""));
     setText("st-mission", `${str(s.behavior) || "no mission"} · ${str(s.mission_state) || "—"}`);
     setText("st-teleop", `${fix(s.teleop_age_s, 2)} s`);
+    const h = s.health && typeof s.health === "object" ? s.health : {};
+    const hs = str(h.state, "—");
+    const factors = hs === "ok" ? "" :
+      ` · speed x${fix(h.speed_factor, 2)} · throttle x${fix(h.throttle_ceiling, 2)}`;
+    setText("st-health", `${hs}${factors}${str(h.reason) ? " · " + str(h.reason) : ""}`,
+      "v " + (hs === "ok" ? "ok" : hs === "stop" ? "bad" : hs === "—" ? "dim" : "warn"));
+    const tc = h.temps_c && typeof h.temps_c === "object" ? h.temps_c : {};
+    const TEMP_NAMES = [["coolant", "coolant"], ["transmission_oil", "trans"], ["brake_l", "brake L"],
+      ["brake_r", "brake R"], ["electronics", "elec"], ["computer", "cpu"]];
+    setText("st-temps", TEMP_NAMES.filter(([k]) => isNum(tc[k]))
+      .map(([k, label]) => `${label} ${tc[k].toFixed(0)}`).join(" · ") || "—");
 
     const l = s.link && typeof s.link === "object" ? s.link : {};
     const stateAge = isNum(s.stamp_ms) ? Math.max(0, Date.now() - s.stamp_ms) : NaN;

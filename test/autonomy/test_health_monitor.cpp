@@ -168,5 +168,40 @@ TEST(HealthTable, BadTablesAreRefusedWithFileLineAndKey) {
   }
 }
 
+TEST(ComputerTemperature, TheHottestThermalZoneOrWhyThereIsNone) {
+  const auto root = std::filesystem::temp_directory_path() / "vcm_thermal_root";
+  std::filesystem::remove_all(root);
+  std::string why;
+  EXPECT_FALSE(read_computer_temp_c(root.string(), &why));
+  EXPECT_NE(why.find("not available"), std::string::npos) << why;
+  std::filesystem::create_directories(root / "thermal_zone0");
+  std::filesystem::create_directories(root / "thermal_zone1");
+  std::filesystem::create_directories(root / "cooling_device0");
+  EXPECT_FALSE(read_computer_temp_c(root.string(), &why));
+  EXPECT_NE(why.find("no readable temperature"), std::string::npos) << why;
+  std::ofstream(root / "thermal_zone0" / "temp") << "45500\n";
+  std::ofstream(root / "thermal_zone1" / "temp") << "61250\n";
+  std::ofstream(root / "cooling_device0" / "temp") << "99000\n";  // not a zone
+  const auto c = read_computer_temp_c(root.string(), &why);
+  ASSERT_TRUE(c);
+  EXPECT_DOUBLE_EQ(*c, 61.25);
+  std::ofstream(root / "thermal_zone1" / "temp") << "garbage\n";
+  EXPECT_DOUBLE_EQ(*read_computer_temp_c(root.string()), 45.5);
+  std::filesystem::remove_all(root);
+}
+
+TEST(HealthSummary, TheWorstLevelAndItsSensors) {
+  HealthMonitor m;
+  std::string state;
+  EXPECT_EQ(health_summary(m.status(), &state), "ok");
+  EXPECT_EQ(state, "ok");
+  m.update(0.0, reading(0.0, HealthSensor::kTransOil, 118.24));
+  EXPECT_EQ(health_summary(m.status(), &state), "derating: transmission_oil 118.2 C");
+  EXPECT_EQ(state, "derating");
+  m.update(1.0, reading(1.0, HealthSensor::kBrakeR, 401.0));
+  EXPECT_EQ(health_summary(m.status(), &state), "stop: brake_r 401.0 C");
+  EXPECT_EQ(state, "stop");
+}
+
 }  // namespace
 }  // namespace vcm::app

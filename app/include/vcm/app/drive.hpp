@@ -30,8 +30,9 @@ struct DriveOptions {
   std::string controller = "rule";
   std::string solver = "ipopt";
   std::string estimator = "slip";
-  std::string estimator_config;   ///< tuning YAML; empty: config/estimator/slip.yaml
-  std::string health_config;      ///< health table; empty: config/health/tracked_15t.yaml
+  std::string estimator_config;  ///< tuning YAML; empty: config/estimator/slip.yaml
+  std::string health_config;     ///< health table; empty: config/health/tracked_15t.yaml
+  std::string thermal_root = "/sys/class/thermal";  ///< where the computer's temperature is
   std::string map = "perceived";  ///< perceived | none | a map_server YAML (a prior map)
   std::string vehicle_file;       ///< config/vehicles/NAME.yaml ("" : tracked_15t)
   std::string ocu;                ///< HOST:PORT of the operator station ("" : none)
@@ -74,7 +75,14 @@ struct DriveSummary {
                  ///< ///< steps that ran past the next one's time, and periods skipped
   std::vector<ModeChange> mode_changes;
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
-  std::string realtime;               ///< what the control thread got (or why not)
+  /// The health monitor: time derated [s], stops for a temperature past its limit, its changes
+  /// of level (mode "health", the event as the reason), and where the computer's temperature
+  /// came from ("not available: ..." without one).
+  double derating_s = 0.0;
+  int health_stops = 0;
+  std::vector<ModeChange> health_events;
+  std::string computer_temp;
+  std::string realtime;  ///< what the control thread got (or why not)
   drivers::WireCounts wire;
   long perception_fused = 0;    ///< frames fused into the perceived map
   long perception_dropped = 0;  ///< frames a busy perception stage could not take

@@ -106,4 +106,14 @@ class HealthMonitor {
   int stops_ = 0;
 };
 
+/// The computer's own temperature where Linux shows it: the hottest of
+/// ROOT/thermal_zone*/temp (millidegrees C). nullopt with the reason in *why when there is none.
+/// Never throws.
+std::optional<double> read_computer_temp_c(const std::string& root = "/sys/class/thermal",
+                                           std::string* why = nullptr);
+
+/// One line for an operator: "ok", or the level and the sensors at it ("derating:
+/// transmission_oil 118.2 C"); the level ("ok", "derating", "stale", "stop") into *state.
+std::string health_summary(const HealthStatus& s, std::string* state);
+
 }  // namespace vcm::app

@@ -17,6 +17,8 @@
 // DIR/prior_map.yaml (+ .pgm): the static obstacles as a surveyed prior map for the module.
 #pragma once
 
+#include <array>
+
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -62,6 +64,8 @@ struct VehicleSummary {
   long resyncs = 0;         ///< command sequences the unit took up again after a burst of losses
   long stream_dropped = 0;  ///< sensor records a slow client could not take
   long nmea_dropped = 0;    ///< NMEA epochs likewise
+  /// The hottest each simulated temperature got [deg C] (HealthSensor order; NaN: not simulated).
+  std::array<double, kHealthSensorCount> temp_max_c{};
 };
 
 /// summary.json of `vcm vehicle`.

@@ -3,6 +3,7 @@
 // Units SI, world frame ENU, yaw in rad; times on the module's clock [s] unless named *_unix.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "vcm/core/mission.hpp"
+#include "vcm/core/sensor_messages.hpp"
 #include "vcm/core/types.hpp"
 
 namespace vcm::ocu {
@@ -36,7 +38,14 @@ struct StateSnapshot {
   double x = 0.0, y = 0.0, yaw = 0.0;
   double speed_mps = 0.0, yaw_rate = 0.0, slip_l = 0.0, slip_r = 0.0;
   bool est_valid = false;
-  double speed_limit_mps = 0.0;  ///< the mode's limit (0 where the mode does not drive)
+  double speed_limit_mps = 0.0;  ///< the mode's limit, derated (0 where the mode does not drive)
+  /// The health monitor: "ok", "derating", "stale" or "stop"; what it says; its factors; the
+  /// newest temperatures [deg C] by HealthSensor (NaN: none).
+  std::string health = "ok";
+  std::string health_reason;
+  double speed_factor = 1.0, throttle_ceiling = 1.0;
+  static_assert(kHealthSensorCount == 6, "temps_c's initialiser lists every sensor");
+  std::array<double, kHealthSensorCount> temps_c{NAN, NAN, NAN, NAN, NAN, NAN};
   std::string gnss_fix = "none";
   double gnss_age_s = std::numeric_limits<double>::infinity();
   DbwCommand command;  ///< what was sent

@@ -170,20 +170,31 @@ const HealthStatus& HealthMonitor::update(double t, const std::vector<HealthRead
     const HealthLevel before = s.level;
     HealthLevel level;
     if (t - s.seen_t > table_.stale_s) {
+      // Silent: derate; one that was past its limit when last heard stays stopped.
+      if (before != HealthLevel::kStale) over_when_silent_[i] = before == HealthLevel::kOver;
       level = HealthLevel::kStale;
       s.speed_factor = table_.derating ? table_.stale_speed_factor : 1.0;
       s.throttle_ceiling = 1.0;
       if (before != HealthLevel::kStale) {
-        std::snprintf(buf, sizeof buf, "health: %s not heard for %.1f s: speed limit x %.2f", name,
-                      t - s.seen_t, s.speed_factor);
+        std::snprintf(buf, sizeof buf, "health: %s not heard for %.1f s: speed limit x %.2f%s",
+                      name, t - s.seen_t, s.speed_factor,
+                      over_when_silent_[i] ? ", held (last heard past its limit)" : "");
         join(&st_.event, buf);
+      }
+      if (over_when_silent_[i]) {
+        stop = true;
+        std::snprintf(buf, sizeof buf, "%s not heard for %.1f s, last %.1f C past its limit %.1f C",
+                      name, t - s.seen_t, s.temp_c, th.limit_c);
+        join(&stop_reason, buf);
       }
     } else {
       // The play: the temperature the factors follow lags a fall by hysteresis_c.
       double& p = play_[i];
       if (std::isnan(p) || s.temp_c > p) p = s.temp_c;
       if (s.temp_c + th.hysteresis_c < p) p = s.temp_c + th.hysteresis_c;
-      const bool was_over = before == HealthLevel::kOver;
+      const bool was_over =
+          before == HealthLevel::kOver || (before == HealthLevel::kStale && over_when_silent_[i]);
+      over_when_silent_[i] = false;
       if (s.temp_c >= th.limit_c || (was_over && s.temp_c > th.resume())) {
         level = HealthLevel::kOver;
       } else if (p >= th.derate_c) {
@@ -194,10 +205,13 @@ const HealthStatus& HealthMonitor::update(double t, const std::vector<HealthRead
       s.speed_factor = table_.derating ? factor_at(p, th, th.speed_factor_at_limit) : 1.0;
       s.throttle_ceiling = table_.derating ? factor_at(p, th, th.throttle_at_limit) : 1.0;
       if (level != before) {
-        if (level == HealthLevel::kOver) {
+        if (level == HealthLevel::kOver && !was_over) {
           ++stops_;
           std::snprintf(buf, sizeof buf, "health: %s %.1f C at its limit %.1f C: stop", name,
                         s.temp_c, th.limit_c);
+        } else if (level == HealthLevel::kOver) {
+          std::snprintf(buf, sizeof buf, "health: %s heard again, %.1f C: still stopped", name,
+                        s.temp_c);
         } else if (level == HealthLevel::kDerating) {
           std::snprintf(buf, sizeof buf, "health: %s %.1f C past %.1f C: derating%s", name,
                         s.temp_c, th.derate_c, table_.derating ? "" : " (switched off)");

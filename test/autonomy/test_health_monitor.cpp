@@ -101,6 +101,26 @@ TEST(HealthMonitor, AStaleSensorDeratesAndAnAbsentOneIsNotWatched) {
   EXPECT_DOUBLE_EQ(m.status()[HealthSensor::kElectronics].temp_c, 50.0);
 }
 
+TEST(HealthMonitor, ASensorSilentPastItsLimitKeepsTheStop) {
+  HealthMonitor m;
+  m.update(0.0, reading(0.0, HealthSensor::kTransOil, 126.0));
+  EXPECT_TRUE(m.status().stop);
+  m.update(6.0, {});  // silent for 6 s > stale_s
+  EXPECT_EQ(m.status()[HealthSensor::kTransOil].level, HealthLevel::kStale);
+  EXPECT_TRUE(m.status().stop) << "a silent sensor last past its limit must not release the stop";
+  EXPECT_NE(m.status().stop_reason.find("not heard"), std::string::npos) << m.status().stop_reason;
+  m.update(7.0, reading(7.0, HealthSensor::kTransOil, 120.0));  // heard, still above resume
+  EXPECT_TRUE(m.status().stop);
+  EXPECT_EQ(m.stops(), 1) << "the same stop, not a new one";
+  m.update(8.0, reading(8.0, HealthSensor::kTransOil, 114.0));
+  EXPECT_FALSE(m.status().stop);
+  // A sensor silent while merely derating does not stop.
+  m.update(9.0, reading(9.0, HealthSensor::kCoolant, 105.0));
+  m.update(15.0, reading(15.0, HealthSensor::kTransOil, 100.0));
+  EXPECT_EQ(m.status()[HealthSensor::kCoolant].level, HealthLevel::kStale);
+  EXPECT_FALSE(m.status().stop);
+}
+
 TEST(HealthMonitor, WithDeratingOffOnlyTheStopsRemain) {
   HealthTable t = default_health_table();
   t.derating = false;

@@ -11,7 +11,9 @@
 //   stop       at limit_c: a controlled stop (the supervisor's HOLD) with the reason, held until
 //              the temperature is back at resume_c (default derate_c).
 //   stale      a sensor heard once and then not for stale_s: the speed factor drops to
-//              stale_speed_factor (not knowing the temperature, drive gently); it is not a stop.
+//              stale_speed_factor (not knowing the temperature, drive gently); it is not a stop,
+//              unless the sensor was past its limit when it fell silent (then the stop holds
+//              until it is heard again at resume_c or below).
 // A sensor never heard is "absent": not watched (a computer without a thermal zone).
 // With `derating: false` the factors stay 1 and only the stops remain.
 // Units: deg C, s. Times on the vehicle's clock.
@@ -100,7 +102,8 @@ class HealthMonitor {
  private:
   HealthTable table_;
   HealthStatus st_;
-  std::array<double, kHealthSensorCount> play_;  ///< the temperature the factor follows
+  std::array<double, kHealthSensorCount> play_;              ///< the temperature the factor follows
+  std::array<bool, kHealthSensorCount> over_when_silent_{};  ///< went stale while past its limit
   double last_t_ = std::numeric_limits<double>::quiet_NaN();
   double derating_s_ = 0.0;
   int stops_ = 0;

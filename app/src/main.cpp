@@ -224,6 +224,8 @@ int main(int argc, char** argv) {
   CLI::App* merge = trial->add_subcommand("merge", "Merge trial folders (shards) into one");
   merge->add_option("dirs", merge_dirs, "Trial folders")->required();
   merge->add_option("--out", merge_out, "Merged trial folder")->required();
+  merge->add_flag("--no-report", no_report, "Write results.csv and stats.json only");
+  merge->add_flag("--quiet", quiet, "No summary");
   vcm::app::VehicleServerOptions veh_opt;
   std::string veh_scenario, veh_listen = "127.0.0.1:47800";
   uint64_t veh_seed = 0;
@@ -252,6 +254,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   drive->add_option("--can", drv_opt.wire.can,
                     "can://IFACE or udp://HOST:PORT: the CAN frames there instead");
+  drive->add_option("--gnss", drv_opt.wire.gnss_url,
+                    "gpsd://HOST:PORT: the fixes from gpsd (default: the vehicle's NMEA stream)");
   drive->add_option("--mission", drv_opt.mission_file,
                     "Scenario file whose mission to drive (default: wait in MANUAL)");
   drive->add_option("--controller", drv_opt.controller, "pid|rule|mpc|auto")->capture_default_str();

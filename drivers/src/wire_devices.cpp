@@ -43,6 +43,13 @@ void WireOptions::validate() const {
   f.require(check::positive(report_timeout_s), "report_timeout_s", "must be > 0");
   f.require(max_queue >= 1, "max_queue", "must be >= 1");
   gnss.validate();
+  if (!gnss_url.empty()) {
+    try {
+      (void)parse_gpsd_url(gnss_url);
+    } catch (const std::invalid_argument& e) {
+      f.fail("gnss_url", e.what());
+    }
+  }
 }
 
 class WireDevices::WireEncoders final : public Encoders {
@@ -162,9 +169,20 @@ WireDevices::WireDevices(const WireOptions& options, Clock clock)
   gnss_q_ = std::make_unique<WireGnss>();
   bus_ =
       open_can_bus(opt_.can.empty() ? "udp://" + opt_.vehicle.str() : opt_.can, UdpRole::kConnect);
-  nmea_sock_ = TcpStream::connect(opt_.vehicle.plus(kNmeaPortOffset), opt_.connect_timeout_s);
-  gnss_ = std::make_unique<NmeaStreamGnss>(
-      [this](char* b, size_t n) { return nmea_sock_.read_some(b, n); }, clock_, opt_.gnss);
+  if (opt_.gnss_url.empty()) {
+    nmea_sock_ = TcpStream::connect(opt_.vehicle.plus(kNmeaPortOffset), opt_.connect_timeout_s);
+    gnss_ = std::make_unique<NmeaStreamGnss>(
+        [this](char* b, size_t n) { return nmea_sock_.read_some(b, n); }, clock_, opt_.gnss);
+  } else {
+    GpsdOptions g;
+    g.url = opt_.gnss_url;
+    g.fixes.datum_lat_deg = opt_.gnss.fixes.datum_lat_deg;
+    g.fixes.datum_lon_deg = opt_.gnss.fixes.datum_lon_deg;
+    g.fixes.course_min_speed_mps = opt_.gnss.fixes.course_min_speed_mps;
+    g.latency_s = opt_.gnss.latency_s;
+    g.connect_timeout_s = opt_.connect_timeout_s;
+    gpsd_ = std::make_unique<GpsdGnss>(g, clock_);
+  }
   if (opt_.sensor_stream) {
     stream_sock_ =
         TcpStream::connect(opt_.vehicle.plus(kSensorStreamPortOffset), opt_.connect_timeout_s);
@@ -204,6 +222,7 @@ void WireDevices::fds(std::vector<int>* out) const {
   out->clear();
   out->push_back(bus_->fd());
   if (nmea_sock_.open()) out->push_back(nmea_sock_.fd());
+  if (gpsd_ && gpsd_->fd() >= 0) out->push_back(gpsd_->fd());
   if (stream_sock_.open()) out->push_back(stream_sock_.fd());
 }
 
@@ -217,7 +236,8 @@ double WireDevices::report_age(double t) const {
 }
 
 std::string WireDevices::stream_status() const {
-  if (!gnss_->status().empty()) return "GNSS stream: " + gnss_->status();
+  if (gnss_ && !gnss_->status().empty()) return "GNSS stream: " + gnss_->status();
+  if (gpsd_ && !gpsd_->status().empty()) return "GNSS: " + gpsd_->status();
   return stream_down_;
 }
 
@@ -368,7 +388,8 @@ void WireDevices::pump() {
   }
   // The receiver's sentences, stamped as they come.
   fix_buf_.clear();
-  gnss_->read(&fix_buf_);
+  if (gnss_) gnss_->read(&fix_buf_);
+  if (gpsd_) gpsd_->read(&fix_buf_);
   for (auto& fx : fix_buf_) enqueue(&gnss_q_->q, std::move(fx), opt_.max_queue, &counts_.dropped);
   // The sensor stream.
   if (stream_sock_.open()) {

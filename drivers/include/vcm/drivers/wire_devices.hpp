@@ -4,7 +4,8 @@
 //   CAN bus (udp://HOST:PORT or can://IFACE): drive-by-wire commands out; the unit's reports,
 //       the encoders and the IMU in; each frame stamped at its arrival (the kernel's receive
 //       time) on the module's clock
-//   tcp://HOST:PORT+1  the GNSS receiver's NMEA 0183 (NmeaStreamGnss)
+//   tcp://HOST:PORT+1  the GNSS receiver's NMEA 0183 (NmeaStreamGnss), or instead a gpsd
+//       (gnss_url gpsd://HOST:PORT, GpsdGnss: the vehicle's receiver behind gpsd)
 //   tcp://HOST:PORT+2  the sensor stream: laser scans, stereo pairs, video (sensor_stream.hpp),
 //       device times mapped onto the module's clock by the smallest arrival - device time seen
 //
@@ -31,6 +32,7 @@
 #include "vcm/drivers/dbw_codec.hpp"
 #include "vcm/drivers/device_frames.hpp"
 #include "vcm/drivers/devices.hpp"
+#include "vcm/drivers/gpsd_gnss.hpp"
 #include "vcm/drivers/net.hpp"
 #include "vcm/drivers/nmea_gnss.hpp"
 #include "vcm/drivers/sample_clock.hpp"
@@ -61,7 +63,10 @@ struct WireOptions {
   double encoder_rate_hz = 50.0;
   double imu_rate_hz = 100.0;
   NmeaStreamOptions gnss = default_gnss();  ///< datum and the receiver's smallest latency
-  bool sensor_stream = true;                ///< connect to the laser / stereo / video stream
+  /// Where the fixes come from: "" the NMEA stream at vehicle port + 1; "gpsd://HOST:PORT" a
+  /// gpsd (with the datum, course threshold and latency of `gnss`).
+  std::string gnss_url;
+  bool sensor_stream = true;  ///< connect to the laser / stereo / video stream
   double connect_timeout_s = 5.0;
   /// Command frames per second: 200 Hz, so that a burst of 8 or more lost frames (past the
   /// counter's window of 7) is recovered within 85 ms, before the unit's 100 ms watchdog.
@@ -156,6 +161,7 @@ class WireDevices {
   TcpStream nmea_sock_;
   TcpStream stream_sock_;
   std::unique_ptr<NmeaStreamGnss> gnss_;
+  std::unique_ptr<GpsdGnss> gpsd_;
   stream::StreamDeframer deframer_;
   WireDbw dbw_;
   std::unique_ptr<WireEncoders> encoders_;

@@ -358,9 +358,19 @@ std::vector<RunSpec> shard_runs(const std::vector<RunSpec>& all, int index, int 
 
 namespace {
 
-Json plan_json(const std::vector<RunSpec>& runs, const std::vector<std::string>& labels) {
+// trial.json: the controllers and the scenarios of the whole plan (so that shards merged in any
+// order give the plan's order), and this folder's runs.
+Json plan_json(const std::vector<RunSpec>& runs, const std::vector<std::string>& labels,
+               const std::vector<RunSpec>& all) {
   Json j;
   j["controllers"] = labels;
+  j["scenarios"] = Json::array();
+  for (const RunSpec& r : all) {
+    if (std::find(j["scenarios"].begin(), j["scenarios"].end(), r.scenario) ==
+        j["scenarios"].end()) {
+      j["scenarios"].push_back(r.scenario);
+    }
+  }
   j["runs"] = Json::array();
   for (const RunSpec& r : runs) {
     j["runs"].push_back({{"scenario", r.scenario},
@@ -388,7 +398,8 @@ TrialSummary run_trial(const TrialOptions& o) {
                  scenario_geometry(load_scenario(r.scenario_file)).dump(1) + "\n");
     }
   }
-  write_text(out / "trial.json", plan_json(mine, expand_controllers(o.controllers)).dump(1) + "\n");
+  write_text(out / "trial.json",
+             plan_json(mine, expand_controllers(o.controllers), all).dump(1) + "\n");
   for (const std::string& b : o.bench_json) {
     if (!fs::exists(b)) throw ConfigError("--bench-json " + b + ": no such file");
     fs::create_directories(out / "bench");
@@ -475,7 +486,7 @@ TrialSummary merge_trials(const std::vector<std::string>& dirs, const std::strin
   if (dirs.empty()) throw ConfigError("vcm trial merge: no trial folders given");
   const fs::path out(out_s);
   fs::create_directories(out / "scenarios");
-  std::vector<std::string> labels;
+  std::vector<std::string> labels, scen_order;
   std::vector<Json> runs;
   std::map<std::string, std::string> seen;  // dir -> summary text
   TrialSummary sum;
@@ -488,6 +499,14 @@ TrialSummary merge_trials(const std::vector<std::string>& dirs, const std::strin
     for (const auto& l : plan["controllers"]) {
       if (std::find(labels.begin(), labels.end(), l.get<std::string>()) == labels.end()) {
         labels.push_back(l.get<std::string>());
+      }
+    }
+    if (plan.contains("scenarios")) {
+      for (const auto& n : plan["scenarios"]) {
+        if (std::find(scen_order.begin(), scen_order.end(), n.get<std::string>()) ==
+            scen_order.end()) {
+          scen_order.push_back(n.get<std::string>());
+        }
       }
     }
     if (fs::exists(src / "scenarios")) {
@@ -524,8 +543,8 @@ TrialSummary merge_trials(const std::vector<std::string>& dirs, const std::strin
       if (summary.empty()) ++sum.failed;
     }
   }
-  // Plan order: scenario as first seen, then the controllers' order, then seed.
-  std::vector<std::string> scen_order;
+  // Plan order: scenario in the plans' order (else as first seen: folders written before
+  // trial.json listed its scenarios), then the controllers' order, then seed.
   for (const Json& r : runs) {
     const std::string s = r["scenario"].get<std::string>();
     if (std::find(scen_order.begin(), scen_order.end(), s) == scen_order.end())
@@ -543,6 +562,7 @@ TrialSummary merge_trials(const std::vector<std::string>& dirs, const std::strin
   });
   Json plan;
   plan["controllers"] = labels;
+  plan["scenarios"] = scen_order;
   plan["runs"] = runs;
   write_text(out / "trial.json", plan.dump(1) + "\n");
   write_results(out_s);

@@ -2,6 +2,7 @@
 #include "vcm/app/trial.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -53,6 +54,48 @@ std::string results_without_timings(const fs::path& dir) {
     out += "\n";
   }
   return out;
+}
+
+// A CSV file's rows, each a vector of cells (quoted cells as csv_cell writes them).
+std::vector<std::vector<std::string>> csv_rows(const std::string& text) {
+  std::vector<std::vector<std::string>> rows(1);
+  std::string cell;
+  bool quoted = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
+        cell += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        cell += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      rows.back().push_back(cell);
+      cell.clear();
+    } else if (c == '\n') {
+      rows.back().push_back(cell);
+      cell.clear();
+      rows.emplace_back();
+    } else {
+      cell += c;
+    }
+  }
+  if (rows.back().empty()) rows.pop_back();
+  return rows;
+}
+
+// stats.json without the comparisons of timing metrics (summary_timing_keys()).
+nlohmann::json stats_without_timings(const fs::path& dir) {
+  nlohmann::json j = nlohmann::json::parse(slurp(dir / "stats.json"));
+  for (auto& c : j["comparisons"]) {
+    for (const std::string& k : summary_timing_keys()) c["metrics"].erase(k);
+  }
+  return j;
 }
 
 class Trial : public ::testing::Test {
@@ -178,6 +221,96 @@ TEST_F(Trial, RunsResumesAndMergedShardsEqualTheWholeRun) {
   EXPECT_EQ(merged.total, 8);
   EXPECT_EQ(results_without_timings(dir_ / "merged"), results_without_timings(dir_ / "whole"));
   EXPECT_EQ(slurp(dir_ / "merged" / "trial.json"), slurp(dir_ / "whole" / "trial.json"));
+
+  // Five shards merged last first: shard 5 holds only short_b's run 4, yet the merged plan keeps
+  // the whole plan's order (trial.json lists the plan's scenarios).
+  std::vector<std::string> five;
+  for (int k = 5; k >= 1; --k) {
+    TrialOptions s = options("five" + std::to_string(k));
+    s.shard_index = k;
+    s.shard_count = 5;
+    EXPECT_EQ(run_trial(s).total, k <= 3 ? 2 : 1);
+    five.push_back(s.out_dir);
+  }
+  EXPECT_EQ(merge_trials(five, (dir_ / "merged5").string(), false).total, 8);
+  EXPECT_EQ(results_without_timings(dir_ / "merged5"), results_without_timings(dir_ / "whole"));
+  EXPECT_EQ(slurp(dir_ / "merged5" / "trial.json"), slurp(dir_ / "whole" / "trial.json"));
+}
+
+// The trial as GNU parallel runs it on many machines (here: three local jobs), through the vcm
+// binary: three shards, merged in another order, give the unsharded run's results.csv row for row
+// and its stats.json. Excluded: the wall-clock measurements (summary_timing_keys(): the control
+// step and perception times, the run's wall time), which differ between any two runs; with `pid`
+// and `rule` nothing else depends on the wall clock (an MPC's time budget would).
+TEST_F(Trial, ShardsUnderGnuParallelMergeIntoTheUnshardedResults) {
+  if (std::system("command -v parallel > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "GNU parallel is not installed (scripts/dev installs Debian's parallel)";
+  }
+  auto sh = [&](const std::string& cmd) {
+    const std::string full = "cd '" + dir_.string() + "' && " + cmd + " > out.txt 2> err.txt";
+    const int st = std::system(full.c_str());
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  };
+  const std::string trial = std::string("'") + VCM_BINARY +
+                            "' trial --scenarios a.yaml b.yaml --controllers pid,rule --seeds 1-2 "
+                            "--map truth --no-report --quiet";
+  ASSERT_EQ(sh(trial + " --jobs 2 --out whole"), 0) << slurp(dir_ / "err.txt");
+  ASSERT_EQ(sh("parallel --will-cite --jobs 3 --joblog joblog.tsv " + trial +
+               " --jobs 1 --shard {}/3 --out shard-{} ::: 1 2 3"),
+            0)
+      << slurp(dir_ / "err.txt");
+  // The job log: a header and one line per shard, each exit value 0 (column 7).
+  const auto log = csv_rows([&] {
+    std::string t = slurp(dir_ / "joblog.tsv");
+    std::replace(t.begin(), t.end(), '\t', ',');
+    return t;
+  }());
+  ASSERT_EQ(log.size(), 4u) << slurp(dir_ / "joblog.tsv");
+  EXPECT_EQ(log[0][6], "Exitval");
+  for (size_t i = 1; i < log.size(); ++i) EXPECT_EQ(log[i][6], "0") << slurp(dir_ / "joblog.tsv");
+  // Shard sizes: runs k mod 3, of 8.
+  EXPECT_EQ(csv_rows(slurp(dir_ / "shard-1" / "results.csv")).size(), 1u + 3u);
+  EXPECT_EQ(csv_rows(slurp(dir_ / "shard-3" / "results.csv")).size(), 1u + 2u);
+  ASSERT_EQ(sh(std::string("'") + VCM_BINARY +
+               "' trial merge shard-3 shard-1 shard-2 --out merged --no-report --quiet"),
+            0)
+      << slurp(dir_ / "err.txt");
+
+  const auto whole = csv_rows(slurp(dir_ / "whole" / "results.csv"));
+  const auto merged = csv_rows(slurp(dir_ / "merged" / "results.csv"));
+  ASSERT_EQ(whole.size(), 9u);  // header and 8 runs
+  ASSERT_EQ(merged.size(), whole.size());
+  ASSERT_EQ(merged[0], whole[0]);
+  std::set<size_t> timing;
+  for (size_t i = 0; i < whole[0].size(); ++i) {
+    for (const std::string& k : summary_timing_keys()) {
+      if (whole[0][i] == k) timing.insert(i);
+    }
+  }
+  ASSERT_EQ(timing.size(), summary_timing_keys().size());
+  size_t compared = 0;
+  for (size_t r = 1; r < whole.size(); ++r) {
+    ASSERT_EQ(merged[r].size(), whole[r].size()) << "row " << r;
+    for (size_t i = 0; i < whole[r].size(); ++i) {
+      if (timing.count(i)) continue;
+      EXPECT_EQ(merged[r][i], whole[r][i]) << "row " << r << ", " << whole[0][i];
+      ++compared;
+    }
+    EXPECT_EQ(whole[r][whole[0].size() - 1].rfind("runs/short_", 0), 0u);  // run_dir
+  }
+  EXPECT_EQ(compared, 8 * (whole[0].size() - timing.size()));
+  // Every run completed and was scored: cross_track_rms_m is a number in every row.
+  const size_t xt = static_cast<size_t>(
+      std::find(whole[0].begin(), whole[0].end(), "cross_track_rms_m") - whole[0].begin());
+  ASSERT_LT(xt, whole[0].size());
+  for (size_t r = 1; r < whole.size(); ++r) {
+    EXPECT_GT(std::stod(whole[r][xt]), 0.0) << "row " << r;
+  }
+  const nlohmann::json stats = stats_without_timings(dir_ / "whole");
+  EXPECT_EQ(stats_without_timings(dir_ / "merged"), stats);
+  ASSERT_EQ(stats["comparisons"].size(), 1u);
+  EXPECT_EQ(stats["comparisons"][0]["controller"], "rule");
+  EXPECT_EQ(stats["comparisons"][0]["metrics"]["cross_track_rms_m"]["n"], 4);
 }
 
 TEST_F(Trial, AFailedRunIsReportedWithItsReason) {

@@ -187,6 +187,13 @@ void DriveOptions::validate() const {
       throw ConfigError(std::string("--ocu: ") + e.what());
     }
   }
+  if (!wire.gnss_url.empty()) {
+    try {
+      (void)drivers::parse_gpsd_url(wire.gnss_url);
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(std::string("--gnss: ") + e.what());
+    }
+  }
   try {
     wire.validate();
   } catch (const std::invalid_argument& e) {
@@ -235,6 +242,10 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["reports"] = s.wire.reports;
   j["records"] = s.wire.records;
   j["records_rejected"] = s.wire.records_rejected;
+  j["gnss_source"] = o.wire.gnss_url.empty()
+                         ? "nmea tcp://" + o.wire.vehicle.plus(drivers::kNmeaPortOffset).str()
+                         : o.wire.gnss_url;
+  j["gnss_fixes"] = s.wire.gnss_fixes;
   j["perception_fused"] = s.perception_fused;
   j["perception_dropped"] = s.perception_dropped;
   j["dropped"] = s.wire.dropped;

@@ -390,6 +390,7 @@ void WireDevices::pump() {
   fix_buf_.clear();
   if (gnss_) gnss_->read(&fix_buf_);
   if (gpsd_) gpsd_->read(&fix_buf_);
+  counts_.gnss_fixes += static_cast<long>(fix_buf_.size());
   for (auto& fx : fix_buf_) enqueue(&gnss_q_->q, std::move(fx), opt_.max_queue, &counts_.dropped);
   // The sensor stream.
   if (stream_sock_.open()) {

@@ -487,6 +487,49 @@ TEST_F(WireTest, NoVehicleIsAClearError) {
       << drv.err();
 }
 
+// The module's GNSS from gpsd (--gnss gpsd://HOST:PORT): Debian's gpsd reads the vehicle's NMEA
+// stream as its device, and the module reads gpsd's JSON instead of the stream.
+TEST_F(WireTest, ShortMissionCompletesWithTheGnssFromGpsd) {
+  const std::string gpsd = std::filesystem::exists("/usr/sbin/gpsd") ? "/usr/sbin/gpsd" : "";
+  if (gpsd.empty()) GTEST_SKIP() << "gpsd is not installed (scripts/dev installs Debian's gpsd)";
+  write("m.yaml", kStraight);
+  Child veh = vehicle("m.yaml", {"--seed", "3"});
+  const std::string nmea = "127.0.0.1:" + std::to_string(port_ + 1);
+  const std::string url = "gpsd://127.0.0.1:" + std::to_string(port_ + 3);
+  // The vehicle's receiver is listening once a connection is taken.
+  ASSERT_TRUE(wait_for(
+      [&] {
+        const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<uint16_t>(port_ + 1));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        const bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+        ::close(fd);
+        return ok;
+      },
+      10.0));
+  // gpsd in the foreground (-N), opening its device at once (-n), read-only (-b: it sends the
+  // receiver nothing), on the test's fourth port.
+  Child g(dir_, "gpsd", {"-N", "-n", "-b", "-S", std::to_string(port_ + 3), "tcp://" + nmea}, gpsd);
+  Child drv = drive("m.yaml", {"--gnss", url});
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  g.signal(SIGTERM);
+  g.wait(5.0);
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
+  EXPECT_EQ(vs["reason"], "goal reached");
+  EXPECT_EQ(vs["collisions"], 0);
+  EXPECT_LT(vs["cross_track_rms_m"].get<double>(), 0.5);
+  EXPECT_TRUE(ds["mission_done"].get<bool>()) << ds.dump(2);
+  EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();
+  EXPECT_EQ(ds["gnss_source"], url);
+  // The receiver's 10 Hz over the mission's 10 s or more, through gpsd.
+  EXPECT_GT(ds["gnss_fixes"].get<long>(), 80) << ds.dump(2);
+}
+
 TEST_F(WireTest, BadAddressesAreBadArguments) {
   Child a(dir_, "a", {"vehicle", "--listen", "nowhere", "--out", (dir_ / "a").string()});
   EXPECT_EQ(a.wait(10.0), 2);
@@ -497,6 +540,10 @@ TEST_F(WireTest, BadAddressesAreBadArguments) {
   Child c(dir_, "c", {"drive", "--can", "tcp://x", "--out", (dir_ / "c").string()});
   EXPECT_EQ(c.wait(10.0), 2);
   EXPECT_NE(c.err().find("can"), std::string::npos) << c.err();
+  Child d(dir_, "d",
+          {"drive", "--gnss", "gpsd://gps.example:2947", "--out", (dir_ / "d").string()});
+  EXPECT_EQ(d.wait(10.0), 2);
+  EXPECT_NE(d.err().find("--gnss"), std::string::npos) << d.err();
 }
 
 }  // namespace

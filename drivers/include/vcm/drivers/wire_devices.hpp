@@ -87,6 +87,7 @@ struct WireCounts {
   long reports = 0;
   long records = 0;
   long records_rejected = 0;
+  long gnss_fixes = 0;        ///< fixes from the NMEA stream or gpsd
   long dropped = 0;           ///< queued messages dropped because a reader fell behind
   long clock_mismatches = 0;  ///< samples timed by their arrival: the device's rate is not ours
   std::string last_reject;

@@ -57,6 +57,7 @@ function(vcm_fuzz name)
 endfunction()
 
 vcm_fuzz(nmea vcm_drivers)
+vcm_fuzz(gpsd_json vcm_drivers)
 vcm_fuzz(can_frames vcm_drivers)
 vcm_fuzz(sensor_stream vcm_drivers)
 vcm_fuzz(scenario vcm_app)

@@ -3,9 +3,9 @@
 # repository, one subfolder per target; nothing of the data is kept in the repository.
 #   fuzz/seed_from_data.sh DATA_DIR [OUT_DIR]      (OUT_DIR default: /tmp/vcm-fuzz-seeds)
 # Then: build-fuzz/fuzz/fuzz_nmea fuzz/corpus/nmea OUT_DIR/nmea ...
-# Small pieces rather than whole files: NMEA logs cut at line ends into 4 KB chunks, MovingAI maps
-# cropped to 24 x 24 cells (and their first ten problems), ASCII PCD clouds cut to 40 points, the
-# smaller binary_compressed clouds as they are.
+# Small pieces rather than whole files: NMEA logs and the JSON lines of their .chk files cut at
+# line ends into 4 KB chunks, MovingAI maps cropped to 24 x 24 cells (and their first ten
+# problems), ASCII PCD clouds cut to 40 points, the smaller binary_compressed clouds as they are.
 set -euo pipefail
 data="${1:?usage: fuzz/seed_from_data.sh DATA_DIR [OUT_DIR]}"
 out="${2:-/tmp/vcm-fuzz-seeds}"
@@ -14,6 +14,13 @@ mkdir -p "$out/nmea" "$out/movingai" "$out/pcd"
 for f in "$data"/nmea/*.log; do
   [ -e "$f" ] || continue
   split -C 4096 -d -a 3 "$f" "$out/nmea/$(basename "$f" .log)."
+done
+
+# gpsd's JSON reports of the same logs (their .chk files), in 4 KB pieces.
+mkdir -p "$out/gpsd_json"
+for f in "$data"/nmea/*.log.chk; do
+  [ -e "$f" ] || continue
+  grep -a '^{' "$f" | split -C 4096 -d -a 3 - "$out/gpsd_json/$(basename "$f" .log.chk)."
 done
 
 for f in "$data"/movingai/*.map; do

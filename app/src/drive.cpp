@@ -392,7 +392,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
       bool enabling = have_mission;
       double enable_t = clock(), last_enable_try = -1.0;
       double prev_step = -1.0, done_since = -1.0;
-      std::string pending_events;
+      std::string pending_events, last_link;
       if (opt.clear_fault) {
         dev.dbw().disable();
         pending_events = "clearing the unit's latched fault (asked for): disable";
@@ -435,6 +435,14 @@ DriveSummary run_drive(const DriveOptions& opt) {
         // The enable sequence, retried until the unit reports enabled or the time is up.
         std::string events = std::move(pending_events);
         pending_events.clear();
+        // A device stream that went down or came back (gpsd away and reconnected, the sensor
+        // stream closed): said and logged once per change.
+        if (std::string link = dev.stream_status(); link != last_link) {
+          const std::string e = link.empty() ? "device streams up again" : link;
+          join_event(&events, e);
+          say("vcm drive: " + e);
+          last_link = std::move(link);
+        }
         const auto& rep = dev.last_report();
         if (enabling && rep && rep->fault != drivers::dbw::FaultCode::kNone && !opt.clear_fault) {
           // A fault latched before this run (a module that died): not cleared without being

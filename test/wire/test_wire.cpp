@@ -1,6 +1,7 @@
 // `vcm vehicle` and `vcm drive` as two processes on loopback: a short mission, and the faults of
 // the module's side that must never leave the vehicle driving.
 #include <cmath>
+#include <memory>
 
 #include "wire_fixture.hpp"
 
@@ -488,7 +489,8 @@ TEST_F(WireTest, NoVehicleIsAClearError) {
 }
 
 // The module's GNSS from gpsd (--gnss gpsd://HOST:PORT): Debian's gpsd reads the vehicle's NMEA
-// stream as its device, and the module reads gpsd's JSON instead of the stream.
+// stream as its device, and the module reads gpsd's JSON instead of the stream; gpsd restarted
+// mid-mission.
 TEST_F(WireTest, ShortMissionCompletesWithTheGnssFromGpsd) {
   const std::string gpsd = std::filesystem::exists("/usr/sbin/gpsd") ? "/usr/sbin/gpsd" : "";
   if (gpsd.empty()) GTEST_SKIP() << "gpsd is not installed (scripts/dev installs Debian's gpsd)";
@@ -511,12 +513,24 @@ TEST_F(WireTest, ShortMissionCompletesWithTheGnssFromGpsd) {
       10.0));
   // gpsd in the foreground (-N), opening its device at once (-n), read-only (-b: it sends the
   // receiver nothing), on the test's fourth port.
-  Child g(dir_, "gpsd", {"-N", "-n", "-b", "-S", std::to_string(port_ + 3), "tcp://" + nmea}, gpsd);
+  const std::vector<std::string> gpsd_args = {
+      "-N", "-n", "-b", "-S", std::to_string(port_ + 3), "tcp://" + nmea};
+  auto g = std::make_unique<Child>(dir_, "gpsd", gpsd_args, gpsd);
   Child drv = drive("m.yaml", {"--gnss", url});
+  // At speed, gpsd stops and starts again half a second later: the module says so, dead
+  // reckons, reconnects by itself and completes the mission.
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 2.0, 20.0));
+  g->signal(SIGTERM);
+  g->wait(5.0);
+  usleep(500000);
+  g = std::make_unique<Child>(dir_, "gpsd2", gpsd_args, gpsd);
   ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
   ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
-  g.signal(SIGTERM);
-  g.wait(5.0);
+  g->signal(SIGTERM);
+  g->wait(5.0);
+  const std::string said = drv.err();
+  EXPECT_NE(said.find("GNSS: " + url + ": connection "), std::string::npos) << said;
+  EXPECT_NE(said.find("device streams up again"), std::string::npos) << said;
   const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
   const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
   EXPECT_TRUE(vs["completed"].get<bool>()) << vs.dump(2);
@@ -526,8 +540,8 @@ TEST_F(WireTest, ShortMissionCompletesWithTheGnssFromGpsd) {
   EXPECT_TRUE(ds["mission_done"].get<bool>()) << ds.dump(2);
   EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();
   EXPECT_EQ(ds["gnss_source"], url);
-  // The receiver's 10 Hz over the mission's 10 s or more, through gpsd.
-  EXPECT_GT(ds["gnss_fixes"].get<long>(), 80) << ds.dump(2);
+  // The receiver's 10 Hz over the mission's 10 s or more, through gpsd, but for the gap.
+  EXPECT_GT(ds["gnss_fixes"].get<long>(), 70) << ds.dump(2);
 }
 
 TEST_F(WireTest, BadAddressesAreBadArguments) {

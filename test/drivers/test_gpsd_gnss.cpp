@@ -1,8 +1,10 @@
 // The gpsd Gnss device (drivers/gpsd_gnss.hpp): against a fake gpsd on loopback (the WATCH, lines
 // split across reads, bad and over-long lines, the clock, reconnection, gpsd absent), and against
 // gpsd itself fed by gpsfake with the receiver logs of VCM_DATA_DIR/nmea, whose fixes must match
-// the TPV reports of gpsd's regression files (.chk) and of the same gpsd seen by another client.
+// the TPV reports of gpsd's regression files (.chk) and of the same gpsd seen by another client,
+// and the fixes of our NMEA reader on the same logs.
 #include "vcm/drivers/gpsd_gnss.hpp"
+#include "vcm/drivers/nmea.hpp"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -382,7 +384,7 @@ TEST(GpsdGnss, FixesFromGpsfakeMatchGpsdsRegressionOutput) {
   }
   std::sort(logs.begin(), logs.end());
   ASSERT_EQ(logs.size(), 10u);
-  size_t total = 0, total_chk = 0;
+  size_t total = 0, total_chk = 0, total_fixes = 0, total_nmea = 0;
   for (const fs::path& log : logs) {
     SCOPED_TRACE(log.filename().string());
     const uint16_t port = free_port();
@@ -452,12 +454,40 @@ TEST(GpsdGnss, FixesFromGpsfakeMatchGpsdsRegressionOutput) {
     // backward (humminbird-M37), after a cut-off sentence (triton400).
     EXPECT_LE(unmatched, 1u);
     EXPECT_GE(matched + 1, chk.size());
-    std::printf("[ gpsfake  ] %-36s %3zu fixes, %3zu match the .chk's %3zu epochs\n",
-                log.filename().c_str(), got.size(), matched, chk.size());
+    // 3. Our own NMEA reader on the same log (same datum): each gpsd fix has an NMEA fix at the
+    // same place (1 mm) of the same kind, and where both have the receiver's GST, the same sigma.
+    size_t same_as_nmea = 0, nmea_fixes = 0;
+    if (g.fixes().plane()) {
+      NmeaGnssOptions no;
+      no.datum_lat_deg = g.fixes().plane()->lat0_deg();
+      no.datum_lon_deg = g.fixes().plane()->lon0_deg();
+      const std::vector<GnssFix> nmea = read_nmea_log(log.string(), no);
+      nmea_fixes = nmea.size();
+      for (const GnssFix& f : got) {
+        bool any = false;
+        for (const GnssFix& n : nmea) {
+          any = any ||
+                (std::abs(n.x - f.x) < 1e-3 && std::abs(n.y - f.y) < 1e-3 && n.kind == f.kind &&
+                 (n.sigma_m == 0.0 || f.sigma_m == 0.0 || std::abs(n.sigma_m - f.sigma_m) < 1e-9));
+        }
+        same_as_nmea += any ? 1 : 0;
+      }
+    }
+    // One differs in bt451: gpsd dates the epoch after its out-of-order join a day later, where
+    // the NMEA reader, with times of day only, drops it as running backward.
+    EXPECT_LE(got.size() - same_as_nmea, 1u);
+    total_nmea += same_as_nmea;
+    std::printf(
+        "[ gpsfake  ] %-36s %3zu fixes, %3zu match the .chk's %3zu epochs; %3zu of them are "
+        "among the NMEA reader's %3zu\n",
+        log.filename().c_str(), got.size(), matched, chk.size(), same_as_nmea, nmea_fixes);
     total += matched;
     total_chk += chk.size();
+    total_fixes += got.size();
   }
-  std::printf("[ gpsfake  ] %zu of %zu .chk epochs matched\n", total, total_chk);
+  std::printf(
+      "[ gpsfake  ] %zu fixes; %zu of %zu .chk epochs matched; %zu among the NMEA reader's\n",
+      total_fixes, total, total_chk, total_nmea);
   fs::remove_all(work);
 }
 

@@ -188,6 +188,13 @@ void DriveOptions::validate() const {
       throw ConfigError(std::string("--ocu: ") + e.what());
     }
   }
+  if (!wire.gnss_url.empty()) {
+    try {
+      (void)drivers::parse_gpsd_url(wire.gnss_url);
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(std::string("--gnss: ") + e.what());
+    }
+  }
   try {
     wire.validate();
   } catch (const std::invalid_argument& e) {
@@ -242,6 +249,10 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["reports"] = s.wire.reports;
   j["records"] = s.wire.records;
   j["records_rejected"] = s.wire.records_rejected;
+  j["gnss_source"] = o.wire.gnss_url.empty()
+                         ? "nmea tcp://" + o.wire.vehicle.plus(drivers::kNmeaPortOffset).str()
+                         : o.wire.gnss_url;
+  j["gnss_fixes"] = s.wire.gnss_fixes;
   j["perception_fused"] = s.perception_fused;
   j["perception_dropped"] = s.perception_dropped;
   j["dropped"] = s.wire.dropped;
@@ -409,7 +420,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
       bool enabling = have_mission;
       double enable_t = clock(), last_enable_try = -1.0;
       double prev_step = -1.0, done_since = -1.0;
-      std::string pending_events;
+      std::string pending_events, last_link;
       if (opt.clear_fault) {
         dev.dbw().disable();
         pending_events = "clearing the unit's latched fault (asked for): disable";
@@ -452,6 +463,14 @@ DriveSummary run_drive(const DriveOptions& opt) {
         // The enable sequence, retried until the unit reports enabled or the time is up.
         std::string events = std::move(pending_events);
         pending_events.clear();
+        // A device stream that went down or came back (gpsd away and reconnected, the sensor
+        // stream closed): said and logged once per change.
+        if (std::string link = dev.stream_status(); link != last_link) {
+          const std::string e = link.empty() ? "device streams up again" : link;
+          join_event(&events, e);
+          say("vcm drive: " + e);
+          last_link = std::move(link);
+        }
         const auto& rep = dev.last_report();
         if (enabling && rep && rep->fault != drivers::dbw::FaultCode::kNone && !opt.clear_fault) {
           // A fault latched before this run (a module that died): not cleared without being

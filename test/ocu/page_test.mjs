@@ -49,7 +49,13 @@ try {
   await page.goto(url);
   await waitFor("the link", (s) => s.connected && s.states > 0, 10000);
   await waitFor("a valid estimate", (s) => s.lastState?.est_valid === true, 15000);
-  await step("connected");
+  // The health row, once the vehicle's temperatures have come (1 Hz).
+  await waitFor("the temperatures", (s) => s.lastState?.health?.temps_c?.coolant != null, 5000);
+  await sleep(200);
+  await step("connected", {
+    health_text: await page.textContent("#st-health"),
+    temps_text: await page.textContent("#st-temps"),
+  });
 
   if (phase === "auto") {
     // The video: 4 s of frames, their age from capture to display.

@@ -107,6 +107,10 @@ TEST_F(OcuTest, PageShowsVideoDrivesAClickedMissionAndEstopLatches) {
   stop(drv, veh);
   ASSERT_EQ(rc, 0) << node_err_ << slurp_file(dir_ / "auto.json");
   const nlohmann::json r = read_json(dir_ / "auto.json");
+  // The health row: the state's level, and the vehicle's temperatures as they came over the wire.
+  EXPECT_EQ(r["steps"][0]["health_text"], "ok") << r.dump(1);
+  EXPECT_NE(r["steps"][0]["temps_text"].get<std::string>().find("coolant "), std::string::npos)
+      << r.dump(1);
   // The video flows: frames of the 10 Hz camera shown as they come, fresh ones and not a
   // backlog. The rate and age targets are measured alone by bench/ocu_video.sh; here, with other
   // tests sharing the cores, the newest-wins slot may drop some, so this holds only what a

@@ -48,6 +48,17 @@ std::string out_dir(const std::string& name) {
   return p.string();
 }
 
+// True when some row's event names both.
+bool event_says(const std::string& dir, const std::string& a, const std::string& b) {
+  for (const auto& r : read_csv(dir + "/log.csv")) {
+    if (r.count("event") && r.at("event").find(a) != std::string::npos &&
+        r.at("event").find(b) != std::string::npos) {
+      return true;
+    }
+  }
+  return false;
+}
+
 Summary run(const std::string& scenario, const std::string& dir, const std::string& table = "") {
   RunOptions o;
   o.out_dir = dir;
@@ -130,14 +141,7 @@ TEST(HealthMissions, TheSameClimbWithoutDeratingStopsToCool) {
   ASSERT_TRUE(s.derating_s && s.health_stops);
   EXPECT_DOUBLE_EQ(*s.derating_s, 0.0);
   EXPECT_GE(*s.health_stops, 1);
-  bool said = false;
-  for (const auto& r : read_csv(dir + "/log.csv")) {
-    if (r.count("event") && r.at("event").find("transmission_oil") != std::string::npos &&
-        r.at("event").find("at its limit") != std::string::npos) {
-      said = true;
-    }
-  }
-  EXPECT_TRUE(said);
+  EXPECT_TRUE(event_says(dir, "transmission_oil", "at its limit"));
 }
 
 TEST(HealthMissions, ALongDescentIsSlowedBeforeTheBrakesOverheat) {
@@ -165,14 +169,7 @@ TEST(HealthMissions, TheSameDescentWithoutDeratingStopsForItsBrakes) {
   const Summary s = run("hot_descent", dir, table_without_derating());
   ASSERT_TRUE(s.health_stops);
   EXPECT_GE(*s.health_stops, 1);
-  bool said = false;
-  for (const auto& r : read_csv(dir + "/log.csv")) {
-    if (r.count("event") && r.at("event").find("brake_") != std::string::npos &&
-        r.at("event").find("at its limit 400.0 C") != std::string::npos) {
-      said = true;
-    }
-  }
-  EXPECT_TRUE(said);
+  EXPECT_TRUE(event_says(dir, "brake_", "at its limit 400.0 C"));
 }
 
 TEST(HealthMissions, ABadTableIsRefusedBeforeTheRun) {

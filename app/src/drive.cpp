@@ -27,6 +27,7 @@
 #include "vcm/core/events.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/drivers/nmea_writer.hpp"
+#include "vcm/drivers/payload_wire.hpp"
 #include "vcm/ocu/server.hpp"
 #include "vcm/perception/pipeline.hpp"
 #include "vcm/planning/map_io.hpp"
@@ -293,6 +294,12 @@ DriveSummary run_drive(const DriveOptions& opt) {
   if (!wopt.gnss.fixes.datum_lat_deg) wopt.gnss.fixes.datum_lat_deg = datum.datum_lat_deg;
   if (!wopt.gnss.fixes.datum_lon_deg) wopt.gnss.fixes.datum_lon_deg = datum.datum_lon_deg;
   drivers::WireDevices dev(wopt, clock);
+  // The payloads (frames 0x080-0x08F) on the same bus.
+  drivers::WirePayloads payloads(
+      drivers::PayloadWireOptions{},
+      [&dev](const drivers::dbw::CanFrame& f) { return dev.send_frame(f); }, clock);
+  dev.set_frame_listener(
+      [&payloads](const drivers::dbw::CanFrame& f, double t) { return payloads.receive(f, t); });
   const bool perceived = opt.map == "perceived";
   if (perceived && (!dev.laser() || !dev.stereo())) {
     throw ConfigError("--map perceived needs the sensor stream (laser and stereo pair)");
@@ -382,6 +389,8 @@ DriveSummary run_drive(const DriveOptions& opt) {
       double enable_t = clock(), last_enable_try = -1.0;
       double prev_step = -1.0, done_since = -1.0;
       std::string pending_events;
+      std::vector<std::string> payload_events;
+      double next_payload_t = 0.0;
       if (opt.clear_fault) {
         dev.dbw().disable();
         pending_events = "clearing the unit's latched fault (asked for): disable";
@@ -524,6 +533,38 @@ DriveSummary run_drive(const DriveOptions& opt) {
                                  std::string("mission refused: ") + e.what());
                 }
                 break;
+              case ocu::OperatorRequest::Kind::kPanTilt:
+              case ocu::OperatorRequest::Kind::kLoad:
+              case ocu::OperatorRequest::Kind::kResetFault: {
+                // Every mode but ESTOP: the payloads do not move the vehicle, and after an
+                // emergency stop nothing is worked until the operator clears it.
+                if (sup.mode() == Mode::kEstop) {
+                  station->reply(q.client, ocu::Level::kError,
+                                 "payload command refused: ESTOP latched");
+                  break;
+                }
+                drivers::PayloadResult pr;
+                char what[160];
+                if (q.kind == ocu::OperatorRequest::Kind::kPanTilt) {
+                  pr = payloads.command_pan_tilt({q.pan, q.tilt, q.rate});
+                  std::snprintf(what, sizeof what, "pan-tilt to %.1f / %.1f deg at %.1f deg/s",
+                                rad_to_deg(q.pan), rad_to_deg(q.tilt), rad_to_deg(q.rate));
+                } else if (q.kind == ocu::OperatorRequest::Kind::kLoad) {
+                  pr = payloads.command_load(q.load, q.on);
+                  std::snprintf(what, sizeof what, "%s %s", q.load.c_str(), q.on ? "on" : "off");
+                } else {
+                  pr = payloads.reset_fault(q.load);
+                  std::snprintf(what, sizeof what, "%s: reset the fault", q.load.c_str());
+                }
+                if (!pr.ok()) {
+                  station->reply(q.client, ocu::Level::kError,
+                                 std::string("payload command refused: ") + pr.message);
+                  break;
+                }
+                join_event(&events, std::string("payload: ") + what + " (" + who + ")");
+                station->reply(q.client, ocu::Level::kInfo, std::string("payload: ") + what);
+                break;
+              }
             }
           }
           tp = station->teleop();
@@ -553,6 +594,14 @@ DriveSummary run_drive(const DriveOptions& opt) {
         if (r.estimate.valid)
           sum.speed_max_mps = std::max(sum.speed_max_mps, std::abs(r.estimate.vx));
         join_event(&events, r.event);
+        // The payloads' trips and clears (an over-current fault is a warning on the log).
+        payload_events.clear();
+        payloads.take_events(&payload_events);
+        bool payload_fault = false;
+        for (const std::string& e : payload_events) {
+          join_event(&events, e);
+          payload_fault = payload_fault || e.find("over-current") != std::string::npos;
+        }
 
         // Mode changes: the log, the summary, the terminal; MANUAL releases the unit.
         const Mode mode = r.decision.mode;
@@ -654,10 +703,28 @@ DriveSummary run_drive(const DriveOptions& opt) {
             dev.video()->read(&frames);
             if (!frames.empty()) station->publish_camera(std::move(frames.back()));
           }
+          if (t >= next_payload_t) {
+            next_payload_t = t + 0.1;
+            const drivers::PayloadState ps = payloads.state();
+            ocu::PayloadSnapshot p;
+            p.t = t;
+            p.pan_tilt = ps.pan_tilt.available;
+            p.pan = ps.pan_tilt.pan_rad;
+            p.tilt = ps.pan_tilt.tilt_rad;
+            p.cmd_pan = ps.pan_tilt.command.pan_rad;
+            p.cmd_tilt = ps.pan_tilt.command.tilt_rad;
+            p.cmd_rate = ps.pan_tilt.command.rate_rad_s;
+            p.moving = ps.pan_tilt.moving;
+            for (const drivers::LoadState& l : ps.loads) {
+              p.loads.push_back({l.name, l.on, l.current_a, l.limit_a, l.fault, l.fault_current_a});
+            }
+            station->publish_payload(p);
+          }
           if (!events.empty()) {
             const bool warn =
-                (mode == Mode::kHold || mode == Mode::kEstop || mode == Mode::kManual) &&
-                !r.decision.event.empty();
+                ((mode == Mode::kHold || mode == Mode::kEstop || mode == Mode::kManual) &&
+                 !r.decision.event.empty()) ||
+                payload_fault;
             station->log(warn ? 3 : 2, events, t);
           }
           if (ocu_ms.size() < ocu_ms.capacity()) ocu_ms.push_back(1e3 * (clock() - h0));

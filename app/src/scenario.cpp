@@ -298,6 +298,59 @@ void parse_driver(const YAML::Node& node, const std::string& file, Scenario* s) 
   m.finish();
 }
 
+// payloads: {pan_tilt: {...}, loads: [{name, current_a, limit_a, noise_a, trip_s, on, faults}]}
+sim::PayloadsParams parse_payloads(const YAML::Node& node, const std::string& file) {
+  YamlMap m(node, file, "payloads");
+  sim::PayloadsParams p;
+  if (YAML::Node hn = m.take("pan_tilt"); hn.IsDefined()) {
+    YamlMap h(hn, file, "payloads.pan_tilt");
+    h.get("fitted", &p.pan_tilt.fitted);
+    h.get("pan_min_deg", &p.pan_tilt.pan_min_deg);
+    h.get("pan_max_deg", &p.pan_tilt.pan_max_deg);
+    h.get("tilt_min_deg", &p.pan_tilt.tilt_min_deg);
+    h.get("tilt_max_deg", &p.pan_tilt.tilt_max_deg);
+    h.get("max_rate_dps", &p.pan_tilt.max_rate_dps);
+    h.get("time_constant_s", &p.pan_tilt.time_constant_s);
+    h.get("pan_deg", &p.pan_tilt.pan_deg);
+    h.get("tilt_deg", &p.pan_tilt.tilt_deg);
+    h.finish();
+    validate_from_yaml(p.pan_tilt, hn, file, "payloads.pan_tilt");
+  }
+  if (YAML::Node ln = m.take("loads"); ln.IsDefined()) {
+    if (!ln.IsSequence()) {
+      throw ConfigError(yaml_where(ln, file, "payloads.loads") + ": expected a list");
+    }
+    for (size_t i = 0; i < ln.size(); ++i) {
+      const std::string path = "payloads.loads[" + std::to_string(i) + "]";
+      YamlMap l(ln[i], file, path);
+      sim::LoadParams lp;
+      l.get("name", &lp.name);
+      l.get("current_a", &lp.current_a);
+      l.get("limit_a", &lp.limit_a);
+      l.get("noise_a", &lp.noise_a);
+      l.get("trip_s", &lp.trip_s);
+      l.get("on", &lp.on);
+      if (YAML::Node fn = l.take("faults"); fn.IsDefined()) {
+        if (!fn.IsSequence()) {
+          throw ConfigError(yaml_where(fn, file, path + ".faults") +
+                            ": expected a list of [t0, t1, current_a]");
+        }
+        for (size_t k = 0; k < fn.size(); ++k) {
+          const std::vector<double> v =
+              yaml_doubles(fn[k], file, path + ".faults[" + std::to_string(k) + "]", 3);
+          lp.faults.push_back({v[0], v[1], v[2]});
+        }
+      }
+      l.finish();
+      validate_from_yaml(lp, ln[i], file, path);
+      p.loads.push_back(lp);
+    }
+  }
+  m.finish();
+  validate_from_yaml(p, node, file, "payloads");
+  return p;
+}
+
 // Applies the YAML document on top of *s.
 void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
   if (!root.IsDefined() || root.IsNull()) return;
@@ -338,6 +391,7 @@ void apply(const YAML::Node& root, const std::string& file, Scenario* s) {
   if (YAML::Node on = m.take("operator_station"); on.IsDefined()) {
     s->operator_station = parse_operator_station(on, file);
   }
+  if (YAML::Node pn = m.take("payloads"); pn.IsDefined()) s->payloads = parse_payloads(pn, file);
   m.finish();
 }
 

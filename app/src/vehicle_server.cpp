@@ -19,7 +19,9 @@
 #include "vcm/core/units.hpp"
 #include "vcm/core/validate.hpp"
 #include "vcm/drivers/device_frames.hpp"
+#include "vcm/drivers/payload_wire.hpp"
 #include "vcm/drivers/sensor_stream.hpp"
+#include "vcm/drivers/sim_payloads.hpp"
 #include "vcm/drivers/wire_devices.hpp"
 #include "vcm/planning/map_io.hpp"
 #include "vcm/sim/simulator.hpp"
@@ -118,7 +120,18 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   so.stereo_enabled = opt.cameras;
   so.stereo.rate_hz = kStereoRateHz;
   so.video_enabled = opt.video;
+  so.payloads_enabled = sc.payloads.has_value();
+  if (sc.payloads) so.payloads = *sc.payloads;
   sim::Simulator simulator(sc.world, sc.vehicle, so, sc.start);
+  // The payloads (scenario key payloads:) behind their frames.
+  std::unique_ptr<drivers::Payloads> payloads = drivers::make_sim_payloads(simulator);
+  std::unique_ptr<drivers::PayloadWireServer> payload_wire;
+  if (payloads) {
+    payload_wire =
+        std::make_unique<drivers::PayloadWireServer>(*payloads, drivers::PayloadWireOptions{});
+  }
+  std::vector<dbw::CanFrame> pframes;
+  std::vector<std::string> payload_events;
   const sim::Footprint footprint = simulator.plant().footprint();
 
   // The wire.
@@ -190,14 +203,21 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
         continue;
       }
       // A shared SocketCAN bus echoes the vehicle's own sensor frames: not the unit's.
-      if (!opt.can.empty() && (drivers::frames::is_device_id(f.id) || f.id == dbw::kReportId)) {
+      const bool own_payload_report = f.id == drivers::payload_frames::kPanTiltReportId ||
+                                      f.id == drivers::payload_frames::kLoadReportId ||
+                                      f.id == drivers::payload_frames::kLoadNameId;
+      if (!opt.can.empty() &&
+          (drivers::frames::is_device_id(f.id) || f.id == dbw::kReportId || own_payload_report)) {
         continue;
       }
       pending.push_back({wall_t - age, f});
     }
     for (; bad_datagrams_waiting > 0; --bad_datagrams_waiting) unit.note_bad_datagram();
     while (!pending.empty() && pending.front().t <= t + 1e-9) {
-      unit.receive(pending.front().f, t);
+      // Payload frames to the payloads (the unit would count them as foreign).
+      if (!(payload_wire && payload_wire->receive(pending.front().f, t))) {
+        unit.receive(pending.front().f, t);
+      }
       pending.pop_front();
     }
     if (nmea_srv.poll_accept()) join_event(&events, "GNSS client connected");
@@ -276,6 +296,15 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       video_buf.clear();
       simulator.video()->drain(now, &video_buf);
       for (auto& v : video_buf) serve(std::move(v));
+    }
+    if (payload_wire) {
+      pframes.clear();
+      payload_wire->tick(now, &pframes);
+      for (const dbw::CanFrame& f : pframes) bus->send(f);
+      payload_events.clear();
+      payloads->take_events(&payload_events);
+      payload_wire->take_refusals(&payload_events);
+      for (const std::string& e : payload_events) join_event(&events, e);
     }
     if (now >= next_report - 1e-9) {
       bus->send(unit.report_frame(tr.gear));
@@ -384,7 +413,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   sum.wall_time_s = std::chrono::duration<double>(Clock::now() - setup0).count();
   const dbw::UnitCounters& c = unit.counters();
   vs.watchdog_trips = c.watchdog_trips;
-  vs.frames_rejected = c.rejected;
+  vs.frames_rejected = c.rejected + (payload_wire ? payload_wire->counts().rejected : 0);
   vs.dbw_faults = c.faults;
   vs.overrides = c.overrides;
   vs.enables = c.enables;

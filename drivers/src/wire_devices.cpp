@@ -244,6 +244,10 @@ void WireDevices::send_control(const dbw::Message& m) {
   if (!bus_->send(dbw::encode(msg))) ++counts_.send_failures;
 }
 
+bool WireDevices::send_frame(const dbw::CanFrame& f) {
+  return bus_->send(f);  // failures counted by the bus
+}
+
 void WireDevices::on_frame(const dbw::CanFrame& f, double t) {
   ++counts_.frames_in;
   auto reject = [&](const std::string& why) {
@@ -267,6 +271,7 @@ void WireDevices::on_frame(const dbw::CanFrame& f, double t) {
     return;
   }
   if (!frames::is_device_id(f.id)) {
+    if (listener_ && listener_(f, t)) return;
     ++counts_.frames_foreign;
     return;
   }

@@ -87,6 +87,18 @@ std::string paths_schema() {
                        R"(,"mission":)" + pts + R"(,"trail":)" + pts);
 }
 
+std::string payload_schema() {
+  return object_schema(
+      std::string(R"("timestamp":)") + kTimeSchema +
+      R"(,"pan_tilt":{"type":"boolean"},"pan_deg":{"type":"number"},"tilt_deg":{"type":"number"},)"
+      R"("cmd_pan_deg":{"type":"number"},"cmd_tilt_deg":{"type":"number"},)"
+      R"("cmd_rate_dps":{"type":"number"},"moving":{"type":"boolean"},)"
+      R"("loads":{"type":"array","items":{"type":"object","properties":{)"
+      R"("name":{"type":"string"},"on":{"type":"boolean"},"current_a":{"type":"number"},)"
+      R"("limit_a":{"type":"number"},"fault":{"type":"boolean"},)"
+      R"("fault_current_a":{"type":"number"}}}})");
+}
+
 std::string log_schema() {
   return object_schema(std::string(R"("timestamp":)") + kTimeSchema +
                        R"(,"level":{"type":"integer"},"message":{"type":"string"},)"
@@ -170,6 +182,8 @@ const char* topic(Channel c) {
       return "/vcm/path";
     case Channel::kLog:
       return "/vcm/log";
+    case Channel::kPayload:
+      return "/vcm/payload";
   }
   return "?";
 }
@@ -200,6 +214,7 @@ std::string advertise() {
   add(Channel::kCamera, "foxglove.CompressedImage", image_schema());
   add(Channel::kPath, "vcm.Paths", paths_schema());
   add(Channel::kLog, "foxglove.Log", log_schema());
+  add(Channel::kPayload, "vcm.Payload", payload_schema());
   ojson j;
   j["op"] = "advertise";
   j["channels"] = ch;
@@ -317,6 +332,33 @@ std::string encode_paths(const PathsSnapshot& p, const std::vector<Vec2>& trail,
   j["mission"] = pts(p.mission);
   j["trail"] = pts(trail);
   return j.dump();
+}
+
+std::string encode_payload(const PayloadSnapshot& p, double unix_offset_s) {
+  constexpr double kDeg = 180.0 / M_PI;
+  auto r = [](double v, double scale) {
+    return std::isfinite(v) ? std::round(v * scale) / scale : 0.0;
+  };
+  ojson j;
+  j["timestamp"] = stamp(p.t + unix_offset_s);
+  j["pan_tilt"] = p.pan_tilt;
+  j["pan_deg"] = r(p.pan * kDeg, 100.0);
+  j["tilt_deg"] = r(p.tilt * kDeg, 100.0);
+  j["cmd_pan_deg"] = r(p.cmd_pan * kDeg, 100.0);
+  j["cmd_tilt_deg"] = r(p.cmd_tilt * kDeg, 100.0);
+  j["cmd_rate_dps"] = r(p.cmd_rate * kDeg, 100.0);
+  j["moving"] = p.moving;
+  ojson loads = ojson::array();
+  for (const PayloadLoad& l : p.loads) {
+    loads.push_back({{"name", l.name},
+                     {"on", l.on},
+                     {"current_a", r(l.current_a, 100.0)},
+                     {"limit_a", r(l.limit_a, 100.0)},
+                     {"fault", l.fault},
+                     {"fault_current_a", r(l.fault_current_a, 100.0)}});
+  }
+  j["loads"] = loads;
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 std::string encode_log(int level, const std::string& message, double t, double unix_offset_s) {
@@ -543,6 +585,81 @@ bool parse_command(const std::string& text, Command* out, std::string* error) {
   }
   *error = "/vcm/command: unknown command '" + key +
            "' (expected mode, estop, clear_estop, release, mission)";
+  return false;
+}
+
+bool parse_payload_command(const std::string& text, PayloadCommand* out, std::string* error) {
+  *out = PayloadCommand{};
+  constexpr const char* kWhere = "/vcm/payload_command: ";
+  constexpr const char* kExpected =
+      "expected {\"pan_deg\": .., \"tilt_deg\": .., \"rate_dps\": ..}, {\"load\": \"name\", "
+      "\"on\": true|false} or {\"reset_fault\": \"name\"}";
+  json j;
+  if (!parse_json(text, &j, error)) {
+    *error = kWhere + *error;
+    return false;
+  }
+  if (!j.is_object()) {
+    *error = std::string(kWhere) + kExpected;
+    return false;
+  }
+  auto number = [&](const char* key, double* v) {
+    const auto it = j.find(key);
+    if (it == j.end() || !it->is_number() || !std::isfinite(it->get<double>())) {
+      *error = std::string(kWhere) + "'" + key + "' must be a finite number";
+      return false;
+    }
+    *v = it->get<double>();
+    return true;
+  };
+  auto name = [&](const char* key) {
+    const auto it = j.find(key);
+    if (!it->is_string() || it->get<std::string>().empty() || it->get<std::string>().size() > 64) {
+      *error = std::string(kWhere) + "'" + key + "' must be a load's name (a string)";
+      return false;
+    }
+    out->load = it->get<std::string>();
+    return true;
+  };
+  if (j.contains("pan_deg") || j.contains("tilt_deg") || j.contains("rate_dps")) {
+    if (j.size() != 3) {
+      *error = std::string(kWhere) + "a pan-tilt command has exactly pan_deg, tilt_deg, rate_dps";
+      return false;
+    }
+    double pan = 0, tilt = 0, rate = 0;
+    if (!number("pan_deg", &pan) || !number("tilt_deg", &tilt) || !number("rate_dps", &rate)) {
+      return false;
+    }
+    out->kind = "pan_tilt";
+    out->pan_rad = pan * M_PI / 180.0;
+    out->tilt_rad = tilt * M_PI / 180.0;
+    out->rate_rad_s = rate * M_PI / 180.0;
+    return true;
+  }
+  if (j.contains("load")) {
+    if (j.size() != 2 || !j.contains("on")) {
+      *error = std::string(kWhere) + "a load command has exactly load and on";
+      return false;
+    }
+    if (!name("load")) return false;
+    if (!j["on"].is_boolean()) {
+      *error = std::string(kWhere) + "'on' must be true or false";
+      return false;
+    }
+    out->kind = "load";
+    out->on = j["on"].get<bool>();
+    return true;
+  }
+  if (j.contains("reset_fault")) {
+    if (j.size() != 1) {
+      *error = std::string(kWhere) + "a reset has reset_fault alone";
+      return false;
+    }
+    if (!name("reset_fault")) return false;
+    out->kind = "reset_fault";
+    return true;
+  }
+  *error = std::string(kWhere) + kExpected;
   return false;
 }
 

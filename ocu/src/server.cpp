@@ -85,6 +85,7 @@ void ServerOptions::validate() const {
   f.require(check::positive(state_rate_hz), "state_rate_hz", "must be > 0");
   f.require(check::positive(map_rate_hz), "map_rate_hz", "must be > 0");
   f.require(check::positive(path_rate_hz), "path_rate_hz", "must be > 0");
+  f.require(check::positive(payload_rate_hz), "payload_rate_hz", "must be > 0");
   f.require(check::positive(ping_period_s), "ping_period_s", "must be > 0");
   f.require(check::positive(link_loss_s), "link_loss_s", "must be > 0");
   f.require(check::positive(map_min_cell_m), "map_min_cell_m", "must be > 0");
@@ -117,6 +118,7 @@ struct Server::Impl {
     std::shared_ptr<const GridMap> map;
     double map_t = 0.0;
     std::optional<PathsSnapshot> paths;
+    std::optional<PayloadSnapshot> payload;
     std::optional<CompressedImage> camera;
     std::vector<std::pair<int, std::pair<std::string, double>>> logs;
     std::vector<std::pair<uint32_t, std::pair<Level, std::string>>> replies;
@@ -141,7 +143,8 @@ struct Server::Impl {
   std::optional<StateSnapshot> state;
   LinkConditions cond;
   uint64_t state_seq = 0;
-  double next_state_t = 0.0, next_map_t = 0.0, next_path_t = 0.0;
+  double next_state_t = 0.0, next_map_t = 0.0, next_path_t = 0.0, next_payload_t = 0.0;
+  std::optional<PayloadSnapshot> payload;
   std::shared_ptr<const GridMap> map_sent;
   double map_sent_t = 0.0;
   std::shared_ptr<const std::string> map_msg, path_msg;
@@ -410,9 +413,11 @@ class Server::Impl::Session : public std::enable_shared_from_this<Session> {
         return;
       case protocol::ClientOp::Kind::kAdvertise:
         for (const auto& c : op.channels) {
-          if (c.topic != "/vcm/teleop" && c.topic != "/vcm/command") {
+          if (c.topic != "/vcm/teleop" && c.topic != "/vcm/command" &&
+              c.topic != "/vcm/payload_command") {
             return status(Level::kError, "advertise: topic '" + c.topic +
-                                             "' is not accepted (only /vcm/teleop, /vcm/command)");
+                                             "' is not accepted (only /vcm/teleop, /vcm/command, "
+                                             "/vcm/payload_command)");
           }
           if (c.encoding != "json") {
             return status(Level::kError, "advertise: " + c.topic + ": encoding '" + c.encoding +
@@ -450,6 +455,7 @@ class Server::Impl::Session : public std::enable_shared_from_this<Session> {
                                        ", which this client has not advertised");
     }
     if (it->second == "/vcm/teleop") return on_teleop(payload, now);
+    if (it->second == "/vcm/payload_command") return on_payload_command(payload, now);
     on_command(payload, now);
   }
 
@@ -527,6 +533,28 @@ class Server::Impl::Session : public std::enable_shared_from_this<Session> {
         return status(Level::kError, std::string("mission refused: ") + e.what());
       }
       r.kind = OperatorRequest::Kind::kMission;
+    }
+    srv_.request(std::move(r));
+  }
+
+  // Checked for form and sender here; the mode and the payloads' limits by the control thread.
+  void on_payload_command(const std::string& payload, double now) {
+    protocol::PayloadCommand c;
+    std::string err;
+    if (!protocol::parse_payload_command(payload, &c, &err)) return status(Level::kError, err);
+    if (!control("payload command", now)) return;
+    OperatorRequest r;
+    r.client = id_;
+    r.t = now;
+    if (c.kind == "pan_tilt") {
+      r.kind = OperatorRequest::Kind::kPanTilt;
+      r.pan = c.pan_rad;
+      r.tilt = c.tilt_rad;
+      r.rate = c.rate_rad_s;
+    } else {
+      r.kind = c.kind == "load" ? OperatorRequest::Kind::kLoad : OperatorRequest::Kind::kResetFault;
+      r.load = c.load;
+      r.on = c.on;
     }
     srv_.request(std::move(r));
   }
@@ -623,7 +651,7 @@ class Server::Impl::Session : public std::enable_shared_from_this<Session> {
   std::array<std::optional<Out>, protocol::kChannelCount + 1> latest_;
   std::map<uint32_t, uint32_t> subs_;  ///< subscription -> channel
   /// channel -> subscription (-1: none)
-  std::array<int64_t, protocol::kChannelCount + 1> sub_of_{-1, -1, -1, -1, -1, -1};
+  std::array<int64_t, protocol::kChannelCount + 1> sub_of_{-1, -1, -1, -1, -1, -1, -1};
   std::map<uint32_t, std::string> channels_;  ///< the client's, id -> topic
   std::deque<In> in_;
   std::deque<Out> in_flight_;  ///< on the simulated link, not yet arrived
@@ -868,6 +896,7 @@ void Server::Impl::tick() {
   std::shared_ptr<const GridMap>& map = h.map;
   const double map_t = h.map_t;
   std::optional<PathsSnapshot>& ps = h.paths;
+  std::optional<PayloadSnapshot>& pl = h.payload;
   std::optional<CompressedImage>& cam = h.camera;
   auto& logs = h.logs;
   auto& replies = h.replies;
@@ -957,6 +986,12 @@ void Server::Impl::tick() {
         std::make_shared<const std::string>(protocol::encode_paths(*paths, trail, unix_offset));
     path_stamp = stamp_ns(t);
     broadcast(Channel::kPath, path_msg, path_stamp, true);
+  }
+  if (pl) payload = std::move(pl);
+  if (payload && t >= next_payload_t) {
+    next_payload_t = std::max(next_payload_t + 1.0 / opt.payload_rate_hz, t);
+    auto msg = std::make_shared<const std::string>(protocol::encode_payload(*payload, unix_offset));
+    broadcast(Channel::kPayload, msg, stamp_ns(payload->t), true);
   }
   if (cam && (!simulated() || cond.video)) {
     bool any = false;
@@ -1079,6 +1114,15 @@ void Server::publish_paths(const PathsSnapshot& p) {
     return;
   }
   impl_->slots.paths = p;
+}
+
+void Server::publish_payload(const PayloadSnapshot& p) {
+  std::unique_lock<std::mutex> l(impl_->slot_m, std::try_to_lock);
+  if (!l) {
+    ++impl_->counts.handover_skipped;
+    return;
+  }
+  impl_->slots.payload = p;
 }
 
 void Server::publish_camera(CompressedImage&& img) {

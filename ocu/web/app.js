@@ -45,12 +45,13 @@
   const clock = (ms) => new Date(ms).toTimeString().slice(0, 8);
 
   // ---------- constants ----------
-  const SERVER_TOPICS = ["/vcm/state", "/vcm/map", "/vcm/camera", "/vcm/path", "/vcm/log"];
+  const SERVER_TOPICS = ["/vcm/state", "/vcm/map", "/vcm/camera", "/vcm/path", "/vcm/log", "/vcm/payload"];
   const CLIENT_CHANNELS = [
     { id: 1, topic: "/vcm/teleop", encoding: "json", schemaName: "vcm.Teleop" },
     { id: 2, topic: "/vcm/command", encoding: "json", schemaName: "vcm.Command" },
+    { id: 3, topic: "/vcm/payload_command", encoding: "json", schemaName: "vcm.PayloadCommand" },
   ];
-  const CLIENT_ID = { "/vcm/teleop": 1, "/vcm/command": 2 };
+  const CLIENT_ID = { "/vcm/teleop": 1, "/vcm/command": 2, "/vcm/payload_command": 3 };
   const TICK_MS = 50;
   const AUTO_LIMIT_MPS = 5.56;
   const MODES = ["MANUAL", "TELEOP", "AUTO", "HOLD", "ESTOP"];
@@ -69,6 +70,8 @@
     operator: false,
     mapMessages: 0,
     pathMessages: 0,
+    payloadMessages: 0,
+    lastPayload: null,
   };
 
   // ---------- events list ----------
@@ -253,6 +256,7 @@
       else if (sub.topic === "/vcm/camera") onCamera(msg);
       else if (sub.topic === "/vcm/path") onPath(msg);
       else if (sub.topic === "/vcm/log") onLog(msg);
+      else if (sub.topic === "/vcm/payload") onPayload(msg);
     } catch (e) {
       addEvent(`bad ${sub.topic} message: ${e.message}`, "ev-warn");
     }
@@ -1011,6 +1015,94 @@
     el.style.width = w + "%";
   }
 
+  // ---------- payloads ----------
+  // The head's angles and each load, from /vcm/payload; commands on /vcm/payload_command (the
+  // vehicle checks the limits and the mode and answers with a status).
+  let loadNames = "";
+
+  function payloadCommand(obj, label) {
+    if (!publish("/vcm/payload_command", obj)) {
+      addEvent(`${label} not sent: link down`, "ev-warn");
+      return false;
+    }
+    intent = true;
+    return true;
+  }
+
+  function pointHead(pan, tilt) {
+    const rate = clamp(num(Number($("pl-rate").value), 30), 1, 60);
+    pan = clamp(Math.round(num(Number(pan))), -170, 170);
+    tilt = clamp(Math.round(num(Number(tilt))), -30, 60);
+    $("pl-pan").value = pan;
+    $("pl-tilt").value = tilt;
+    payloadCommand({ pan_deg: pan, tilt_deg: tilt, rate_dps: rate }, `pan-tilt ${pan} / ${tilt} deg`);
+  }
+
+  function onPayload(m) {
+    stats.payloadMessages++;
+    stats.lastPayload = m;
+    const panel = $("payload");
+    const loads = Array.isArray(m.loads) ? m.loads : [];
+    panel.hidden = !m.pan_tilt && loads.length === 0;
+    setText("pl-head", m.pan_tilt
+      ? `${num(m.pan_deg).toFixed(1)}\u00b0 / ${num(m.tilt_deg).toFixed(1)}\u00b0` +
+        (m.moving ? ` \u2192 ${num(m.cmd_pan_deg).toFixed(0)}\u00b0 / ${num(m.cmd_tilt_deg).toFixed(0)}\u00b0` : "")
+      : "no head", m.pan_tilt ? "v" : "v warn");
+    const names = loads.map((l) => String(l.name)).join(",");
+    const list = $("pl-loads");
+    if (names !== loadNames) {
+      loadNames = names;
+      list.textContent = "";
+      for (const l of loads) {
+        const li = document.createElement("li");
+        li.dataset.load = l.name;
+        const sw = document.createElement("label");
+        sw.className = "toggle";
+        const box = document.createElement("input");
+        box.type = "checkbox";
+        box.className = "pl-switch";
+        box.addEventListener("change", () => {
+          payloadCommand({ load: l.name, on: box.checked }, `${l.name} ${box.checked ? "on" : "off"}`);
+        });
+        sw.append(box, " " + l.name);
+        const cur = document.createElement("span");
+        cur.className = "pl-current num";
+        const fault = document.createElement("span");
+        fault.className = "pl-fault";
+        const reset = document.createElement("button");
+        reset.type = "button";
+        reset.className = "pl-reset";
+        reset.textContent = "Reset";
+        reset.addEventListener("click", () => payloadCommand({ reset_fault: l.name }, `${l.name} reset`));
+        li.append(sw, cur, fault, reset);
+        list.append(li);
+      }
+    }
+    for (const li of list.children) {
+      const l = loads.find((x) => x.name === li.dataset.load);
+      if (!l) continue;
+      const box = li.querySelector(".pl-switch");
+      if (document.activeElement !== box) box.checked = !!l.on;
+      li.querySelector(".pl-current").textContent =
+        `${num(l.current_a).toFixed(2)} A / ${num(l.limit_a).toFixed(1)} A`;
+      const f = li.querySelector(".pl-fault");
+      f.textContent = l.fault ? `OVER-CURRENT ${num(l.fault_current_a).toFixed(1)} A: off` : "";
+      li.className = l.fault ? "pl-faulted" : l.on ? "pl-on" : "";
+      li.querySelector(".pl-reset").hidden = !l.fault;
+    }
+  }
+
+  function setupPayload() {
+    $("pl-go").addEventListener("click", () => pointHead($("pl-pan").value, $("pl-tilt").value));
+    $("pl-centre").addEventListener("click", () => pointHead(0, 0));
+    const step = (dp, dt) => () =>
+      pointHead(num(Number($("pl-pan").value)) + dp, num(Number($("pl-tilt").value)) + dt);
+    $("pl-left").addEventListener("click", step(15, 0));  // pan positive to the left
+    $("pl-right").addEventListener("click", step(-15, 0));
+    $("pl-up").addEventListener("click", step(0, 10));
+    $("pl-down").addEventListener("click", step(0, -10));
+  }
+
   // ---------- start ----------
   window.vcm = {
     stats,
@@ -1031,6 +1123,7 @@
   setupMission();
   setupVideo();
   setupControls();
+  setupPayload();
   setInterval(() => {
     try {
       teleopTick();

@@ -32,6 +32,7 @@ void SimulatorOptions::validate() const {
   if (laser_enabled) laser.validate();
   if (stereo_enabled) stereo.validate();
   if (video_enabled) video.validate();
+  if (payloads_enabled) payloads.validate();
   if (laser_enabled || stereo_enabled || video_enabled) obstacle_heights.validate();
 }
 
@@ -57,6 +58,10 @@ Simulator::Simulator(WorldSpec world, const VehicleParams& vehicle, const Simula
         options_.video, *world_, options_.obstacle_heights,
         Rng(options_.seed).split(SimulatorOptions::kVideoStream));
   }
+  if (options_.payloads_enabled) {
+    payloads_ = std::make_unique<PayloadsModel>(
+        options_.payloads, Rng(options_.seed).split(SimulatorOptions::kPayloadStream));
+  }
   plant_->reset(start, Gear::kNeutral, 0.0);
   t_start_ = plant_->state().t;
   update_sensors();
@@ -69,6 +74,10 @@ void Simulator::update_sensors() {
   imu_.update(s);
   if (laser_) laser_->update(s);
   if (stereo_) stereo_->update(s);
+  if (payloads_) {
+    payloads_->update(s.t);
+    if (video_) video_->set_head(payloads_->head().pan, payloads_->head().tilt);
+  }
   if (video_) video_->update(s);
 }
 

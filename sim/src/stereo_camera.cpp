@@ -172,7 +172,7 @@ StereoCameraModel::StereoCameraModel(const StereoCameraParams& p, const World& w
       clock_(p.rate_hz) {}
 
 void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double t,
-                                    std::vector<uint8_t>* img) {
+                                    std::vector<uint8_t>* img, double tilt_slope) {
   const int w = p_.width, h = p_.height;
   img->assign(static_cast<size_t>(w) * static_cast<size_t>(h), 0);
   caster_.prepare(Vec2(o.x(), o.y()), t);
@@ -184,7 +184,9 @@ void StereoCameraModel::render_view(const Eigen::Vector3d& o, double yaw, double
   std::vector<double> gs(static_cast<size_t>(h)), gm(static_cast<size_t>(h));
   // Per row (j = 0 the bottom one): the ray's rise per forward metre on the optical axis' column.
   std::vector<double> row_slope(static_cast<size_t>(h));
-  for (int j = 0; j < h; ++j) row_slope[static_cast<size_t>(j)] = -((h - 1 - j) - p_.cy) / p_.fy;
+  for (int j = 0; j < h; ++j) {
+    row_slope[static_cast<size_t>(j)] = -((h - 1 - j) - p_.cy) / p_.fy + tilt_slope;
+  }
   Texture texture;
   for (int u = 0; u < w; ++u) {
     const double a = (u - p_.cx) / p_.fx;  // lateral (to the right) per unit forward
@@ -288,9 +290,10 @@ StereoFrame StereoCameraModel::render(const PlantState& s) {
   return f;
 }
 
-std::vector<uint8_t> StereoCameraModel::render_left(const PlantState& s) {
+std::vector<uint8_t> StereoCameraModel::render_left(const PlantState& s, double pan_rad,
+                                                    double tilt_rad) {
   std::vector<uint8_t> img;
-  render_view(optical_centre(s, p_.mount_y_m), s.pose.yaw, s.t, &img);
+  render_view(optical_centre(s, p_.mount_y_m), s.pose.yaw + pan_rad, s.t, &img, std::tan(tilt_rad));
   return img;
 }
 

@@ -117,7 +117,7 @@ VideoCameraModel::VideoCameraModel(const VideoCameraParams& p, const World& worl
     : p_((p.validate(), p)), camera_(camera_params(p), world, heights, rng), clock_(p.rate_hz) {}
 
 CompressedImage VideoCameraModel::render(const PlantState& s) {
-  const std::vector<uint8_t> img = camera_.render_left(s);
+  const std::vector<uint8_t> img = camera_.render_left(s, pan_, tilt_);
   CompressedImage f;
   f.t = s.t;
   f.seq = seq_++;

@@ -153,6 +153,47 @@ TEST(Scenario, WrongTypesAndValues) {
                       {"test.yaml:1", "3 points"});
 }
 
+TEST(Scenario, PayloadsAreReadAndCheckedWithFileAndLine) {
+  EXPECT_FALSE(load_scenario_string("name: x\n", "test.yaml").payloads);
+  const Scenario s = load_scenario_string(
+      "payloads:\n"
+      "  pan_tilt: {pan_max_deg: 120, max_rate_dps: 45}\n"
+      "  loads:\n"
+      "    - {name: mast_light, current_a: 2.0, limit_a: 5.0, on: true, faults: [[10, 12, 8]]}\n"
+      "    - {name: winch, current_a: 10, limit_a: 30, trip_s: 0.1}\n",
+      "test.yaml");
+  ASSERT_TRUE(s.payloads);
+  EXPECT_DOUBLE_EQ(s.payloads->pan_tilt.pan_max_deg, 120.0);
+  EXPECT_DOUBLE_EQ(s.payloads->pan_tilt.pan_min_deg, -170.0);
+  EXPECT_DOUBLE_EQ(s.payloads->pan_tilt.max_rate_dps, 45.0);
+  ASSERT_EQ(s.payloads->loads.size(), 2u);
+  EXPECT_EQ(s.payloads->loads[0].name, "mast_light");
+  EXPECT_TRUE(s.payloads->loads[0].on);
+  ASSERT_EQ(s.payloads->loads[0].faults.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.payloads->loads[0].faults[0].t1, 12.0);
+  EXPECT_DOUBLE_EQ(s.payloads->loads[0].faults[0].current_a, 8.0);
+  EXPECT_DOUBLE_EQ(s.payloads->loads[1].trip_s, 0.1);
+  EXPECT_FALSE(s.payloads->loads[1].on);
+  expect_config_error("payloads:\n  mast: 1\n", {"test.yaml:2", "payloads.mast"});
+  expect_config_error("payloads:\n  pan_tilt: {pan_max_deg: 120, yaw: 1}\n",
+                      {"test.yaml:2", "payloads.pan_tilt.yaw"});
+  expect_config_error("payloads:\n  pan_tilt:\n    tilt_max_deg: 100\n",
+                      {"test.yaml:3", "payloads.pan_tilt.tilt_max_deg", "[0, 90]"});
+  expect_config_error("payloads:\n  loads:\n    - {name: light, amps: 2}\n",
+                      {"test.yaml:3", "payloads.loads[0].amps"});
+  expect_config_error("payloads:\n  loads:\n    - {name: Light}\n",
+                      {"test.yaml:3", "payloads.loads[0].name", "[a-z0-9_]"});
+  expect_config_error("payloads:\n  loads:\n    - {name: l, current_a: 6, limit_a: 5}\n",
+                      {"test.yaml:3", "payloads.loads[0].current_a", "below limit_a"});
+  expect_config_error("payloads:\n  loads:\n    - {name: l, faults: [[5, 2, 8]]}\n",
+                      {"test.yaml:3", "payloads.loads[0].faults", "t0 < t1"});
+  expect_config_error("payloads:\n  loads:\n    - {name: l, faults: [[5, 8]]}\n",
+                      {"test.yaml:3", "payloads.loads[0].faults[0]"});
+  expect_config_error("payloads:\n  loads:\n    - {name: l}\n    - {name: l}\n",
+                      {"test.yaml", "appears twice"});
+  expect_config_error("payloads:\n  loads: {name: l}\n", {"test.yaml:2", "expected a list"});
+}
+
 TEST(Scenario, MalformedYamlNamesFileAndLine) {
   expect_config_error("name: x\nmission: {speed_mps: 3\n", {"test.yaml:", "syntax"});
   try {

@@ -191,6 +191,7 @@ TEST(DbwCodec, DatagramsInCanFrameLayout) {
 #include <regex>
 
 #include "vcm/drivers/device_frames.hpp"
+#include "vcm/drivers/payload_frames.hpp"
 
 namespace vcm::drivers::dbw {
 namespace {
@@ -238,7 +239,7 @@ double value(const CanFrame& f, const DbcSignal& s) {
 
 TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
-  ASSERT_EQ(dbc.size(), 8u);
+  ASSERT_EQ(dbc.size(), 13u);
   const auto& cmd = dbc.at(kCommandId);
   const CanFrame c = encode(Command{0.25, 0.5, 0.9876, Gear::kReverse, 13});
   EXPECT_NEAR(raw(c, cmd.at("Throttle")) * cmd.at("Throttle").scale, 0.25, 1e-9);
@@ -271,7 +272,8 @@ TEST(DbwCodec, TheDbcFileDescribesTheCodecsLayout) {
   EXPECT_EQ(raw(encode(Disable{1}), dbc.at(kDisableId).at("Magic")), 209u);
   for (const auto& [id, signals] : dbc) {
     if (id != frames::kEncodersId && id != frames::kImuId && id != frames::kImuAccelId &&
-        id != frames::kImuRatesId) {
+        id != frames::kImuRatesId && id != payload_frames::kPanTiltCommandId &&
+        id != payload_frames::kPanTiltReportId) {
       for (const auto& [name, s] : signals) EXPECT_FALSE(s.is_signed) << name;
     }
   }
@@ -340,6 +342,85 @@ TEST(DbwCodec, TheDbcFileDescribesTheDeviceFrames) {
     EXPECT_NEAR(value(rf, rates.at("PitchRate")), rm.pitch_rate, 1e-12);
     EXPECT_EQ(raw(rf, rates.at("Counter")), rm.counter);
     EXPECT_EQ(raw(rf, rates.at("Crc")), rf.data[7]);
+  }
+}
+
+TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
+  namespace pf = payload_frames;
+  const auto dbc = read_dbc(std::string(VCM_SOURCE_DIR) + "/config/dbw/vcm_dbw.dbc");
+  const auto& ptc = dbc.at(pf::kPanTiltCommandId);
+  const auto& ptr = dbc.at(pf::kPanTiltReportId);
+  const auto& lc = dbc.at(pf::kLoadCommandId);
+  const auto& lr = dbc.at(pf::kLoadReportId);
+  const auto& ln = dbc.at(pf::kLoadNameId);
+  ASSERT_EQ(ptc.size(), 5u);
+  ASSERT_EQ(ptr.size(), 7u);
+  ASSERT_EQ(lc.size(), 4u);
+  ASSERT_EQ(lr.size(), 8u);
+  ASSERT_EQ(ln.size(), 9u);
+  // Every signal of every payload frame, for random values: the DBC's reading is the decoder's.
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> ang(-3.2767, 3.2767), rate(1e-4, 3.1416),
+      amps(0.0, 655.35), lim(0.0, 127.5);
+  auto bit = [&] { return (rng() & 1u) != 0; };
+  for (int k = 0; k < 300; ++k) {
+    const auto c = static_cast<uint8_t>(rng() % 16);
+    const CanFrame a = pf::encode(pf::PanTiltCommand{ang(rng), ang(rng), rate(rng), c});
+    const auto am = std::get<pf::PanTiltCommand>(pf::decode_payload(a).message);
+    EXPECT_NEAR(value(a, ptc.at("Pan")), am.pan_rad, 1e-12);
+    EXPECT_NEAR(value(a, ptc.at("Tilt")), am.tilt_rad, 1e-12);
+    EXPECT_NEAR(value(a, ptc.at("Rate")), am.rate_rad_s, 1e-12);
+    EXPECT_EQ(raw(a, ptc.at("Counter")), am.counter);
+    EXPECT_EQ(raw(a, ptc.at("Crc")), a.data[7]);
+    pf::PanTiltReport r{ang(rng), ang(rng), bit(), bit(), bit(), c};
+    const CanFrame b = pf::encode(r);
+    const auto bm = std::get<pf::PanTiltReport>(pf::decode_payload(b).message);
+    EXPECT_NEAR(value(b, ptr.at("Pan")), bm.pan_rad, 1e-12);
+    EXPECT_NEAR(value(b, ptr.at("Tilt")), bm.tilt_rad, 1e-12);
+    EXPECT_EQ(raw(b, ptr.at("Fitted")), bm.fitted ? 1u : 0u);
+    EXPECT_EQ(raw(b, ptr.at("Moving")), bm.moving ? 1u : 0u);
+    EXPECT_EQ(raw(b, ptr.at("Refused")), bm.refused ? 1u : 0u);
+    EXPECT_EQ(raw(b, ptr.at("Counter")), bm.counter);
+    const pf::LoadCommand lcm{static_cast<uint8_t>(rng() % 8),
+                              static_cast<pf::LoadAction>(rng() % 3), c};
+    const CanFrame d = pf::encode(lcm);
+    const auto dm = std::get<pf::LoadCommand>(pf::decode_payload(d).message);
+    EXPECT_EQ(raw(d, lc.at("Channel")), dm.channel);
+    EXPECT_EQ(raw(d, lc.at("Action")), static_cast<uint64_t>(dm.action));
+    EXPECT_EQ(raw(d, lc.at("Counter")), dm.counter);
+    pf::LoadReport lrm;
+    lrm.channels = static_cast<uint8_t>(1 + rng() % 8);
+    lrm.channel = static_cast<uint8_t>(rng() % lrm.channels);
+    lrm.on = bit();
+    lrm.fault = bit();
+    lrm.current_a = amps(rng);
+    lrm.fault_current_a = amps(rng);
+    lrm.counter = c;
+    const CanFrame e = pf::encode(lrm);
+    const auto em = std::get<pf::LoadReport>(pf::decode_payload(e).message);
+    EXPECT_EQ(raw(e, lr.at("Channel")), em.channel);
+    EXPECT_EQ(raw(e, lr.at("Channels")), em.channels);
+    EXPECT_EQ(raw(e, lr.at("On")), em.on ? 1u : 0u);
+    EXPECT_EQ(raw(e, lr.at("Fault")), em.fault ? 1u : 0u);
+    EXPECT_NEAR(value(e, lr.at("Current")), em.current_a, 1e-9);
+    EXPECT_NEAR(value(e, lr.at("FaultCurrent")), em.fault_current_a, 1e-9);
+    EXPECT_EQ(raw(e, lr.at("Counter")), em.counter);
+    pf::LoadName lnm;
+    lnm.channel = static_cast<uint8_t>(rng() % 8);
+    lnm.part = static_cast<uint8_t>(rng() % 5);
+    for (char& ch : lnm.chars) ch = static_cast<char>("abz09_"[rng() % 6]);
+    lnm.limit_a = lim(rng);
+    lnm.counter = c;
+    const CanFrame g = pf::encode(lnm);
+    const auto gm = std::get<pf::LoadName>(pf::decode_payload(g).message);
+    EXPECT_EQ(raw(g, ln.at("Channel")), gm.channel);
+    EXPECT_EQ(raw(g, ln.at("Part")), gm.part);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(raw(g, ln.at("Char" + std::to_string(i))),
+                static_cast<uint8_t>(gm.chars[static_cast<size_t>(i)]));
+    }
+    EXPECT_NEAR(value(g, ln.at("Limit")), gm.limit_a, 1e-12);
+    EXPECT_EQ(raw(g, ln.at("Crc")), g.data[7]);
   }
 }
 

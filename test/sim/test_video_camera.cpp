@@ -6,6 +6,8 @@
 #include <cmath>
 #include <csetjmp>
 
+#include "vcm/core/units.hpp"
+#include "vcm/sim/simulator.hpp"
 #include "vcm/sim/world.hpp"
 
 namespace vcm::sim {
@@ -134,6 +136,115 @@ TEST(VideoCamera, LatencyDelaysDelivery) {
   EXPECT_TRUE(out.empty());
   a.drain(0.15, &out);
   EXPECT_EQ(out.size(), 1u);
+}
+
+// One tree 20 m straight ahead of the camera (vehicle at x = 20, camera 2 m ahead and 0.25 m left).
+WorldSpec tree_ahead() {
+  WorldSpec w;
+  w.size_m = Vec2(200.0, 200.0);
+  w.circles.push_back({Vec2(42.0, 50.25), 1.5});
+  return w;
+}
+
+// The mean column of the pixels darker than the sky in the band of rows just above the horizon
+// (sky only, but for the tree's top); NaN when there are none.
+double tree_column(const std::vector<uint8_t>& img, int width, double cy) {
+  double sum = 0.0;
+  int n = 0;
+  for (int v = static_cast<int>(cy) - 8; v < static_cast<int>(cy) - 1; ++v) {
+    for (int u = 0; u < width; ++u) {
+      if (img[static_cast<size_t>(v) * width + u] < 170) {
+        sum += u;
+        ++n;
+      }
+    }
+  }
+  return n > 20 ? sum / n : std::nan("");
+}
+
+TEST(VideoCamera, PanTurnsTheViewAboutTheVertical) {
+  const World w(tree_ahead());
+  VideoCameraParams p;
+  p.width = 320;
+  p.height = 240;
+  VideoCameraModel cam(p, w, ObstacleHeights{}, Rng(3));
+  const double fx = 0.5 * p.width / std::tan(0.5 * deg_to_rad(p.hfov_deg));
+  const double cx = 0.5 * (p.width - 1), cy = p.horizon_row * p.height;
+  const double ahead = tree_column(cam.render_raw(at(0.0, 20.0)), p.width, cy);
+  EXPECT_NEAR(ahead, cx, 3.0);
+  // Panned 30 degrees left, the tree is 30 degrees right of the optical axis.
+  cam.set_head(deg_to_rad(30.0), 0.0);
+  const double left30 = tree_column(cam.render_raw(at(0.0, 20.0)), p.width, cy);
+  EXPECT_NEAR(left30, cx + fx * std::tan(deg_to_rad(30.0)), 4.0);
+  cam.set_head(deg_to_rad(-30.0), 0.0);
+  const double right30 = tree_column(cam.render_raw(at(0.0, 20.0)), p.width, cy);
+  EXPECT_NEAR(right30, cx - fx * std::tan(deg_to_rad(30.0)), 4.0);
+  // 60 degrees: beyond the half field of view (38.65 degrees), out of the frame.
+  cam.set_head(deg_to_rad(60.0), 0.0);
+  EXPECT_TRUE(std::isnan(tree_column(cam.render_raw(at(0.0, 20.0)), p.width, cy)));
+}
+
+TEST(VideoCamera, TiltShiftsTheHorizon) {
+  WorldSpec open;
+  open.size_m = Vec2(400.0, 400.0);
+  const World w(open);
+  VideoCameraParams p;
+  p.width = 160;
+  p.height = 240;
+  p.noise_dn = 0.0;
+  VideoCameraModel cam(p, w, ObstacleHeights{}, Rng(3));
+  const double fy = 0.5 * p.width / std::tan(0.5 * deg_to_rad(p.hfov_deg));
+  // The first row from the top that is not sky, in the middle column.
+  auto horizon = [&](double tilt_deg) {
+    cam.set_head(0.0, deg_to_rad(tilt_deg));
+    const std::vector<uint8_t> img = cam.render_raw(at(0.0, 100.0));
+    for (int v = 0; v < p.height; ++v) {
+      if (img[static_cast<size_t>(v) * p.width + p.width / 2] != 200) return v;
+    }
+    return p.height;
+  };
+  const int level = horizon(0.0);
+  ASSERT_LT(level, p.height);
+  // Tilted up, the view rises: the horizon moves down the image by fy tan(tilt).
+  EXPECT_NEAR(horizon(20.0) - level, fy * std::tan(deg_to_rad(20.0)), 1.5);
+  EXPECT_NEAR(horizon(-10.0) - level, -fy * std::tan(deg_to_rad(10.0)), 1.5);
+}
+
+TEST(VideoCamera, TheSimulatorsVideoFollowsThePanTiltHead) {
+  SimulatorOptions so;
+  so.video_enabled = true;
+  so.video.width = 320;
+  so.video.height = 240;
+  so.payloads_enabled = true;
+  Simulator sim(tree_ahead(), vehicle_preset("tracked_15t"), so, Pose2{20.0, 50.0, 0.0});
+  const double fx = 0.5 * so.video.width / std::tan(0.5 * deg_to_rad(so.video.hfov_deg));
+  const double cx = 0.5 * (so.video.width - 1), cy = so.video.horizon_row * so.video.height;
+  std::vector<CompressedImage> frames;
+  sim.advance(0.05);
+  sim.video()->drain(sim.now(), &frames);
+  ASSERT_FALSE(frames.empty());
+  Decoded d;
+  ASSERT_TRUE(decode(frames.back().data, &d));
+  EXPECT_NEAR(tree_column(d.pixels, d.width, cy), cx, 3.0);
+  // 30 degrees left at 60 deg/s: there after 0.5 s and the lag's few time constants.
+  std::string why;
+  ASSERT_TRUE(sim.payloads()->command_pan_tilt(deg_to_rad(30.0), 0.0, deg_to_rad(60.0), &why))
+      << why;
+  frames.clear();
+  sim.advance(0.25);
+  sim.video()->drain(sim.now(), &frames);
+  ASSERT_FALSE(frames.empty());
+  ASSERT_TRUE(decode(frames.back().data, &d));
+  const double halfway = tree_column(d.pixels, d.width, cy);  // about 12 deg at 0.2 s
+  EXPECT_GT(halfway, cx + 20.0);
+  EXPECT_LT(halfway, cx + fx * std::tan(deg_to_rad(30.0)) - 20.0);
+  frames.clear();
+  sim.advance(0.75);
+  sim.video()->drain(sim.now(), &frames);
+  ASSERT_FALSE(frames.empty());
+  ASSERT_TRUE(decode(frames.back().data, &d));
+  EXPECT_NEAR(sim.payloads()->head().pan, deg_to_rad(30.0), 1e-4);
+  EXPECT_NEAR(tree_column(d.pixels, d.width, cy), cx + fx * std::tan(deg_to_rad(30.0)), 4.0);
 }
 
 TEST(VideoCamera, BadParametersAreNamed) {

@@ -10,6 +10,7 @@
 
 #include "vcm/core/mission.hpp"
 #include "vcm/core/types.hpp"
+#include "vcm/sim/payloads.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/vehicle_params.hpp"
 #include "vcm/sim/world.hpp"
@@ -45,6 +46,8 @@ struct Scenario {
   sim::ImuParams imu;
   std::vector<PedalPress> driver_presses;           ///< `vcm vehicle` only
   std::optional<OperatorStation> operator_station;  ///< `vcm drive --ocu`: a simulated link
+  /// The pan-tilt head and switched loads (key `payloads:`; none without it).
+  std::optional<sim::PayloadsParams> payloads;
   std::string source;  ///< file it came from ("built-in" for the default)
 
   /// Throws ConfigError naming the first inconsistent field (e.g. a waypoint outside the world).

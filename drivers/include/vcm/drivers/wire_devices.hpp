@@ -134,6 +134,13 @@ class WireDevices {
   /// "" while the streams are up, else which one went down and why.
   std::string stream_status() const;
   const WireOptions& options() const { return opt_; }
+  /// Frames of identifiers read by nobody here go to `listener` first (a payload backend); those
+  /// it takes (it returns true) are not counted as foreign. t: the frame's time on the clock.
+  void set_frame_listener(std::function<bool(const dbw::CanFrame&, double t)> listener) {
+    listener_ = std::move(listener);
+  }
+  /// Sends another device's frame on the bus; false when the send failed.
+  bool send_frame(const dbw::CanFrame& f);
 
  private:
   friend class WireDbw;
@@ -190,6 +197,7 @@ class WireDevices {
   double stream_offset_;  ///< module time - device time, smallest seen (NaN before the first)
   std::string stream_down_;
   WireCounts counts_;
+  std::function<bool(const dbw::CanFrame&, double)> listener_;
   std::vector<stream::Record> records_;
   std::vector<char> buf_;
 };

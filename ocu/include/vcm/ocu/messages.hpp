@@ -54,6 +54,26 @@ struct PathsSnapshot {
   std::vector<Vec2> mission;  ///< the mission's waypoints
 };
 
+/// One switched load for /vcm/payload.
+struct PayloadLoad {
+  std::string name;
+  bool on = false;
+  double current_a = 0.0;  ///< [A]
+  double limit_a = 0.0;    ///< the trip level [A]
+  bool fault = false;      ///< over-current, latched
+  double fault_current_a = 0.0;
+};
+
+/// The payloads for /vcm/payload (vcm.Payload); angles [rad], pan positive to the left, tilt up.
+struct PayloadSnapshot {
+  double t = 0.0;
+  bool pan_tilt = false;  ///< a head reports
+  double pan = 0.0, tilt = 0.0;
+  double cmd_pan = 0.0, cmd_tilt = 0.0, cmd_rate = 0.0;  ///< the last command taken [rad, rad/s]
+  bool moving = false;
+  std::vector<PayloadLoad> loads;
+};
+
 /// /vcm/teleop: fractions of the mode's speed limit and of the top yaw rate (left positive).
 struct Teleop {
   double drive = 0.0;
@@ -65,11 +85,15 @@ struct Teleop {
 /// A /vcm/command the server has checked for form and sender; the runtime decides the rest
 /// and answers with Server::reply().
 struct OperatorRequest {
-  enum class Kind { kMode, kEstop, kClearEstop, kMission };
+  enum class Kind { kMode, kEstop, kClearEstop, kMission, kPanTilt, kLoad, kResetFault };
   Kind kind = Kind::kMode;
   uint32_t client = 0;
   std::string mode;  ///< kMode: MANUAL | TELEOP | AUTO | HOLD
   Mission mission;   ///< kMission: parsed and checked on the server's thread
+  /// kPanTilt (/vcm/payload_command): where the head is to go [rad] and how fast [rad/s].
+  double pan = 0.0, tilt = 0.0, rate = 0.0;
+  std::string load;  ///< kLoad, kResetFault: the load's name
+  bool on = false;   ///< kLoad
   double t = 0.0;    ///< when it was received [s]
 };
 

@@ -20,9 +20,16 @@ constexpr int kMaxNesting = 8;
 /// A mission's JSON text longer than this is refused [bytes].
 constexpr size_t kMaxMissionBytes = 64 * 1024;
 
-/// The server's channels, in advertise order (ids 1..5).
-enum class Channel : uint32_t { kState = 1, kMap = 2, kCamera = 3, kPath = 4, kLog = 5 };
-constexpr uint32_t kChannelCount = 5;
+/// The server's channels, in advertise order (ids 1..6).
+enum class Channel : uint32_t {
+  kState = 1,
+  kMap = 2,
+  kCamera = 3,
+  kPath = 4,
+  kLog = 5,
+  kPayload = 6
+};
+constexpr uint32_t kChannelCount = 6;
 const char* topic(Channel c);
 
 /// serverInfo for one connection (its id in metadata.client_id).
@@ -44,6 +51,8 @@ std::string encode_grid(const GridMap& map, double t, double unix_offset_s, doub
 std::string encode_camera(const CompressedImage& img, double unix_offset_s);
 std::string encode_paths(const PathsSnapshot& p, const std::vector<Vec2>& trail,
                          double unix_offset_s);
+/// vcm.Payload: the head's angles and commands in degrees, each load.
+std::string encode_payload(const PayloadSnapshot& p, double unix_offset_s);
 /// foxglove.Log; level 1 debug .. 5 fatal.
 std::string encode_log(int level, const std::string& message, double t, double unix_offset_s);
 
@@ -92,5 +101,16 @@ struct Command {
   std::string mission_json;
 };
 bool parse_command(const std::string& json, Command* out, std::string* error);
+
+/// /vcm/payload_command: {"pan_deg": .., "tilt_deg": .., "rate_dps": ..} (all three finite
+/// numbers; the head's limits are checked by the payloads), {"load": "name", "on": bool},
+/// {"reset_fault": "name"}. kind: "pan_tilt", "load", "reset_fault"; angles converted to rad.
+struct PayloadCommand {
+  std::string kind;
+  double pan_rad = 0.0, tilt_rad = 0.0, rate_rad_s = 0.0;
+  std::string load;
+  bool on = false;
+};
+bool parse_payload_command(const std::string& json, PayloadCommand* out, std::string* error);
 
 }  // namespace vcm::ocu::protocol

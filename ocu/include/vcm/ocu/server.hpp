@@ -31,6 +31,7 @@ struct ServerOptions {
   double state_rate_hz = 20.0;
   double map_rate_hz = 1.0;
   double path_rate_hz = 2.0;
+  double payload_rate_hz = 10.0;
   double ping_period_s = 0.25;
   /// The operator not heard this long loses control (and AUTO holds: the supervisor's
   /// link_loss_s, the same value).
@@ -82,6 +83,7 @@ class Server {
   void publish_map(std::shared_ptr<const GridMap> map, double t);
   void publish_paths(const PathsSnapshot& p);
   void publish_camera(CompressedImage&& img);
+  void publish_payload(const PayloadSnapshot& p);
   /// A line for /vcm/log (level: foxglove.Log's 1 debug .. 5 fatal).
   void log(int level, const std::string& message, double t);
 

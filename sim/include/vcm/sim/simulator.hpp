@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "vcm/sim/laser.hpp"
+#include "vcm/sim/payloads.hpp"
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/stereo_camera.hpp"
@@ -16,13 +17,14 @@ namespace vcm::sim {
 
 /// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream), the
 /// laser split(kLaserStream), the stereo camera split(kStereoStream), the video camera
-/// split(kVideoStream).
+/// split(kVideoStream), the payloads split(kPayloadStream).
 struct SimulatorOptions {
   static constexpr uint64_t kGnssStream = 1;
   static constexpr uint64_t kImuStream = 2;
   static constexpr uint64_t kLaserStream = 3;
   static constexpr uint64_t kStereoStream = 4;
   static constexpr uint64_t kVideoStream = 5;
+  static constexpr uint64_t kPayloadStream = 6;
   double physics_dt_s = 0.001;  ///< fixed integration step, in (0, 0.01]
   uint64_t seed = 1;
   EncoderParams encoders;
@@ -35,6 +37,9 @@ struct SimulatorOptions {
   StereoCameraParams stereo;
   bool video_enabled = false;  ///< the operator's JPEG video (the left camera)
   VideoCameraParams video;
+  /// The pan-tilt head (the video camera follows it) and the switched loads.
+  bool payloads_enabled = false;
+  PayloadsParams payloads;
   ObstacleHeights obstacle_heights;  ///< what the laser and the cameras see of the obstacles
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
@@ -71,6 +76,7 @@ class Simulator {
   LaserModel* laser() { return laser_.get(); }
   StereoCameraModel* stereo() { return stereo_.get(); }
   VideoCameraModel* video() { return video_.get(); }
+  PayloadsModel* payloads() { return payloads_.get(); }
 
  private:
   SimulatorOptions options_;
@@ -82,6 +88,7 @@ class Simulator {
   std::unique_ptr<LaserModel> laser_;
   std::unique_ptr<StereoCameraModel> stereo_;
   std::unique_ptr<VideoCameraModel> video_;
+  std::unique_ptr<PayloadsModel> payloads_;
   double t_start_ = 0.0;  ///< origin of the physics grid
   uint64_t steps_ = 0;    ///< grid points reached
   void update_sensors();

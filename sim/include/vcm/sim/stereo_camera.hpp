@@ -48,14 +48,18 @@ class StereoCameraModel {
   void drain(double t, std::vector<StereoFrame>* out);
   /// Renders one pair of the truth state s now (advances the noise stream and the sequence).
   StereoFrame render(const PlantState& s);
-  /// Renders the left view alone (grey, width * height bytes; advances the noise stream).
-  std::vector<uint8_t> render_left(const PlantState& s);
+  /// Renders the left view alone (grey, width * height bytes; advances the noise stream), turned
+  /// by pan_rad about the vertical (positive to the left) and its horizon shifted by
+  /// fy tan(tilt_rad) (positive up: the view rises).
+  std::vector<uint8_t> render_left(const PlantState& s, double pan_rad = 0.0,
+                                   double tilt_rad = 0.0);
   const StereoCameraParams& params() const { return p_; }
 
  private:
   /// A camera's optical centre in the world, `mount_y` to the left of the vehicle's axis [m].
   Eigen::Vector3d optical_centre(const PlantState& s, double mount_y) const;
-  void render_view(const Eigen::Vector3d& origin, double yaw, double t, std::vector<uint8_t>* img);
+  void render_view(const Eigen::Vector3d& origin, double yaw, double t, std::vector<uint8_t>* img,
+                   double tilt_slope = 0.0);
   StereoCameraParams p_;
   SceneCaster caster_;
   Rng rng_;

@@ -1,6 +1,9 @@
 // The operator's video camera: the left camera of the stereo pair's mount, rendered like it (see
 // stereo_camera.hpp) at its own rate and resolution, and JPEG-encoded (libjpeg-turbo) as an IP
 // camera or a frame grabber with a hardware encoder delivers it. Grey images. Units SI.
+// It sits on the pan-tilt head (set_head): pan turns its view about the vertical exactly; tilt
+// shifts the horizon row by fy tan(tilt), as a shift lens would (the renderer casts level
+// columns), which is close to a true tilt near the image centre.
 // Deterministic for a seed. Throws std::invalid_argument on bad parameters.
 #pragma once
 
@@ -46,13 +49,21 @@ class VideoCameraModel {
   /// Renders and encodes one frame of the truth state s now (advances the noise and sequence).
   CompressedImage render(const PlantState& s);
   /// The raw grey image render() would encode (advances the noise stream likewise).
-  std::vector<uint8_t> render_raw(const PlantState& s) { return camera_.render_left(s); }
+  std::vector<uint8_t> render_raw(const PlantState& s) {
+    return camera_.render_left(s, pan_, tilt_);
+  }
+  /// The head's angles for the next frames: pan positive to the left, tilt positive up [rad].
+  void set_head(double pan_rad, double tilt_rad) {
+    pan_ = pan_rad;
+    tilt_ = tilt_rad;
+  }
   const VideoCameraParams& params() const { return p_; }
 
  private:
   VideoCameraParams p_;
   StereoCameraModel camera_;
   uint64_t seq_ = 0;
+  double pan_ = 0.0, tilt_ = 0.0;
   std::deque<CompressedImage> queue_;
   SampleClock clock_;
 };

@@ -72,10 +72,10 @@ bool PayloadWireServer::receive(const dbw::CanFrame& f, double t) {
       if (v < lo && v >= lo - 1e-4) return lo;
       return v;
     };
-    const PayloadResult r = dev_.command_pan_tilt(
-        {snap(c->pan_rad, lim.pan_min_rad, lim.pan_max_rad),
-         snap(c->tilt_rad, lim.tilt_min_rad, lim.tilt_max_rad),
-         snap(c->rate_rad_s, 0.0, lim.max_rate_rad_s)});
+    const PayloadResult r =
+        dev_.command_pan_tilt({snap(c->pan_rad, lim.pan_min_rad, lim.pan_max_rad),
+                               snap(c->tilt_rad, lim.tilt_min_rad, lim.tilt_max_rad),
+                               snap(c->rate_rad_s, 0.0, lim.max_rate_rad_s)});
     last_refused_ = !r.ok();
     if (r.ok()) {
       ++counts_.applied;

@@ -9,7 +9,7 @@ import WebSocket from "ws";
 const url = process.argv[2];
 const timeoutS = Number(process.argv[3] ?? 15);
 const seen = { channels: [], states: 0, frames: 0, status: [], errors: [] };
-const want = ["/vcm/state", "/vcm/map", "/vcm/camera", "/vcm/path", "/vcm/log"];
+const want = ["/vcm/state", "/vcm/map", "/vcm/camera", "/vcm/path", "/vcm/log", "/vcm/payload"];
 const subs = new Map();
 
 function check(cond, what) {

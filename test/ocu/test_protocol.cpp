@@ -27,15 +27,81 @@ TEST(OcuProtocol, MessageHeaderIsLittleEndian) {
   for (int i = 1; i < 13; ++i) EXPECT_EQ(h[i], i) << i;
 }
 
-TEST(OcuProtocol, AdvertiseListsTheFiveChannelsWithSchemas) {
+TEST(OcuProtocol, AdvertiseListsTheSixChannelsWithSchemas) {
   const auto j = nlohmann::json::parse(advertise());
-  ASSERT_EQ(j["channels"].size(), 5u);
+  ASSERT_EQ(j["channels"].size(), 6u);
   for (const auto& c : j["channels"]) {
     EXPECT_EQ(c["encoding"], "json");
     EXPECT_EQ(nlohmann::json::parse(c["schema"].get<std::string>())["type"], "object");
   }
   EXPECT_EQ(j["channels"][0]["topic"], "/vcm/state");
   EXPECT_EQ(j["channels"][2]["schemaName"], "foxglove.CompressedImage");
+  EXPECT_EQ(j["channels"][5]["topic"], "/vcm/payload");
+  EXPECT_EQ(j["channels"][5]["schemaName"], "vcm.Payload");
+}
+
+TEST(OcuProtocol, PayloadCommandsAreCheckedForForm) {
+  PayloadCommand c;
+  std::string err;
+  ASSERT_TRUE(parse_payload_command(R"({"pan_deg":30,"tilt_deg":-10,"rate_dps":45})", &c, &err))
+      << err;
+  EXPECT_EQ(c.kind, "pan_tilt");
+  EXPECT_NEAR(c.pan_rad, 30.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(c.tilt_rad, -10.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(c.rate_rad_s, 45.0 * M_PI / 180.0, 1e-12);
+  ASSERT_TRUE(parse_payload_command(R"({"load":"mast_light","on":false})", &c, &err));
+  EXPECT_EQ(c.kind, "load");
+  EXPECT_EQ(c.load, "mast_light");
+  EXPECT_FALSE(c.on);
+  ASSERT_TRUE(parse_payload_command(R"({"reset_fault":"winch"})", &c, &err));
+  EXPECT_EQ(c.kind, "reset_fault");
+  EXPECT_EQ(c.load, "winch");
+  const std::pair<const char*, const char*> bad[] = {
+      {R"({"pan_deg":30,"tilt_deg":0})", "exactly pan_deg, tilt_deg, rate_dps"},
+      {R"({"pan_deg":"30","tilt_deg":0,"rate_dps":5})", "'pan_deg' must be a finite number"},
+      {R"({"pan_deg":1e999,"tilt_deg":0,"rate_dps":5})", "malformed JSON"},
+      {R"({"pan_deg":1,"tilt_deg":0,"rate_dps":5,"x":1})", "exactly pan_deg"},
+      {R"({"load":"a"})", "exactly load and on"},
+      {R"({"load":7,"on":true})", "'load' must be a load's name"},
+      {R"({"load":"a","on":1})", "'on' must be true or false"},
+      {R"({"reset_fault":""})", "'reset_fault' must be a load's name"},
+      {R"({"reset_fault":"a","on":true})", "reset_fault alone"},
+      {R"({"fly":true})", "expected {\"pan_deg\""},
+      {R"([1])", "expected {\"pan_deg\""},
+      {R"({"pan_deg")", "malformed JSON"},
+  };
+  for (const auto& [text, want] : bad) {
+    err.clear();
+    EXPECT_FALSE(parse_payload_command(text, &c, &err)) << text;
+    EXPECT_EQ(err.rfind("/vcm/payload_command: ", 0), 0u) << err;
+    EXPECT_NE(err.find(want), std::string::npos) << text << " -> " << err;
+  }
+}
+
+TEST(OcuProtocol, PayloadStateIsInDegrees) {
+  PayloadSnapshot p;
+  p.t = 2.0;
+  p.pan_tilt = true;
+  p.pan = M_PI / 6;
+  p.tilt = -M_PI / 18;
+  p.cmd_pan = M_PI / 3;
+  p.cmd_rate = M_PI / 6;
+  p.moving = true;
+  p.loads.push_back({"mast_light", false, 0.0, 5.0, true, 7.93});
+  const auto j = nlohmann::json::parse(encode_payload(p, 1000.0));
+  EXPECT_EQ(j["timestamp"]["sec"], 1002);
+  EXPECT_TRUE(j["pan_tilt"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["pan_deg"].get<double>(), 30.0);
+  EXPECT_DOUBLE_EQ(j["tilt_deg"].get<double>(), -10.0);
+  EXPECT_DOUBLE_EQ(j["cmd_pan_deg"].get<double>(), 60.0);
+  EXPECT_DOUBLE_EQ(j["cmd_rate_dps"].get<double>(), 30.0);
+  EXPECT_TRUE(j["moving"].get<bool>());
+  ASSERT_EQ(j["loads"].size(), 1u);
+  EXPECT_EQ(j["loads"][0]["name"], "mast_light");
+  EXPECT_FALSE(j["loads"][0]["on"].get<bool>());
+  EXPECT_TRUE(j["loads"][0]["fault"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["loads"][0]["fault_current_a"].get<double>(), 7.93);
+  EXPECT_DOUBLE_EQ(j["loads"][0]["limit_a"].get<double>(), 5.0);
 }
 
 TEST(OcuProtocol, ClientOpsAreCheckedForForm) {

@@ -14,10 +14,11 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const c = { ws: new WebSocket(url, ["foxglove.websocket.v1"]), status: [], subs: {}, payload: null,
             payloads: 0, state: null };
 c.ws.binaryType = "nodebuffer";
-await new Promise((res, rej) => {
+const opened = new Promise((res, rej) => {
   c.ws.on("open", res);
   c.ws.on("error", rej);
 });
+// Before the open resolves: the server's advertise may come in the same read.
 c.ws.on("message", (data, isBinary) => {
   if (!isBinary) {
     const m = JSON.parse(data.toString());
@@ -41,6 +42,7 @@ c.ws.on("message", (data, isBinary) => {
   if (topic === "/vcm/state") c.state = msg;
   if (topic === "/vcm/log") out.logs.push({ level: msg.level, message: msg.message });
 });
+await opened;
 function publish(channel, payload) {
   const body = Buffer.from(typeof payload === "string" ? payload : JSON.stringify(payload));
   const h = Buffer.alloc(5);

@@ -117,8 +117,8 @@ TEST_F(PayloadE2eTest, PanTiltFromTheOperatorMovesTheHeadAndAnOverCurrentSwitche
   EXPECT_TRUE(r["last"]["loads"][0]["fault"].get<bool>());
   bool warned = false;
   for (const auto& l : r["logs"]) {
-    warned = warned || (l["message"].get<std::string>().find(
-                            "mast_light: over-current ") != std::string::npos &&
+    warned = warned || (l["message"].get<std::string>().find("mast_light: over-current ") !=
+                            std::string::npos &&
                         l["level"].get<int>() == 3);
   }
   EXPECT_TRUE(warned) << r["logs"].dump(1);
@@ -145,8 +145,9 @@ TEST_F(PayloadE2eTest, ThePagesPanelPansTheHeadAndTheVideoFollows) {
   Child veh = vehicle_with({});
   Child drv = drive_ocu();
   usleep(1500000);
-  const int rc = node("page", {script("page_payload.mjs"), "http://" + ocu_addr() + "/",
-                               (dir_ / "page.json").string(), (dir_ / "page.png").string()},
+  const int rc = node("page",
+                      {script("page_payload.mjs"), "http://" + ocu_addr() + "/",
+                       (dir_ / "page.json").string(), (dir_ / "page.png").string()},
                       45.0);
   stop(drv, veh);
   ASSERT_EQ(rc, 0) << node_err_ << slurp_file(dir_ / "page.json");

@@ -32,10 +32,15 @@ async function waitFor(what, pred, timeoutMs) {
 }
 // The mean column of the pixels darker than the sky in the rows just above the horizon
 // (horizon_row 0.3125 of the height) of the image the page shows; null when there are none.
-const treeColumn = () => page.evaluate(() => {
+const treeColumnNow = () => page.evaluate(async () => {
   const img = document.getElementById("video");
+  try {
+    await img.decode();  // the frame now in src (a newer one may replace it: then retried)
+  } catch (e) {
+    return { retry: true };
+  }
   const w = img.naturalWidth, h = img.naturalHeight;
-  if (!w || !h) return null;
+  if (!w || !h) return { retry: true };
   const c = document.createElement("canvas");
   c.width = w;
   c.height = h;
@@ -52,6 +57,14 @@ const treeColumn = () => page.evaluate(() => {
   }
   return n > 50 ? { column: sum / n, width: w, pixels: n } : null;
 });
+async function treeColumn() {
+  for (let i = 0; i < 40; i++) {
+    const m = await treeColumnNow();
+    if (!m || !m.retry) return m;
+    await sleep(25);
+  }
+  throw new Error("no decoded video frame to measure");
+}
 
 try {
   await page.goto(url);

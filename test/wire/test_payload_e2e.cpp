@@ -3,6 +3,7 @@
 // operator's channels. The clients are test/ocu's scripts (npm packages pinned there); these
 // tests skip when node, the packages or chromium are missing.
 #include <cmath>
+#include <cstdio>
 
 #include "wire_fixture.hpp"
 
@@ -107,6 +108,8 @@ TEST_F(PayloadE2eTest, PanTiltFromTheOperatorMovesTheHeadAndAnOverCurrentSwitche
   EXPECT_NEAR(r["reached"]["tilt_deg"].get<double>(), 10.0, 0.1);
   EXPECT_DOUBLE_EQ(r["reached"]["cmd_pan_deg"].get<double>(), 30.0);
   ASSERT_TRUE(r["reach_ms"].is_number());
+  std::printf("measured: the head at the command %.0f ms after it was sent\n",
+              r["reach_ms"].get<double>());
   EXPECT_GT(r["reach_ms"].get<double>(), 600.0);  // not faster than the slew rate allows
   EXPECT_LT(r["reach_ms"].get<double>(), 2500.0);
   EXPECT_NEAR(r["winch"]["current_a"].get<double>(), 10.0, 0.2);
@@ -162,6 +165,8 @@ TEST_F(PayloadE2eTest, ThePagesPanelPansTheHeadAndTheVideoFollows) {
   ASSERT_TRUE(r["before"].is_object()) << r.dump(1);
   ASSERT_TRUE(r["after"].is_object()) << r.dump(1);
   const double w = r["before"]["width"].get<double>();
+  std::printf("measured: the tree at column %.1f before, %.1f after the pan (width %.0f px)\n",
+              r["before"]["column"].get<double>(), r["after"]["column"].get<double>(), w);
   const double fx = 0.5 * w / std::tan(0.5 * 77.3 * M_PI / 180.0);
   EXPECT_NEAR(r["before"]["column"].get<double>(), 0.5 * (w - 1), 8.0);
   EXPECT_NEAR(r["after"]["column"].get<double>(),

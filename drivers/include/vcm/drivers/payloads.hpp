@@ -6,7 +6,7 @@
 // Angles: pan about the vehicle's z axis (up), positive to the left (counter-clockwise, REP-103),
 // 0 straight ahead; tilt positive up, 0 level. Units SI inside (rad, rad/s, A); degrees only in the
 // operator's messages. A command outside the head's limits or to a load that does not exist is
-// refused with a status (nothing changes); nothing here throws but validate() and check_limits().
+// refused with a status (nothing changes); nothing here throws but validate().
 #pragma once
 
 #include <cstdint>

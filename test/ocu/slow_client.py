@@ -39,7 +39,9 @@ def read_exact(s, n):
 
 
 def read_frame(s):
-    """The next frame; pings are answered on the way, as every WebSocket client does."""
+    """The next message, its fragments joined (a long one, as the advertise, may come in
+    several frames); pings are answered on the way, as every WebSocket client does."""
+    msg_op, parts = None, []
     while True:
         b0, b1 = read_exact(s, 2)
         n = b1 & 0x7F
@@ -51,7 +53,12 @@ def read_frame(s):
         if op == 9:
             s.sendall(frame(10, data))
             continue
-        return op, data
+        if op == 0:
+            parts.append(data)
+        else:
+            msg_op, parts = op, [data]
+        if b0 & 0x80:
+            return msg_op, b"".join(parts)
 
 
 def main():

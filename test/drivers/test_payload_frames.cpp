@@ -162,6 +162,31 @@ TEST(PayloadFrames, ForeignIdsAndBadFieldsAreRefusedWithAReason) {
   EXPECT_EQ(reason(resealed(nm)), "load name: channel 0 part 5 (channels 0..7, parts 0..4)");
 }
 
+TEST(PayloadFrames, RandomFramesNeverThrowAndPassOnlyWithTheirCrc) {
+  std::mt19937_64 rng(11);
+  long ok = 0;
+  for (int k = 0; k < 200000; ++k) {
+    CanFrame f;
+    f.id = 0x080 + static_cast<uint32_t>(rng() % 16);
+    f.dlc = static_cast<uint8_t>(rng() % 10 == 0 ? rng() % 9 : 8);
+    for (auto& b : f.data) b = static_cast<uint8_t>(rng());
+    if (k % 2 == 0) f.data[7] = dbw::checksum(f.id, f.data);  // half with a good CRC
+    PayloadDecoded d;
+    ASSERT_NO_THROW(d = decode_payload(f));
+    if (d.status == DecodeStatus::kOk) {
+      ++ok;
+      EXPECT_EQ(f.dlc, 8);
+      EXPECT_EQ(f.data[7], dbw::checksum(f.id, f.data));
+      EXPECT_LE(f.id, 0x084u);
+      // What decodes encodes back to the same bytes (nothing of it is lost or invented).
+      EXPECT_EQ(encode(d.message).data, f.data) << "id " << f.id;
+    } else {
+      EXPECT_FALSE(d.reason.empty());
+    }
+  }
+  EXPECT_GT(ok, 100);  // some random frames are valid ones
+}
+
 TEST(PayloadFrames, EncodeRefusesValuesOutOfTheirFields) {
   EXPECT_THROW(encode(PanTiltCommand{NAN, 0.0, 0.5, 0}), std::invalid_argument);
   EXPECT_THROW(encode(PanTiltCommand{3.3, 0.0, 0.5, 0}), std::invalid_argument);

@@ -117,6 +117,38 @@ try {
           !c.payload.moving, 6000);
   out.reach_ms = out.reach_ms === null ? null : Date.now() - t0;
   out.reached = c.payload;
+  // A second client may watch, not work the payloads.
+  {
+    const b = new WebSocket(url, ["foxglove.websocket.v1"]);
+    const bs = [];
+    b.on("message", (data, isBinary) => {
+      if (!isBinary) {
+        const m = JSON.parse(data.toString());
+        if (m.op === "status") bs.push(m);
+      }
+    });
+    await new Promise((res, rej) => {
+      b.on("open", res);
+      b.on("error", rej);
+    });
+    b.send(JSON.stringify({ op: "advertise", channels: [
+      { id: 3, topic: "/vcm/payload_command", encoding: "json" }] }));
+    await sleep(200);
+    const body = Buffer.from(JSON.stringify({ pan_deg: -90, tilt_deg: 0, rate_dps: 60 }));
+    const h = Buffer.alloc(5);
+    h[0] = 1;
+    h.writeUInt32LE(3, 1);
+    b.send(Buffer.concat([h, body]));
+    const t1 = Date.now();
+    while (Date.now() - t1 < 2000 && !bs.some((x) => x.level === 2)) await sleep(20);
+    const got = bs.find((x) => x.level === 2);
+    const ok = !!got && got.message.includes("payload command refused: another operator holds control");
+    out.checks.push({ what: "a second client", ok, message: got?.message });
+    if (!ok) out.errors.push(`a second client: ${got?.message ?? "no error status"}`);
+    b.close();
+    await sleep(300);
+    out.after_second = { cmd_pan_deg: c.payload.cmd_pan_deg };
+  }
   await expectStatus("winch on", { load: "winch", on: true }, 0, "payload: winch on");
   await waitFor("the winch on", () => load("winch").on && load("winch").current_a > 5, 2000);
   out.winch = load("winch");

@@ -92,7 +92,7 @@ TEST_F(PayloadE2eTest, PanTiltFromTheOperatorMovesTheHeadAndAnOverCurrentSwitche
   stop(drv, veh);
   ASSERT_EQ(rc, 0) << node_err_ << slurp_file(dir_ / "payload.json");
   const nlohmann::json r = read_json(dir_ / "payload.json");
-  EXPECT_EQ(r["checks"].size(), 14u) << "every case the script makes";
+  EXPECT_EQ(r["checks"].size(), 15u) << "every case the script makes";
   // The loads, as the vehicle named them on the wire.
   EXPECT_TRUE(r["first"]["pan_tilt"].get<bool>());
   ASSERT_EQ(r["first"]["loads"].size(), 2u);
@@ -112,6 +112,7 @@ TEST_F(PayloadE2eTest, PanTiltFromTheOperatorMovesTheHeadAndAnOverCurrentSwitche
               r["reach_ms"].get<double>());
   EXPECT_GT(r["reach_ms"].get<double>(), 600.0);  // not faster than the slew rate allows
   EXPECT_LT(r["reach_ms"].get<double>(), 2500.0);
+  EXPECT_DOUBLE_EQ(r["after_second"]["cmd_pan_deg"].get<double>(), 30.0);  // B's not taken
   EXPECT_NEAR(r["winch"]["current_a"].get<double>(), 10.0, 0.2);
   // The over-current: off, latched, with the current that tripped it; still so in ESTOP.
   EXPECT_FALSE(r["fault"]["on"].get<bool>());

@@ -236,6 +236,8 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["reports"] = s.wire.reports;
   j["records"] = s.wire.records;
   j["records_rejected"] = s.wire.records_rejected;
+  j["payload_frames_in"] = s.payloads.frames_in;
+  j["payload_frames_rejected"] = s.payloads.rejected;
   j["perception_fused"] = s.perception_fused;
   j["perception_dropped"] = s.perception_dropped;
   j["dropped"] = s.wire.dropped;
@@ -783,6 +785,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
   control.join();
   if (failure) std::rethrow_exception(failure);
   sum.wire = dev.counts();
+  sum.payloads = payloads.counts();
   if (station) {
     const ocu::ServerCounts c = station->counts();
     sum.ocu_port = station->port();

@@ -136,6 +136,9 @@ TEST_F(PayloadE2eTest, PanTiltFromTheOperatorMovesTheHeadAndAnOverCurrentSwitche
   EXPECT_NEAR(r["last"]["cmd_pan_deg"].get<double>(), 30.0, 1e-9);
   const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
   EXPECT_EQ(vs["frames_rejected"].get<long>(), 0);
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_GT(ds["payload_frames_in"].get<long>(), 100);  // 20 + 2 x 10 + 10 frames a second
+  EXPECT_EQ(ds["payload_frames_rejected"].get<long>(), 0);
 }
 
 bool has_chromium() {

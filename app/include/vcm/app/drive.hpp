@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "vcm/app/autonomy.hpp"
+#include "vcm/drivers/payload_wire.hpp"
 #include "vcm/drivers/wire_devices.hpp"
 
 namespace vcm::app {
@@ -75,6 +76,7 @@ struct DriveSummary {
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   std::string realtime;               ///< what the control thread got (or why not)
   drivers::WireCounts wire;
+  drivers::PayloadWireCounts payloads;  ///< the payload frames (0x080-0x08F) received
   long perception_fused = 0;    ///< frames fused into the perceived map
   long perception_dropped = 0;  ///< frames a busy perception stage could not take
   long governed_steps = 0;      ///< steps the speed governor cut the throttle or braked

@@ -77,10 +77,10 @@ struct DriveSummary {
   std::string realtime;               ///< what the control thread got (or why not)
   drivers::WireCounts wire;
   drivers::PayloadWireCounts payloads;  ///< the payload frames (0x080-0x08F) received
-  long perception_fused = 0;    ///< frames fused into the perceived map
-  long perception_dropped = 0;  ///< frames a busy perception stage could not take
-  long governed_steps = 0;      ///< steps the speed governor cut the throttle or braked
-  double speed_max_mps = 0.0;   ///< the estimate's largest |speed|
+  long perception_fused = 0;            ///< frames fused into the perceived map
+  long perception_dropped = 0;          ///< frames a busy perception stage could not take
+  long governed_steps = 0;              ///< steps the speed governor cut the throttle or braked
+  double speed_max_mps = 0.0;           ///< the estimate's largest |speed|
   /// The operator station (nullopt without one): the control thread's cost of the hand-over
   /// per step [ms], and the server's counts.
   std::optional<double> ocu_ms_p50, ocu_ms_max;

@@ -9,12 +9,12 @@
 //         head is; byte 4 bit 0 fitted, bit 1 moving, bit 2 the last command was refused; byte 5 0
 //   0x082 load command (module -> vehicle): byte 0 channel (0..7); byte 1 action (0 off, 1 on,
 //         2 reset the fault); bytes 2-5 zero
-//   0x083 load report (vehicle -> module, 10 Hz per channel): byte 0 channel (bits 0-2) and the
+//   0x083 load report (vehicle -> module, 10 Hz per channel): byte 0 channel (bits 0-3) and the
 //         number of channels (bits 4-7, 1..8); byte 1 bit 0 on, bit 1 over-current fault
 //         latched; bytes 2-3 current, 4-5 the current that tripped it (0 without a fault), u16,
 //         0.01 A per bit (saturated at 655.35 A)
-//   0x084 load name (vehicle -> module, each part once a second): byte 0 channel (bits 0-2) and
-//         part (bits 4-6, 0..4); bytes 1-4 four characters of the name from 4 x part (NUL-padded);
+//   0x084 load name (vehicle -> module, each part once a second): byte 0 channel (bits 0-3) and
+//         part (bits 4-7, 0..4); bytes 1-4 four characters of the name from 4 x part (NUL-padded);
 //         byte 5 the trip level, 0.5 A per bit
 //
 // decode_payload() never throws: a foreign identifier, a length other than 8, a CRC that fails,

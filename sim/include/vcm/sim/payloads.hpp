@@ -3,8 +3,8 @@
 //
 // Head: each axis moves toward its target at the commanded rate (capped by max_rate_dps), and
 // within rate x time_constant_s of it as a first-order lag (so it arrives without a step in
-// speed); targets are clamped to the travel by the caller's check, never here (a command outside
-// it is refused by command_pan_tilt). Pan positive to the left, tilt positive up [rad].
+// speed); a command outside the travel is refused by command_pan_tilt, never clamped. Pan
+// positive to the left, tilt positive up [rad].
 // Loads: on, the current is current_a (or a fault window's current_a) plus Gaussian noise of
 // noise_a; above limit_a for trip_s the switch opens and latches (an event says so); off reads 0.
 // The latch clears on reset_fault() or command_load(off). Deterministic for a seed.

@@ -238,6 +238,7 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["records_rejected"] = s.wire.records_rejected;
   j["payload_frames_in"] = s.payloads.frames_in;
   j["payload_frames_rejected"] = s.payloads.rejected;
+  j["payload_commands_resent"] = s.payloads.resent;
   j["perception_fused"] = s.perception_fused;
   j["perception_dropped"] = s.perception_dropped;
   j["dropped"] = s.wire.dropped;

@@ -74,7 +74,9 @@ struct Encoder {
     std::array<uint8_t, 8> d{};
     put16(d, 0, static_cast<uint16_t>(angle_raw(m.pan_rad, "pan_rad")));
     put16(d, 2, static_cast<uint16_t>(angle_raw(m.tilt_rad, "tilt_rad")));
+    if (m.ack > 15) bad("ack must be in [0, 15]");
     d[4] = static_cast<uint8_t>((m.fitted ? 1 : 0) | (m.moving ? 2 : 0) | (m.refused ? 4 : 0));
+    d[5] = static_cast<uint8_t>(m.ack | (m.acked ? 0x10 : 0));
     return sealed(kPanTiltReportId, d, m.counter);
   }
   dbw::CanFrame operator()(const LoadCommand& m) const {
@@ -89,9 +91,11 @@ struct Encoder {
     if (m.channels < 1 || m.channels > kMaxChannels || m.channel >= m.channels) {
       bad("channels must be in [1, 8] and channel below it");
     }
+    if (m.ack > 15) bad("ack must be in [0, 15]");
     std::array<uint8_t, 8> d{};
     d[0] = static_cast<uint8_t>(m.channel | (m.channels << 4));
-    d[1] = static_cast<uint8_t>((m.on ? 1 : 0) | (m.fault ? 2 : 0));
+    d[1] =
+        static_cast<uint8_t>((m.on ? 1 : 0) | (m.fault ? 2 : 0) | (m.acked ? 4 : 0) | (m.ack << 4));
     put16(d, 2, current_raw(m.current_a, "current_a"));
     put16(d, 4, current_raw(m.fault_current_a, "fault_current_a"));
     return sealed(kLoadReportId, d, m.counter);
@@ -158,7 +162,7 @@ PayloadDecoded decode_payload(const dbw::CanFrame& f) {
       if (!angle_ok(0) || !angle_ok(2)) {
         return refuse(dbw::DecodeStatus::kOutOfRange, "pan-tilt report: angle -32768");
       }
-      if ((d[4] & 0xF8) != 0 || d[5] != 0) {
+      if ((d[4] & 0xF8) != 0 || (d[5] & 0xE0) != 0) {
         return refuse(dbw::DecodeStatus::kOutOfRange, "pan-tilt report: unused bits set");
       }
       PanTiltReport m;
@@ -167,6 +171,8 @@ PayloadDecoded decode_payload(const dbw::CanFrame& f) {
       m.fitted = d[4] & 1;
       m.moving = d[4] & 2;
       m.refused = d[4] & 4;
+      m.acked = d[5] & 0x10;
+      m.ack = d[5] & 0x0F;
       m.counter = counter;
       out.message = m;
       return out;
@@ -195,11 +201,13 @@ PayloadDecoded decode_payload(const dbw::CanFrame& f) {
                       "load report: channel " + std::to_string(m.channel) + " of " +
                           std::to_string(m.channels) + " (1..8 channels)");
       }
-      if ((d[1] & 0xFC) != 0) {
+      if ((d[1] & 0x08) != 0) {
         return refuse(dbw::DecodeStatus::kOutOfRange, "load report: unused bits of byte 1 set");
       }
       m.on = d[1] & 1;
       m.fault = d[1] & 2;
+      m.acked = d[1] & 4;
+      m.ack = d[1] >> 4;
       m.current_a = get16(d, 2) / kCurrentScale;
       m.fault_current_a = get16(d, 4) / kCurrentScale;
       m.counter = counter;

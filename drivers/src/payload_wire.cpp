@@ -35,6 +35,9 @@ void PayloadWireOptions::validate() const {
   f.require(check::in_range(name_period_s, 0.01, 60.0), "name_period_s", "must be in [0.01, 60]");
   f.require(check::positive(report_timeout_s), "report_timeout_s", "must be > 0");
   f.require(check::positive(resync_after_s), "resync_after_s", "must be > 0");
+  f.require(check::positive(retry_s), "retry_s", "must be > 0");
+  f.require(max_tries >= 1 && max_tries <= 7, "max_tries",
+            "must be in [1, 7] (the counter's window)");
   limits.validate();
 }
 
@@ -65,6 +68,8 @@ bool PayloadWireServer::receive(const dbw::CanFrame& f, double t) {
     if (!pan_tilt_in_.accept(c->counter, t, opt_.resync_after_s)) {
       return reject("pan-tilt command: counter did not advance");
     }
+    pan_tilt_acked_ = true;
+    pan_tilt_ack_ = c->counter;
     // A value at a limit may arrive beyond it by the frame's resolution (1e-4): taken as the limit.
     const PanTiltLimits& lim = dev_.limits();
     auto snap = [](double v, double lo, double hi) {
@@ -95,6 +100,8 @@ bool PayloadWireServer::receive(const dbw::CanFrame& f, double t) {
       refusals_.push_back("load command refused: no channel " + std::to_string(c->channel));
       return true;
     }
+    load_acked_[c->channel] = true;
+    load_ack_[c->channel] = c->counter;
     const std::string& name = s.loads[c->channel].name;
     const PayloadResult r = c->action == pf::LoadAction::kResetFault
                                 ? dev_.reset_fault(name)
@@ -125,6 +132,8 @@ void PayloadWireServer::tick(double t, std::vector<dbw::CanFrame>* out) {
     r.fitted = s.pan_tilt.available;
     r.moving = s.pan_tilt.moving;
     r.refused = last_refused_;
+    r.acked = pan_tilt_acked_;
+    r.ack = pan_tilt_ack_;
     r.counter = next(&pan_tilt_out_);
     out->push_back(pf::encode(r));
   }
@@ -140,6 +149,8 @@ void PayloadWireServer::tick(double t, std::vector<dbw::CanFrame>* out) {
       r.fault = l.fault;
       r.current_a = std::max(0.0, l.current_a);
       r.fault_current_a = std::max(0.0, l.fault_current_a);
+      r.acked = load_acked_[i];
+      r.ack = load_ack_[i];
       r.counter = next(&load_out_);
       out->push_back(pf::encode(r));
     }
@@ -196,6 +207,7 @@ bool WirePayloads::receive(const dbw::CanFrame& f, double t) {
     report_ = *r;
     report_t_ = t;
     have_report_ = true;
+    follow_up(&pending_pan_tilt_, r->acked, r->ack, t, &pan_tilt_out_, "pan-tilt command");
     return true;
   }
   if (const auto* r = std::get_if<pf::LoadReport>(&d.message)) {
@@ -217,6 +229,7 @@ bool WirePayloads::receive(const dbw::CanFrame& f, double t) {
       events_.push_back(who + ": fault cleared");
     }
     c.reported = true;
+    follow_up(&c.pending, r->acked, r->ack, t, &load_out_, who + " command");
     return true;
   }
   if (const auto* r = std::get_if<pf::LoadName>(&d.message)) {
@@ -259,7 +272,29 @@ PayloadResult WirePayloads::command_pan_tilt(const PanTiltCommand& c) {
   if (!send_(pf::encode(m))) return {PayloadStatus::kNotAvailable, "the frame was not sent"};
   command_ = c;
   commanded_ = true;
+  pending_pan_tilt_ = {true, m, clock_(), 1};
   return {};
+}
+
+template <class Frame>
+void WirePayloads::follow_up(Pending<Frame>* p, bool acked, uint8_t ack, double t, uint8_t* counter,
+                             const std::string& what) {
+  if (!p->active) return;
+  if (acked && ack == p->frame.counter) {
+    p->active = false;
+    return;
+  }
+  if (t - p->sent_t < opt_.retry_s) return;
+  if (p->tries >= opt_.max_tries) {
+    p->active = false;
+    events_.push_back(what + ": not acknowledged after " + std::to_string(p->tries) + " sends");
+    return;
+  }
+  p->frame.counter = next(counter);
+  send_(pf::encode(p->frame));
+  p->sent_t = t;
+  ++p->tries;
+  ++counts_.resent;
 }
 
 int WirePayloads::find(const std::string& name) const {
@@ -284,6 +319,7 @@ PayloadResult WirePayloads::send_load(const std::string& name, pf::LoadAction a)
   m.action = a;
   m.counter = next(&load_out_);
   if (!send_(pf::encode(m))) return {PayloadStatus::kNotAvailable, "the frame was not sent"};
+  channels_[static_cast<size_t>(i)].pending = {true, m, clock_(), 1};
   return {};
 }
 

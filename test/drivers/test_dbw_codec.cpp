@@ -354,9 +354,9 @@ TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
   const auto& lr = dbc.at(pf::kLoadReportId);
   const auto& ln = dbc.at(pf::kLoadNameId);
   ASSERT_EQ(ptc.size(), 5u);
-  ASSERT_EQ(ptr.size(), 7u);
+  ASSERT_EQ(ptr.size(), 9u);
   ASSERT_EQ(lc.size(), 4u);
-  ASSERT_EQ(lr.size(), 8u);
+  ASSERT_EQ(lr.size(), 10u);
   ASSERT_EQ(ln.size(), 9u);
   // Every signal of every payload frame, for random values: the DBC's reading is the decoder's.
   std::mt19937 rng(23);
@@ -373,6 +373,8 @@ TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
     EXPECT_EQ(raw(a, ptc.at("Counter")), am.counter);
     EXPECT_EQ(raw(a, ptc.at("Crc")), a.data[7]);
     pf::PanTiltReport r{ang(rng), ang(rng), bit(), bit(), bit(), c};
+    r.acked = bit();
+    r.ack = static_cast<uint8_t>(rng() % 16);
     const CanFrame b = pf::encode(r);
     const auto bm = std::get<pf::PanTiltReport>(pf::decode_payload(b).message);
     EXPECT_NEAR(value(b, ptr.at("Pan")), bm.pan_rad, 1e-12);
@@ -380,6 +382,8 @@ TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
     EXPECT_EQ(raw(b, ptr.at("Fitted")), bm.fitted ? 1u : 0u);
     EXPECT_EQ(raw(b, ptr.at("Moving")), bm.moving ? 1u : 0u);
     EXPECT_EQ(raw(b, ptr.at("Refused")), bm.refused ? 1u : 0u);
+    EXPECT_EQ(raw(b, ptr.at("AckValid")), bm.acked ? 1u : 0u);
+    EXPECT_EQ(raw(b, ptr.at("Ack")), bm.ack);
     EXPECT_EQ(raw(b, ptr.at("Counter")), bm.counter);
     const pf::LoadCommand lcm{static_cast<uint8_t>(rng() % 8),
                               static_cast<pf::LoadAction>(rng() % 3), c};
@@ -395,6 +399,8 @@ TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
     lrm.fault = bit();
     lrm.current_a = amps(rng);
     lrm.fault_current_a = amps(rng);
+    lrm.acked = bit();
+    lrm.ack = static_cast<uint8_t>(rng() % 16);
     lrm.counter = c;
     const CanFrame e = pf::encode(lrm);
     const auto em = std::get<pf::LoadReport>(pf::decode_payload(e).message);
@@ -402,6 +408,8 @@ TEST(DbwCodec, TheDbcFileDescribesThePayloadFrames) {
     EXPECT_EQ(raw(e, lr.at("Channels")), em.channels);
     EXPECT_EQ(raw(e, lr.at("On")), em.on ? 1u : 0u);
     EXPECT_EQ(raw(e, lr.at("Fault")), em.fault ? 1u : 0u);
+    EXPECT_EQ(raw(e, lr.at("AckValid")), em.acked ? 1u : 0u);
+    EXPECT_EQ(raw(e, lr.at("Ack")), em.ack);
     EXPECT_NEAR(value(e, lr.at("Current")), em.current_a, 1e-9);
     EXPECT_NEAR(value(e, lr.at("FaultCurrent")), em.fault_current_a, 1e-9);
     EXPECT_EQ(raw(e, lr.at("Counter")), em.counter);

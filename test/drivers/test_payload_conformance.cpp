@@ -3,6 +3,7 @@
 // the same behaviour, checked on what state() reports.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <deque>
 #include <memory>
@@ -267,6 +268,66 @@ TEST(PayloadWire, ReplayedAndCorruptFramesAreRejectedAndNotApplied) {
   // After resync_after_s of silence a restarted module's counter is taken.
   EXPECT_TRUE(server.receive(pf::encode(pf::PanTiltCommand{0.2, 0.0, 1.0, 1}), 2.0));
   EXPECT_EQ(server.counts().applied, 2);
+}
+
+// The module's commands over a link that loses frames: each is sent again, with the next
+// counter, until a report acknowledges it; given up after max_tries, and said so.
+TEST(PayloadWire, LostCommandsAreSentAgainUntilAcknowledged) {
+  sim::Simulator sim = make_sim();
+  auto dev = make_sim_payloads(sim);
+  PayloadWireServer server(*dev, PayloadWireOptions{});
+  std::deque<dbw::CanFrame> to_vehicle;
+  int drop = 0;  // command frames still to lose
+  WirePayloads wire(
+      PayloadWireOptions{},
+      [&](const dbw::CanFrame& f) {
+        if (drop > 0) {
+          --drop;
+        } else {
+          to_vehicle.push_back(f);
+        }
+        return true;
+      },
+      [&] { return sim.now(); });
+  std::vector<dbw::CanFrame> out;
+  auto run = [&](double s) {
+    for (int i = 0; i < static_cast<int>(std::lround(s / 0.01)); ++i) {
+      for (const dbw::CanFrame& f : to_vehicle) server.receive(f, sim.now());
+      to_vehicle.clear();
+      sim.advance(0.01);
+      out.clear();
+      server.tick(sim.now(), &out);
+      for (const dbw::CanFrame& f : out) wire.receive(f, sim.now());
+    }
+  };
+  run(1.1);  // the names
+  drop = 3;
+  ASSERT_TRUE(wire.command_pan_tilt({0.5, 0.0, 1.0}).ok());
+  run(1.5);
+  EXPECT_EQ(wire.counts().resent, 3);
+  EXPECT_NEAR(wire.state().pan_tilt.pan_rad, 0.5, 1e-3);
+  drop = 2;
+  ASSERT_TRUE(wire.command_load("winch", true).ok());
+  run(1.0);
+  EXPECT_EQ(wire.counts().resent, 5);
+  EXPECT_TRUE(load(wire.state(), "winch")->on);
+  // Acknowledged at once: nothing sent again.
+  ASSERT_TRUE(wire.command_load("winch", false).ok());
+  run(1.0);
+  EXPECT_EQ(wire.counts().resent, 5);
+  EXPECT_FALSE(load(wire.state(), "winch")->on);
+  // Nothing gets through.
+  drop = 100;
+  ASSERT_TRUE(wire.command_pan_tilt({-0.5, 0.0, 1.0}).ok());
+  run(1.5);
+  EXPECT_EQ(wire.counts().resent, 9);  // five sends in all
+  std::vector<std::string> ev;
+  wire.take_events(&ev);
+  EXPECT_NE(std::find(ev.begin(), ev.end(), "pan-tilt command: not acknowledged after 5 sends"),
+            ev.end());
+  EXPECT_NEAR(wire.state().pan_tilt.pan_rad, 0.5, 1e-3);  // where the last command taken put it
+  // Sent again with new counters: none refused by the vehicle as a replay.
+  EXPECT_EQ(server.counts().rejected, 0);
 }
 
 TEST(PayloadWire, TheModuleSideRefusesCommandsWithoutAReportingHead) {

@@ -32,9 +32,13 @@ TEST(PayloadFrames, RoundTripsAtTheirResolution) {
     EXPECT_NEAR(ba.tilt_rad, a.tilt_rad, 0.5e-4 + 1e-12);
     EXPECT_NEAR(ba.rate_rad_s, a.rate_rad_s, 0.5e-4 + 1e-12);
     EXPECT_EQ(ba.counter, c);
-    const PanTiltReport r{ang(rng), ang(rng), k % 2 == 0, k % 3 == 0, k % 5 == 0, c};
+    PanTiltReport r{ang(rng), ang(rng), k % 2 == 0, k % 3 == 0, k % 5 == 0, c};
+    r.acked = k % 7 != 0;
+    r.ack = static_cast<uint8_t>((k * 3) % 16);
     const auto br = std::get<PanTiltReport>(decode_payload(encode(r)).message);
     EXPECT_NEAR(br.pan_rad, r.pan_rad, 0.5e-4 + 1e-12);
+    EXPECT_EQ(br.acked, r.acked);
+    EXPECT_EQ(br.ack, r.ack);
     EXPECT_EQ(br.fitted, r.fitted);
     EXPECT_EQ(br.moving, r.moving);
     EXPECT_EQ(br.refused, r.refused);
@@ -45,6 +49,8 @@ TEST(PayloadFrames, RoundTripsAtTheirResolution) {
     l.fault = k % 3 == 0;
     l.current_a = amps(rng);
     l.fault_current_a = amps(rng);
+    l.acked = k % 4 != 0;
+    l.ack = static_cast<uint8_t>((k * 5) % 16);
     l.counter = c;
     const PayloadDecoded dl = decode_payload(encode(l));
     ASSERT_EQ(dl.status, DecodeStatus::kOk) << dl.reason;
@@ -53,6 +59,8 @@ TEST(PayloadFrames, RoundTripsAtTheirResolution) {
     EXPECT_EQ(bl.channels, l.channels);
     EXPECT_EQ(bl.on, l.on);
     EXPECT_EQ(bl.fault, l.fault);
+    EXPECT_EQ(bl.acked, l.acked);
+    EXPECT_EQ(bl.ack, l.ack);
     EXPECT_NEAR(bl.current_a, l.current_a, 0.005 + 1e-9);
     EXPECT_NEAR(bl.fault_current_a, l.fault_current_a, 0.005 + 1e-9);
     const LoadCommand m{static_cast<uint8_t>(k % 8), static_cast<LoadAction>(k % 3), c};
@@ -143,6 +151,9 @@ TEST(PayloadFrames, ForeignIdsAndBadFieldsAreRefusedWithAReason) {
   CanFrame r = encode(PanTiltReport{0.0, 0.0, true, false, false, 1});
   r.data[4] |= 0x08;
   EXPECT_EQ(reason(resealed(r)), "pan-tilt report: unused bits set");
+  r = encode(PanTiltReport{0.0, 0.0, true, false, false, 1});
+  r.data[5] = 0x20;  // above the acknowledgement's bits
+  EXPECT_EQ(reason(resealed(r)), "pan-tilt report: unused bits set");
   LoadReport lr;
   lr.channels = 2;
   lr.channel = 1;
@@ -150,7 +161,7 @@ TEST(PayloadFrames, ForeignIdsAndBadFieldsAreRefusedWithAReason) {
   l.data[0] = 0x22;  // channel 2 of 2
   EXPECT_EQ(reason(resealed(l)), "load report: channel 2 of 2 (1..8 channels)");
   l.data[0] = 0x21;
-  l.data[1] = 0x04;
+  l.data[1] = 0x08;
   EXPECT_EQ(reason(resealed(l)), "load report: unused bits of byte 1 set");
   LoadName n;
   n.chars = {'a', 'b', 'c', 'd'};
@@ -202,6 +213,12 @@ TEST(PayloadFrames, EncodeRefusesValuesOutOfTheirFields) {
   l.channel = 0;
   l.current_a = -1.0;
   EXPECT_THROW(encode(l), std::invalid_argument);
+  l.current_a = 1.0;
+  l.ack = 16;
+  EXPECT_THROW(encode(l), std::invalid_argument);
+  PanTiltReport r;
+  r.ack = 16;
+  EXPECT_THROW(encode(r), std::invalid_argument);
   LoadName n;
   n.limit_a = 128.0;
   EXPECT_THROW(encode(n), std::invalid_argument);

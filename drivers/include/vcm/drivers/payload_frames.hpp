@@ -6,12 +6,14 @@
 //         (pan positive to the left, tilt positive up); 4-5 slew rate u16, 1e-4 rad/s per bit
 //         (1..31416)
 //   0x081 pan-tilt report (vehicle -> module, 20 Hz): bytes 0-1 pan, 2-3 tilt as 0x080, where the
-//         head is; byte 4 bit 0 fitted, bit 1 moving, bit 2 the last command was refused; byte 5 0
+//         head is; byte 4 bit 0 fitted, bit 1 moving, bit 2 the last command was refused; byte 5
+//         bits 0-3 the counter of the last pan-tilt command taken, bit 4 set once one was taken
 //   0x082 load command (module -> vehicle): byte 0 channel (0..7); byte 1 action (0 off, 1 on,
 //         2 reset the fault); bytes 2-5 zero
 //   0x083 load report (vehicle -> module, 10 Hz per channel): byte 0 channel (bits 0-3) and the
 //         number of channels (bits 4-7, 1..8); byte 1 bit 0 on, bit 1 over-current fault
-//         latched; bytes 2-3 current, 4-5 the current that tripped it (0 without a fault), u16,
+//         latched, bit 2 set once a command for the channel was taken, bits 4-7 that command's
+//         counter; bytes 2-3 current, 4-5 the current that tripped it (0 without a fault), u16,
 //         0.01 A per bit (saturated at 655.35 A)
 //   0x084 load name (vehicle -> module, each part once a second): byte 0 channel (bits 0-3) and
 //         part (bits 4-7, 0..4); bytes 1-4 four characters of the name from 4 x part (NUL-padded);
@@ -55,6 +57,8 @@ struct PanTiltReport {
   bool moving = false;
   bool refused = false;  ///< the last pan-tilt command was refused (out of the travel)
   uint8_t counter = 0;
+  bool acked = false;  ///< a pan-tilt command was taken since the start
+  uint8_t ack = 0;     ///< the counter of the last one taken (applied or refused), 0..15
 };
 
 enum class LoadAction : uint8_t { kOff = 0, kOn = 1, kResetFault = 2 };
@@ -72,6 +76,8 @@ struct LoadReport {
   bool fault = false;
   double current_a = 0.0;        ///< [A], 0.01 A resolution, >= 0
   double fault_current_a = 0.0;  ///< [A]
+  bool acked = false;            ///< a load command for this channel was taken since the start
+  uint8_t ack = 0;               ///< the counter of the last one taken, 0..15
   uint8_t counter = 0;
 };
 

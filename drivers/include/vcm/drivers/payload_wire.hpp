@@ -4,9 +4,13 @@
 //
 // Counters: each end checks each frame type's 4-bit counter with dbw::counter_advanced (a
 // replayed, stale or reordered frame is refused); after resync_after_s without a frame of a type
-// its next one is taken with any counter (a restarted peer). Names come from the vehicle's name
-// frames; a load is listed once its name has arrived (within name_period_s of the first report).
-// Nothing throws after construction; bad frames are counted with the last one's reason.
+// its next one is taken with any counter (a restarted peer). The reports carry the counter of the
+// last command the vehicle took (0x081 for the head, 0x083 per load): the module sends a command
+// again, with the next counter, when a report retry_s after it does not acknowledge it, at most
+// max_tries times in all (the commands are absolute, so one taken twice does no harm). Names come
+// from the vehicle's name frames; a load is listed once its name has arrived (within name_period_s
+// of the first report). Nothing throws after construction; bad frames are counted with the last
+// one's reason.
 #pragma once
 
 #include <array>
@@ -26,6 +30,8 @@ struct PayloadWireOptions {
   double name_period_s = 1.0;     ///< every channel's name frames
   double report_timeout_s = 0.5;  ///< the module: no pan-tilt report this long, not available
   double resync_after_s = 1.0;
+  double retry_s = 0.15;  ///< the module: unacknowledged this long, a command is sent again
+  int max_tries = 5;      ///< the module: sends of one command in all
   /// The module: the head's travel and speed, checked before a command goes out (the vehicle's
   /// head checks its own and reports a refusal).
   PanTiltLimits limits;
@@ -38,6 +44,7 @@ struct PayloadWireCounts {
   long applied = 0;   ///< the vehicle: commands applied to the device
   long rejected = 0;  ///< frames that did not decode, counters that did not advance
   long refused = 0;   ///< the vehicle: well-formed commands its device refused
+  long resent = 0;    ///< the module: commands sent again for want of an acknowledgement
   std::string last_reject;
 };
 
@@ -72,6 +79,10 @@ class PayloadWireServer {
   uint8_t pan_tilt_out_ = 0, load_out_ = 0, name_out_ = 0;
   double next_pan_tilt_ = -1e9, next_load_ = -1e9, next_name_ = -1e9;
   bool last_refused_ = false;
+  bool pan_tilt_acked_ = false;
+  uint8_t pan_tilt_ack_ = 0;
+  std::array<bool, payload_frames::kMaxChannels> load_acked_{};
+  std::array<uint8_t, payload_frames::kMaxChannels> load_ack_{};
   std::vector<std::string> refusals_;
 };
 
@@ -95,14 +106,27 @@ class WirePayloads final : public Payloads {
   const PayloadWireCounts& counts() const { return counts_; }
 
  private:
+  /// A command sent and not yet acknowledged.
+  template <class Frame>
+  struct Pending {
+    bool active = false;
+    Frame frame;
+    double sent_t = 0.0;
+    int tries = 0;
+  };
   struct Channel {
     bool reported = false;
+    Pending<payload_frames::LoadCommand> pending;
     LoadState state;
     std::array<std::array<char, 4>, payload_frames::kNameParts> parts{};
     unsigned parts_seen = 0;  ///< bit per part
   };
   int find(const std::string& name) const;
   PayloadResult send_load(const std::string& name, payload_frames::LoadAction a);
+  /// Clears `p` when acknowledged, else sends it again when retry_s has passed (or gives up).
+  template <class Frame>
+  void follow_up(Pending<Frame>* p, bool acked, uint8_t ack, double t, uint8_t* counter,
+                 const std::string& what);
 
   PayloadWireOptions opt_;
   Send send_;
@@ -115,6 +139,7 @@ class WirePayloads final : public Payloads {
   payload_frames::PanTiltReport report_;
   PanTiltCommand command_;
   bool commanded_ = false;
+  Pending<payload_frames::PanTiltCommand> pending_pan_tilt_;
   std::vector<Channel> channels_;
   std::vector<std::string> events_;
 };

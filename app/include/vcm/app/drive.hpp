@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "vcm/app/autonomy.hpp"
+#include "vcm/drivers/payload_wire.hpp"
 #include "vcm/drivers/wire_devices.hpp"
 
 namespace vcm::app {
@@ -84,10 +85,11 @@ struct DriveSummary {
   std::string computer_temp;
   std::string realtime;  ///< what the control thread got (or why not)
   drivers::WireCounts wire;
-  long perception_fused = 0;    ///< frames fused into the perceived map
-  long perception_dropped = 0;  ///< frames a busy perception stage could not take
-  long governed_steps = 0;      ///< steps the speed governor cut the throttle or braked
-  double speed_max_mps = 0.0;   ///< the estimate's largest |speed|
+  drivers::PayloadWireCounts payloads;  ///< the payload frames (0x080-0x08F) received
+  long perception_fused = 0;            ///< frames fused into the perceived map
+  long perception_dropped = 0;          ///< frames a busy perception stage could not take
+  long governed_steps = 0;              ///< steps the speed governor cut the throttle or braked
+  double speed_max_mps = 0.0;           ///< the estimate's largest |speed|
   /// The operator station (nullopt without one): the control thread's cost of the hand-over
   /// per step [ms], and the server's counts.
   std::optional<double> ocu_ms_p50, ocu_ms_max;

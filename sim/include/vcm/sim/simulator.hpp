@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "vcm/sim/laser.hpp"
+#include "vcm/sim/payloads.hpp"
 #include "vcm/sim/plant.hpp"
 #include "vcm/sim/sensors.hpp"
 #include "vcm/sim/stereo_camera.hpp"
@@ -17,13 +18,14 @@ namespace vcm::sim {
 
 /// Random streams: the GNSS uses Rng(seed).split(kGnssStream), the IMU split(kImuStream), the
 /// laser split(kLaserStream), the stereo camera split(kStereoStream), the video camera
-/// split(kVideoStream).
+/// split(kVideoStream), the payloads split(kPayloadStream).
 struct SimulatorOptions {
   static constexpr uint64_t kGnssStream = 1;
   static constexpr uint64_t kImuStream = 2;
   static constexpr uint64_t kLaserStream = 3;
   static constexpr uint64_t kStereoStream = 4;
   static constexpr uint64_t kVideoStream = 5;
+  static constexpr uint64_t kPayloadStream = 6;
   double physics_dt_s = 0.001;  ///< fixed integration step, in (0, 0.01]
   uint64_t seed = 1;
   EncoderParams encoders;
@@ -36,6 +38,9 @@ struct SimulatorOptions {
   StereoCameraParams stereo;
   bool video_enabled = false;  ///< the operator's JPEG video (the left camera)
   VideoCameraParams video;
+  /// The pan-tilt head (the video camera follows it) and the switched loads.
+  bool payloads_enabled = false;
+  PayloadsParams payloads;
   ObstacleHeights obstacle_heights;  ///< what the laser and the cameras see of the obstacles
   /// The vehicle's temperatures (world.ambient_c of the scenario) and their sensors.
   double ambient_c = 25.0;
@@ -79,6 +84,7 @@ class Simulator {
   VideoCameraModel* video() { return video_.get(); }
   const ThermalModel& thermal() const { return thermal_; }
   HealthSensorModel& health() { return health_; }
+  PayloadsModel* payloads() { return payloads_.get(); }
 
  private:
   SimulatorOptions options_;
@@ -92,6 +98,7 @@ class Simulator {
   std::unique_ptr<VideoCameraModel> video_;
   ThermalModel thermal_;
   HealthSensorModel health_;
+  std::unique_ptr<PayloadsModel> payloads_;
   double t_start_ = 0.0;  ///< origin of the physics grid
   uint64_t steps_ = 0;    ///< grid points reached
   void update_sensors();

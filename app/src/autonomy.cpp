@@ -332,6 +332,7 @@ const StepRecord& Autonomy::step(double t) {
   si.controller_fault =
       target == Mode::kTeleop && teleop_ctrl_ ? teleop_ctrl_->fault() : ctrl_->fault();
   const drivers::DbwFeedback fb = dev_.dbw->feedback();
+  rec_.feedback = fb;
   si.dbw_ok = fb.ok;
   si.dbw_override = fb.override_active;
   si.dbw_reason = fb.fault;

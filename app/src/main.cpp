@@ -15,6 +15,7 @@
 #include "vcm/app/drive.hpp"
 #include "vcm/app/identify.hpp"
 #include "vcm/app/plan_command.hpp"
+#include "vcm/app/replay.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/app/scenario_generator.hpp"
@@ -191,6 +192,29 @@ int main(int argc, char** argv) {
   sim->add_option("--out", opt.out_dir, "Output folder (created if missing)")
       ->capture_default_str();
   sim->add_flag("--quiet", quiet, "No progress and no summary table");
+  sim->add_option("--record", opt.record.path,
+                  "Record the run into this MCAP file (devices, estimate, commands, truth)");
+  sim->add_option("--record-camera-hz", opt.record.camera_hz,
+                  "With --record: the left camera image at most this often (0: none)")
+      ->capture_default_str();
+
+  vcm::app::ReplayOptions rp_opt;
+  std::string rp_estimator, rp_controller, rp_solver, rp_estimator_config;
+  CLI::App* replay = app.add_subcommand(
+      "replay", "Feed a recording's device messages to the estimator and the controllers again");
+  replay->add_option("file", rp_opt.file, "The MCAP recording (vcm sim --record)")->required();
+  CLI::Option* rp_est =
+      replay->add_option("--estimator", rp_estimator, "slip|noslip (default: the recording's)");
+  CLI::Option* rp_ctrl = replay->add_option("--controller", rp_controller,
+                                            "pid|rule|mpc|auto (default: the recording's)");
+  CLI::Option* rp_solv =
+      replay->add_option("--solver", rp_solver, "ipopt|nlopt (default: the recording's)");
+  CLI::Option* rp_cfg =
+      replay->add_option("--estimator-config", rp_estimator_config,
+                         "The estimator's tuning YAML (default: the recording's)");
+  replay->add_option("--out", rp_opt.out_dir, "Output folder (created if missing)")
+      ->capture_default_str();
+  replay->add_flag("--quiet", quiet, "No summary line");
 
   vcm::app::IdentifyOptions id_opt;
   std::string id_out;
@@ -320,6 +344,26 @@ int main(int argc, char** argv) {
       return run_sim(scenario_file, opt, quiet);
     }
     if (identify->parsed()) return run_identify(id_opt, id_out);
+    if (replay->parsed()) {
+      if (rp_est->count() > 0) rp_opt.estimator = rp_estimator;
+      if (rp_ctrl->count() > 0) rp_opt.controller = rp_controller;
+      if (rp_solv->count() > 0) rp_opt.solver = rp_solver;
+      if (rp_cfg->count() > 0) rp_opt.estimator_config = rp_estimator_config;
+      const vcm::app::ReplaySummary s = vcm::app::run_replay(rp_opt);
+      if (!quiet) {
+        std::printf(
+            "vcm replay: %ld steps (%.1f s recorded) in %.2f s; estimator %s: %s; outputs "
+            "%s/log.csv, "
+            "%s/summary.json\n",
+            s.steps, s.sim_time_s, s.wall_time_s, s.estimator.c_str(),
+            s.estimate_mismatches == 0
+                ? "the recorded estimate reproduced exactly"
+                : (std::to_string(s.estimate_mismatches) + " steps differ from the recording")
+                      .c_str(),
+            rp_opt.out_dir.c_str(), rp_opt.out_dir.c_str());
+      }
+      return kExitOk;
+    }
     if (vehicle->parsed()) {
       if (veh_seed_opt->count() > 0) veh_opt.seed = veh_seed;
       veh_opt.cameras = !no_cameras;

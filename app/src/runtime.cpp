@@ -45,6 +45,7 @@ void RunOptions::validate() const {
   if (!(std::isfinite(physics_dt_s) && physics_dt_s > 0.0 && physics_dt_s <= 0.01)) {
     throw ConfigError("physics_dt_s must be in (0, 0.01] s");
   }
+  record.validate();
 }
 
 RunOptions default_run_options() {
@@ -116,10 +117,22 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ao.guidance = gopt;
   Devices devices{dev.dbw.get(), dev.encoders.get(), dev.gnss.get(),
                   dev.imu.get(), dev.laser.get(),    dev.stereo.get()};
+  const VehicleDescription vehicle = describe(sc.vehicle, sc.name);
+  std::unique_ptr<StepRecorder> recorder;
+  uint16_t truth_channel = 0;
+  if (!opt.record.path.empty()) {
+    AutonomyOptions md = ao;
+    md.estimator = opt.estimator;  // "truth" stays truth: replay refuses it
+    recorder = std::make_unique<StepRecorder>(
+        opt.record,
+        recording_metadata("sim", sc.name, vehicle, *dev.encoders, sc.mission, sc.start, md));
+    truth_channel = recorder->recorder().channel("/vcm/truth", "vcm.Truth");
+    devices = recorder->wrap(devices);
+  }
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(
-        devices, describe(sc.vehicle, sc.name), sc.mission, sc.start, ao,
+        devices, vehicle, sc.mission, sc.start, ao,
         opt.estimator == "truth" ? make_truth_oracle(simulator) : nullptr);
   } catch (const std::invalid_argument& e) {
     throw ConfigError(sc.source + ": " + e.what());
@@ -177,6 +190,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       autonomy->set_obstacles(std::move(obstacles));
     }
     // 1. The vehicle-side step: read, estimate, behave, supervise, control, send.
+    if (recorder) recorder->begin_step(t);
     const StepRecord& r = autonomy->step(t);
     const sim::PlantState& tr = simulator.truth();
     const VehicleState& est = r.estimate;
@@ -317,6 +331,20 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       if (!reason.empty()) join_event(&row.event, "end: " + reason);
       log->write(row);
     }
+    if (recorder) {
+      std::string ev = event;
+      if (!reason.empty()) join_event(&ev, "end: " + reason);
+      recorder->end_step(r, *autonomy, ev);
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "{\"scored\":%s,\"slip_l\":%s,\"slip_r\":%s,\"t\":%s,\"vx\":%s,"
+                    "\"vy\":%s,\"wz\":%s,\"x\":%s,\"y\":%s,\"yaw\":%s}",
+                    active && score_estimate ? "true" : "false", exact(tr.slip_l).c_str(),
+                    exact(tr.slip_r).c_str(), exact(t).c_str(), exact(tr.vx).c_str(),
+                    exact(tr.vy).c_str(), exact(tr.wz).c_str(), exact(tr.pose.x).c_str(),
+                    exact(tr.pose.y).c_str(), exact(tr.pose.yaw).c_str());
+      recorder->recorder().write(truth_channel, t, t, buf);
+    }
     if (!reason.empty()) break;
     if (opt.progress && t >= next_progress) {
       opt.progress(t, sc.duration_s);
@@ -330,6 +358,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   }
 
   if (log) log->close();
+  if (recorder) recorder->close();
   sum.completed = completed;
   sum.reason = reason;
   sum.sim_time_s = simulator.now();

@@ -99,6 +99,7 @@ struct StepRecord {
   bool nav_ran = false;              ///< false without a valid estimate
   control::GuidanceOutput guidance;  ///< setpoints (speed 0 when stopping) and the projection
   SupervisorDecision decision;
+  drivers::DbwFeedback feedback;  ///< the drive-by-wire unit's report this step took
   bool controller_ran = false;
   control::ControlOutput control;  ///< the controller's output, or the supervisor's hold
   DbwCommand command;              ///< what was sent

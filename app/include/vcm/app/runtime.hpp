@@ -8,6 +8,7 @@
 #include <string>
 
 #include "vcm/app/metrics.hpp"
+#include "vcm/app/recording.hpp"
 #include "vcm/app/scenario.hpp"
 
 namespace vcm::app {
@@ -23,6 +24,8 @@ struct RunOptions {
   std::optional<double> control_rate_hz;  ///< overrides the scenario's control_rate_hz
   double physics_dt_s = 0.001;
   std::string out_dir;  ///< empty: write no files
+  /// An MCAP recording of the run (record.path empty: none), with the truth on /vcm/truth.
+  RecordOptions record;
   /// Called about once per simulated second with (sim time, duration).
   std::function<void(double, double)> progress;
 

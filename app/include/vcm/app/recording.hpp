@@ -1,0 +1,71 @@
+// `--record FILE.mcap`: the runtime's MCAP recording (channels and schemas: docs/RECORDING.md).
+// The device messages are recorded by wrappers around the devices as Autonomy reads them
+// (vcm/drivers/recording.hpp); after each control step the runtime adds the step's estimate,
+// command, state, events (foxglove.Log), the world -> base_link transform
+// (foxglove.FrameTransform) and the estimate as a foxglove.LocationFix on a datum. The
+// recording only observes: a run is the same with or without it.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "vcm/app/autonomy.hpp"
+#include "vcm/core/mission.hpp"
+#include "vcm/drivers/recording.hpp"
+
+namespace vcm::app {
+
+struct RecordOptions {
+  std::string path;        ///< the MCAP file; empty: no recording
+  double camera_hz = 1.0;  ///< the stereo pair's left image at most this often (0: none) [Hz]
+  /// The local plane's origin for foxglove.LocationFix [deg] (WGS-84).
+  double datum_lat_deg = 45.0;
+  double datum_lon_deg = 0.0;
+  /// Throws ConfigError naming the option.
+  void validate() const;
+};
+
+/// The recording's "vcm.recording" metadata: what replay needs to build the same runtime.
+std::map<std::string, std::string> recording_metadata(const std::string& source,
+                                                      const std::string& scenario,
+                                                      const VehicleDescription& vehicle,
+                                                      const drivers::Encoders& encoders,
+                                                      const Mission& mission, const Pose2& start,
+                                                      const AutonomyOptions& options);
+/// A mission as JSON text and back (the scenario's mission keys, SI units: headings in rad).
+/// mission_from_json throws std::invalid_argument naming the field.
+std::string mission_to_json(const Mission& m);
+Mission mission_from_json(const std::string& text);
+/// The step's /vcm/estimate message (vcm.Estimate): replay compares these texts, which are equal
+/// exactly when every value is the same double.
+std::string estimate_json(const StepRecord& r);
+/// A double as the shortest text that reads back to the same value.
+std::string exact(double v);
+
+class StepRecorder {
+ public:
+  /// Opens the file and writes the metadata. Throws ConfigError on bad options,
+  /// std::runtime_error naming the file when it cannot be written.
+  StepRecorder(const RecordOptions& options, const std::map<std::string, std::string>& metadata);
+  ~StepRecorder();
+
+  /// The devices to hand Autonomy instead of `d` (the same devices, recorded on the way).
+  Devices wrap(const Devices& d);
+  /// Before Autonomy::step(t).
+  void begin_step(double t) { rec_->set_step_time(t); }
+  /// After the step: its estimate, command, state, events and transforms. `event` is the
+  /// step's events as the caller logs them.
+  void end_step(const StepRecord& r, const Autonomy& a, const std::string& event);
+  drivers::Recorder& recorder() { return *rec_; }
+  /// Ends the file. Throws std::runtime_error on an I/O error.
+  void close();
+
+ private:
+  RecordOptions opt_;
+  std::unique_ptr<drivers::Recorder> rec_;
+  drivers::RecordingDevices wrapped_;
+  double lat0_, lon0_, m_per_deg_lat_, m_per_deg_lon_;
+};
+
+}  // namespace vcm::app

@@ -1,0 +1,115 @@
+// Recording the devices into an MCAP file (vcm/drivers/mcap.hpp), and the JSON codec of their
+// messages that replay (vcm/drivers/replay.hpp) reads back. Every message is JSON (message
+// encoding "json") with a JSON Schema in its Schema record: Foxglove's published schemas for
+// foxglove.* (read from a folder of NAME.json files, config/mcap/ as shipped), ours (vcm.*) written
+// out by this module.
+//
+// Times: a message's log_time is the control step that received it (the runtime's clock),
+// its publish_time the message's own time of validity; both in ns, negative times clamped to 0.
+// The JSON fields carry the exact doubles (shortest round-trip text): replay reads back the very
+// values the runtime saw. Non-finite doubles are written as null and read back as NaN.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vcm/drivers/devices.hpp"
+#include "vcm/drivers/mcap.hpp"
+
+namespace vcm::drivers {
+
+/// Topics of the device channels (the messages as the runtime received them).
+inline constexpr const char* kTopicEncoders = "/vcm/encoders";
+inline constexpr const char* kTopicImu = "/vcm/imu";
+inline constexpr const char* kTopicGnss = "/vcm/gnss";
+inline constexpr const char* kTopicDbwFeedback = "/vcm/dbw/feedback";
+inline constexpr const char* kTopicCamera = "/vcm/camera/left";
+/// The runtime's estimate, one per control step, written after the step (replay's step marker).
+inline constexpr const char* kTopicEstimate = "/vcm/estimate";
+
+struct RecorderOptions {
+  /// The folder of Foxglove's JSON schemas (foxglove.NAME.json); required.
+  std::string foxglove_schema_dir;
+  /// The stereo pair's left image at most this often (0: none) [Hz].
+  double camera_hz = 1.0;
+  uint64_t chunk_size_bytes = 1 << 20;
+  /// Throws std::invalid_argument naming the field.
+  void validate() const;
+};
+
+/// The JSON text of each device message (the vcm.* schemas below) and back. The decoders throw
+/// std::invalid_argument naming the missing or mistyped field.
+std::string to_json(const EncoderReading& m);
+std::string to_json(const ImuReading& m);
+std::string to_json(const GnssFix& m);
+std::string to_json(const DbwFeedback& m);
+EncoderReading encoder_reading_from_json(const std::string& text);
+ImuReading imu_reading_from_json(const std::string& text);
+GnssFix gnss_fix_from_json(const std::string& text);
+DbwFeedback dbw_feedback_from_json(const std::string& text);
+
+/// The JSON Schema text of one of our schemas (vcm.EncoderReading, vcm.ImuReading, vcm.GnssFix,
+/// vcm.DbwFeedback, vcm.Command, vcm.Estimate, vcm.State, vcm.Truth); throws
+/// std::invalid_argument for another name.
+const std::string& vcm_schema(const std::string& name);
+
+/// An MCAP file being recorded: schemas registered once by name, channels by topic. Not
+/// thread-safe: one control thread writes. Throws std::runtime_error naming the file on an I/O
+/// error, std::invalid_argument for a foxglove schema whose file is not in the folder.
+class Recorder {
+ public:
+  Recorder(const std::string& path, RecorderOptions options);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// The channel on topic with the schema (foxglove.* or vcm.*), created on first use.
+  uint16_t channel(const std::string& topic, const std::string& schema);
+  /// One JSON message; times in s (see the file's comment).
+  void write(uint16_t channel, double log_time_s, double publish_time_s, const std::string& json);
+  void metadata(const std::string& name, const std::map<std::string, std::string>& md);
+  /// The control step whose device messages come next (their log time).
+  void set_step_time(double t) { step_t_ = t; }
+  double step_time() const { return step_t_; }
+  const RecorderOptions& options() const { return opt_; }
+  /// Ends the file (summary, index, footer). Throws std::runtime_error on an I/O error.
+  void close();
+  uint64_t message_count() const { return w_.message_count(); }
+  uint64_t bytes_written() const { return w_.bytes_written(); }
+
+  // The device messages as received, on their channels.
+  void record(const EncoderReading& m);
+  void record(const ImuReading& m);
+  void record(const GnssFix& m);
+  void record(const DbwFeedback& m);
+  /// The left image, at most camera_hz (grey mono8 or rgb8, as foxglove.RawImage).
+  void record(const StereoFrame& m);
+
+ private:
+  RecorderOptions opt_;
+  mcap::Writer w_;
+  std::map<std::string, uint16_t> schemas_;
+  std::map<std::string, uint16_t> channels_;
+  double step_t_ = 0.0;
+  double last_camera_t_ = -1e300;
+};
+
+/// The devices of a runtime with every message they deliver recorded on its way; each wrapper
+/// forwards to the device it wraps (which the caller keeps alive), so the run is the same with
+/// or without them.
+struct RecordingDevices {
+  std::unique_ptr<DriveByWire> dbw;
+  std::unique_ptr<Encoders> encoders;
+  std::unique_ptr<Gnss> gnss;
+  std::unique_ptr<Imu> imu;
+  std::unique_ptr<StereoCamera> stereo;  ///< null when given none
+};
+/// Any of the devices may be null (its wrapper is then null). The DriveByWire wrapper records
+/// each feedback() the runtime takes; commands are the runtime's to record (with their step).
+RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
+                                    Imu* imu, StereoCamera* stereo);
+
+}  // namespace vcm::drivers

@@ -1,0 +1,443 @@
+#include "vcm/drivers/recording.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "vcm/core/validate.hpp"
+
+namespace vcm::drivers {
+namespace {
+
+using nlohmann::json;
+
+// A JSON Schema object of named properties, all required.
+std::string object_schema(const std::string& title, const std::string& description,
+                          const std::vector<std::pair<std::string, std::string>>& props) {
+  json p = json::object();
+  json req = json::array();
+  for (const auto& [name, spec] : props) {
+    p[name] = json::parse(spec);
+    req.push_back(name);
+  }
+  json s = {{"title", title},
+            {"description", description},
+            {"type", "object"},
+            {"properties", p},
+            {"required", req}};
+  return s.dump(2);
+}
+
+const std::map<std::string, std::string>& vcm_schemas() {
+  static const std::map<std::string, std::string> schemas = [] {
+    const std::string num = R"({"type": ["number", "null"]})";
+    const std::string integer = R"({"type": "integer"})";
+    const std::string boolean = R"({"type": "boolean"})";
+    const std::string text = R"({"type": "string"})";
+    auto n = [&](const std::string& d) {
+      return R"({"type": ["number", "null"], "description": ")" + d + R"("})";
+    };
+    std::map<std::string, std::string> m;
+    m["vcm.EncoderReading"] = object_schema(
+        "vcm.EncoderReading", "Cumulative sprocket encoder counts of both tracks, sampled together",
+        {{"t", n("time of validity [s]")}, {"left_counts", integer}, {"right_counts", integer}});
+    m["vcm.ImuReading"] = object_schema(
+        "vcm.ImuReading",
+        "IMU sample, body frame REP-103 (x forward, y left, z up), means over the interval ending "
+        "at t",
+        {{"t", n("time of validity [s]")},
+         {"yaw_rate", n("z gyro [rad/s]")},
+         {"roll", n("[rad], positive left side up")},
+         {"pitch", n("[rad], positive nose down")},
+         {"six_axis", boolean},
+         {"roll_rate", n("x gyro [rad/s]")},
+         {"pitch_rate", n("y gyro [rad/s]")},
+         {"accel_x", n("specific force [m/s^2]")},
+         {"accel_y", n("specific force [m/s^2]")},
+         {"accel_z", n("specific force [m/s^2]")}});
+    m["vcm.GnssFix"] =
+        object_schema("vcm.GnssFix", "A GNSS fix as the receiver gave it, in the local ENU plane",
+                      {{"t", n("time of validity, the receiver's epoch [s]")},
+                       {"kind", R"({"enum": ["none", "gps", "dgps", "rtk_float", "rtk_fixed"]})"},
+                       {"x", n("east [m]")},
+                       {"y", n("north [m]")},
+                       {"sigma_m", n("1-sigma horizontal error estimate [m]")},
+                       {"hdop", num},
+                       {"has_velocity", boolean},
+                       {"speed_mps", n("ground speed [m/s]")},
+                       {"course", n("course over ground, ENU yaw convention [rad]")}});
+    m["vcm.DbwFeedback"] = object_schema(
+        "vcm.DbwFeedback", "The drive-by-wire unit's report",
+        {{"t", n("[s]")},
+         {"gear", R"({"type": "integer", "description": "-1 reverse, 0 neutral, 1 forward"})"},
+         {"ok", boolean},
+         {"fault", text},
+         {"enabled", boolean},
+         {"override_active", boolean}});
+    m["vcm.Command"] = object_schema(
+        "vcm.Command", "The drive-by-wire command sent at a control step (fractions in [0, 1])",
+        {{"t", n("the control step [s]")},
+         {"throttle", num},
+         {"brake_l", num},
+         {"brake_r", num},
+         {"gear", R"({"type": "integer", "description": "-1 reverse, 0 neutral, 1 forward"})"}});
+    m["vcm.Estimate"] =
+        object_schema("vcm.Estimate",
+                      "The estimator's state at a control step (world ENU, body REP-103, SI units)",
+                      {{"step_t", n("the control step [s]")},
+                       {"t", n("time of validity [s]")},
+                       {"x", num},
+                       {"y", num},
+                       {"yaw", num},
+                       {"vx", num},
+                       {"vy", num},
+                       {"wz", num},
+                       {"roll", num},
+                       {"pitch", num},
+                       {"v_l", num},
+                       {"v_r", num},
+                       {"slip_l", num},
+                       {"slip_r", num},
+                       {"slip_s", num},
+                       {"position_sigma_m", num},
+                       {"valid", boolean},
+                       {"status", text}});
+    m["vcm.State"] = object_schema(
+        "vcm.State", "The runtime's state at a control step (DESIGN.md section 6, and more)",
+        {{"t", n("[s]")},
+         {"mode", text},
+         {"dbw_state", text},
+         {"x", num},
+         {"y", num},
+         {"yaw", num},
+         {"speed_mps", num},
+         {"yaw_rate", num},
+         {"slip_l", num},
+         {"slip_r", num},
+         {"speed_limit_mps", num},
+         {"gnss_fix", text},
+         {"event", text},
+         {"controller_ran", boolean},
+         {"ctrl_status", text},
+         {"ctrl_ms", num},
+         {"speed_sp", num},
+         {"heading_sp", num},
+         {"cross_track", num},
+         {"heading_err", num}});
+    m["vcm.Truth"] = object_schema(
+        "vcm.Truth", "The simulated plant's true state at a control step (scoring only)",
+        {{"t", n("[s]")},
+         {"x", num},
+         {"y", num},
+         {"yaw", num},
+         {"vx", num},
+         {"vy", num},
+         {"wz", num},
+         {"slip_l", num},
+         {"slip_r", num},
+         {"scored", boolean}});
+    return m;
+  }();
+  return schemas;
+}
+
+double get_num(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw std::invalid_argument(std::string("missing field ") + key);
+  if (it->is_null()) return std::nan("");
+  if (!it->is_number()) throw std::invalid_argument(std::string("field ") + key + ": not a number");
+  return it->get<double>();
+}
+bool get_bool(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_boolean()) {
+    throw std::invalid_argument(std::string("field ") + key + ": missing or not a boolean");
+  }
+  return it->get<bool>();
+}
+int64_t get_int(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer()) {
+    throw std::invalid_argument(std::string("field ") + key + ": missing or not an integer");
+  }
+  return it->get<int64_t>();
+}
+std::string get_str(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_string()) {
+    throw std::invalid_argument(std::string("field ") + key + ": missing or not a string");
+  }
+  return it->get<std::string>();
+}
+json parse_object(const std::string& text) {
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("not a JSON object");
+  return j;
+}
+
+uint64_t to_ns(double t) {
+  if (!(t > 0.0)) return 0;  // negative, zero and NaN
+  if (t > 1.8e10) return uint64_t{18000000000} * 1000000000u;
+  return static_cast<uint64_t>(std::llround(t * 1e9));
+}
+
+const char* kBase64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+std::string base64(const uint8_t* p, size_t n) {
+  std::string out;
+  out.reserve((n + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < n; i += 3) {
+    const uint32_t v = (uint32_t{p[i]} << 16) | (uint32_t{p[i + 1]} << 8) | p[i + 2];
+    for (int k = 3; k >= 0; --k) out.push_back(kBase64[(v >> (6 * k)) & 63]);
+  }
+  if (i < n) {
+    uint32_t v = uint32_t{p[i]} << 16;
+    if (i + 1 < n) v |= uint32_t{p[i + 1]} << 8;
+    out.push_back(kBase64[(v >> 18) & 63]);
+    out.push_back(kBase64[(v >> 12) & 63]);
+    out.push_back(i + 1 < n ? kBase64[(v >> 6) & 63] : '=');
+    out.push_back('=');
+  }
+  return out;
+}
+
+json stamp(double t) {
+  const uint64_t ns = to_ns(t);
+  return {{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
+}
+
+// The recording wrappers.
+class RecDbw final : public DriveByWire {
+ public:
+  RecDbw(Recorder* r, DriveByWire* d) : r_(r), d_(d) {}
+  void send(const DbwCommand& cmd) override { d_->send(cmd); }
+  DbwFeedback feedback() const override {
+    DbwFeedback f = d_->feedback();
+    r_->record(f);
+    return f;
+  }
+  void enable() override { d_->enable(); }
+  void disable() override { d_->disable(); }
+
+ private:
+  Recorder* r_;
+  DriveByWire* d_;
+};
+class RecEncoders final : public Encoders {
+ public:
+  RecEncoders(Recorder* r, Encoders* d) : r_(r), d_(d) {}
+  void read(std::vector<EncoderReading>* out) override {
+    const size_t n = out->size();
+    d_->read(out);
+    for (size_t i = n; i < out->size(); ++i) r_->record((*out)[i]);
+  }
+  double counts_per_rev() const override { return d_->counts_per_rev(); }
+  double sprocket_radius_m() const override { return d_->sprocket_radius_m(); }
+
+ private:
+  Recorder* r_;
+  Encoders* d_;
+};
+template <class Device, class Msg>
+class RecReader final : public Device {
+ public:
+  RecReader(Recorder* r, Device* d) : r_(r), d_(d) {}
+  void read(std::vector<Msg>* out) override {
+    const size_t n = out->size();
+    d_->read(out);
+    for (size_t i = n; i < out->size(); ++i) r_->record((*out)[i]);
+  }
+
+ private:
+  Recorder* r_;
+  Device* d_;
+};
+
+}  // namespace
+
+void RecorderOptions::validate() const {
+  const check::Fields f("RecorderOptions");
+  f.require(!foxglove_schema_dir.empty(), "foxglove_schema_dir", "must name a folder");
+  f.require(check::in_range(camera_hz, 0.0, 100.0), "camera_hz", "must be in [0, 100] Hz");
+}
+
+std::string to_json(const EncoderReading& m) {
+  return json{{"t", m.t}, {"left_counts", m.left_counts}, {"right_counts", m.right_counts}}.dump();
+}
+std::string to_json(const ImuReading& m) {
+  return json{{"t", m.t},
+              {"yaw_rate", m.yaw_rate},
+              {"roll", m.roll},
+              {"pitch", m.pitch},
+              {"six_axis", m.six_axis},
+              {"roll_rate", m.roll_rate},
+              {"pitch_rate", m.pitch_rate},
+              {"accel_x", m.accel_x},
+              {"accel_y", m.accel_y},
+              {"accel_z", m.accel_z}}
+      .dump();
+}
+std::string to_json(const GnssFix& m) {
+  return json{{"t", m.t},
+              {"kind", to_string(m.kind)},
+              {"x", m.x},
+              {"y", m.y},
+              {"sigma_m", m.sigma_m},
+              {"hdop", m.hdop},
+              {"has_velocity", m.has_velocity},
+              {"speed_mps", m.speed_mps},
+              {"course", m.course}}
+      .dump();
+}
+std::string to_json(const DbwFeedback& m) {
+  return json{{"t", m.t},
+              {"gear", static_cast<int>(m.gear)},
+              {"ok", m.ok},
+              {"fault", m.fault},
+              {"enabled", m.enabled},
+              {"override_active", m.override_active}}
+      .dump();
+}
+
+EncoderReading encoder_reading_from_json(const std::string& text) {
+  const json j = parse_object(text);
+  EncoderReading m;
+  m.t = get_num(j, "t");
+  m.left_counts = get_int(j, "left_counts");
+  m.right_counts = get_int(j, "right_counts");
+  return m;
+}
+ImuReading imu_reading_from_json(const std::string& text) {
+  const json j = parse_object(text);
+  ImuReading m;
+  m.t = get_num(j, "t");
+  m.yaw_rate = get_num(j, "yaw_rate");
+  m.roll = get_num(j, "roll");
+  m.pitch = get_num(j, "pitch");
+  m.six_axis = get_bool(j, "six_axis");
+  m.roll_rate = get_num(j, "roll_rate");
+  m.pitch_rate = get_num(j, "pitch_rate");
+  m.accel_x = get_num(j, "accel_x");
+  m.accel_y = get_num(j, "accel_y");
+  m.accel_z = get_num(j, "accel_z");
+  return m;
+}
+GnssFix gnss_fix_from_json(const std::string& text) {
+  const json j = parse_object(text);
+  GnssFix m;
+  m.t = get_num(j, "t");
+  const std::string kind = get_str(j, "kind");
+  if (!parse_fix_kind(kind, &m.kind)) throw std::invalid_argument("field kind: unknown " + kind);
+  m.x = get_num(j, "x");
+  m.y = get_num(j, "y");
+  m.sigma_m = get_num(j, "sigma_m");
+  m.hdop = get_num(j, "hdop");
+  m.has_velocity = get_bool(j, "has_velocity");
+  m.speed_mps = get_num(j, "speed_mps");
+  m.course = get_num(j, "course");
+  return m;
+}
+DbwFeedback dbw_feedback_from_json(const std::string& text) {
+  const json j = parse_object(text);
+  DbwFeedback m;
+  m.t = get_num(j, "t");
+  const int64_t g = get_int(j, "gear");
+  if (g < -1 || g > 1) throw std::invalid_argument("field gear: not -1, 0 or 1");
+  m.gear = static_cast<Gear>(g);
+  m.ok = get_bool(j, "ok");
+  m.fault = get_str(j, "fault");
+  m.enabled = get_bool(j, "enabled");
+  m.override_active = get_bool(j, "override_active");
+  return m;
+}
+
+const std::string& vcm_schema(const std::string& name) {
+  const auto& s = vcm_schemas();
+  const auto it = s.find(name);
+  if (it == s.end()) throw std::invalid_argument("no vcm schema " + name);
+  return it->second;
+}
+
+Recorder::Recorder(const std::string& path, RecorderOptions options)
+    : opt_((options.validate(), std::move(options))), w_(path, [&] {
+        mcap::WriterOptions w;
+        w.chunk_size_bytes = opt_.chunk_size_bytes;
+        return w;
+      }()) {}
+
+Recorder::~Recorder() = default;
+
+uint16_t Recorder::channel(const std::string& topic, const std::string& schema) {
+  const auto it = channels_.find(topic);
+  if (it != channels_.end()) return it->second;
+  auto s = schemas_.find(schema);
+  if (s == schemas_.end()) {
+    std::string text;
+    if (schema.rfind("foxglove.", 0) == 0) {
+      const std::string p = opt_.foxglove_schema_dir + "/" + schema + ".json";
+      std::ifstream in(p, std::ios::binary);
+      if (!in) throw std::invalid_argument(p + ": Foxglove's schema " + schema + " not found");
+      text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    } else {
+      text = vcm_schema(schema);
+    }
+    s = schemas_.emplace(schema, w_.add_schema(schema, "jsonschema", text)).first;
+  }
+  const uint16_t id = w_.add_channel(topic, "json", s->second);
+  channels_.emplace(topic, id);
+  return id;
+}
+
+void Recorder::write(uint16_t ch, double log_time_s, double publish_time_s,
+                     const std::string& text) {
+  w_.write(ch, to_ns(log_time_s), to_ns(publish_time_s), text);
+}
+
+void Recorder::metadata(const std::string& name, const std::map<std::string, std::string>& md) {
+  w_.add_metadata(name, md);
+}
+
+void Recorder::close() {
+  w_.close();
+}
+
+void Recorder::record(const EncoderReading& m) {
+  write(channel(kTopicEncoders, "vcm.EncoderReading"), step_t_, m.t, to_json(m));
+}
+void Recorder::record(const ImuReading& m) {
+  write(channel(kTopicImu, "vcm.ImuReading"), step_t_, m.t, to_json(m));
+}
+void Recorder::record(const GnssFix& m) {
+  write(channel(kTopicGnss, "vcm.GnssFix"), step_t_, m.t, to_json(m));
+}
+void Recorder::record(const DbwFeedback& m) {
+  write(channel(kTopicDbwFeedback, "vcm.DbwFeedback"), step_t_, m.t, to_json(m));
+}
+void Recorder::record(const StereoFrame& m) {
+  if (opt_.camera_hz <= 0.0 || m.t - last_camera_t_ < 1.0 / opt_.camera_hz - 1e-9) return;
+  if (m.channels != 1 && m.channels != 3) return;
+  last_camera_t_ = m.t;
+  const json j = {{"timestamp", stamp(m.t)},
+                  {"frame_id", "camera_left"},
+                  {"width", m.width},
+                  {"height", m.height},
+                  {"encoding", m.channels == 1 ? "mono8" : "rgb8"},
+                  {"step", m.width * m.channels},
+                  {"data", base64(m.left.data(), m.left.size())}};
+  write(channel(kTopicCamera, "foxglove.RawImage"), step_t_, m.t, j.dump());
+}
+
+RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
+                                    Imu* imu, StereoCamera* stereo) {
+  RecordingDevices d;
+  if (dbw) d.dbw = std::make_unique<RecDbw>(rec, dbw);
+  if (enc) d.encoders = std::make_unique<RecEncoders>(rec, enc);
+  if (gnss) d.gnss = std::make_unique<RecReader<Gnss, GnssFix>>(rec, gnss);
+  if (imu) d.imu = std::make_unique<RecReader<Imu, ImuReading>>(rec, imu);
+  if (stereo) d.stereo = std::make_unique<RecReader<StereoCamera, StereoFrame>>(rec, stereo);
+  return d;
+}
+
+}  // namespace vcm::drivers

@@ -171,6 +171,7 @@ void DriveOptions::validate() const {
   require_name("--controller", controller, controller_names(), built_controller_names());
   require_name("--solver", solver, {"ipopt", "nlopt"}, {"ipopt", "nlopt"});
   require_name("--estimator", estimator, {"slip", "noslip"}, {"slip", "noslip"});
+  record.validate();
   if (map.empty()) throw ConfigError("--map: expected perceived, none or a map_server YAML");
   // The command is repeated for 1.2 periods: slower than 10 Hz the unit's 100 ms watchdog
   // would trip between steps.
@@ -310,6 +311,15 @@ DriveSummary run_drive(const DriveOptions& opt) {
   ao.supervisor.teleop_enabled = !opt.ocu.empty();
   ao.start_mode = have_mission ? Mode::kAuto : Mode::kManual;
   Devices devices{&dev.dbw(), &dev.encoders(), &dev.gnss(), &dev.imu(), dev.laser(), dev.stereo()};
+  std::unique_ptr<StepRecorder> recorder;
+  if (!opt.record.path.empty()) {
+    RecordOptions ro = opt.record;
+    ro.datum_lat_deg = *wopt.gnss.fixes.datum_lat_deg;
+    ro.datum_lon_deg = *wopt.gnss.fixes.datum_lon_deg;
+    recorder = std::make_unique<StepRecorder>(
+        ro, recording_metadata("drive", mf.source, vd, dev.encoders(), mf.mission, mf.start, ao));
+    devices = recorder->wrap(devices);
+  }
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(devices, vd, mf.mission, mf.start, ao);
@@ -538,6 +548,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
         }
 
         const long a0 = vcm_thread_allocations ? vcm_thread_allocations() : 0;
+        if (recorder) recorder->begin_step(t);
         const StepRecord& r = autonomy->step(t);
         const double t_end = clock();
         if (vcm_thread_allocations && allocs.size() < allocs.capacity()) {
@@ -598,6 +609,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
           if (c == ',' || c == '\n') c = ';';
         }
         out.line(std::string(buf) + ev + "\n");
+        if (recorder) recorder->end_step(r, *autonomy, events);
 
         // The operator station's snapshot (it never waits here).
         if (station) {
@@ -734,6 +746,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
     sum.perception_fused = static_cast<long>(autonomy->perception()->fused());
   }
   out.close();
+  if (recorder) recorder->close();
   log.close();
   if (!log) throw std::runtime_error(opt.out_dir + "/log.csv: write error");
   const std::string p = opt.out_dir + "/drive.json";

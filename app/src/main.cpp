@@ -301,6 +301,12 @@ int main(int argc, char** argv) {
   drive->add_flag("--clear-dbw-fault", drv_opt.clear_fault,
                   "Clear a fault the drive-by-wire unit latched before this run");
   drive->add_flag("--quiet", quiet, "Only errors");
+  drive->add_option("--record", drv_opt.record.path,
+                    "Record the run into this MCAP file (devices, estimate, commands)");
+  drive
+      ->add_option("--record-camera-hz", drv_opt.record.camera_hz,
+                   "With --record: the left camera image at most this often (0: none)")
+      ->capture_default_str();
 
   vcm::app::PlanCommandOptions plan_opt;
   double plan_radius = 0.0;

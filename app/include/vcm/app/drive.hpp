@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "vcm/app/autonomy.hpp"
+#include "vcm/app/recording.hpp"
 #include "vcm/drivers/wire_devices.hpp"
 
 namespace vcm::app {
@@ -36,6 +37,9 @@ struct DriveOptions {
   std::string ocu;                ///< HOST:PORT of the operator station ("" : none)
   std::string ocu_web_dir;        ///< serve the page from this folder ("" : the built-in copy)
   std::string out_dir = "vcm-out";
+  /// An MCAP recording (record.path empty: none), written on the control thread; its datum
+  /// is the GNSS receiver's.
+  RecordOptions record;
   double control_rate_hz = 20.0;
   bool realtime = true;  ///< try the pinning, SCHED_FIFO and mlockall
   /// A finished mission: exit once the vehicle has stood still this long (<= 0: stay).

@@ -98,6 +98,27 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
   EXPECT_LT(std::abs(last_vx(v)), 0.1);
 }
 
+// `vcm drive --record`: the recording of a run over the wire replays to the same estimate, bit
+// for bit (no truth in it: the replay's scores are null).
+TEST_F(WireTest, ARecordingOfTheModuleReplaysToTheSameEstimate) {
+  write("m.yaml", kStraight);
+  Child veh = vehicle("m.yaml", {"--seed", "3"});
+  Child drv = drive("m.yaml", {"--record", (dir_ / "drv.mcap").string()});
+  ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  EXPECT_TRUE(ds["mission_done"].get<bool>()) << ds.dump(2);
+  Child rep(dir_, "replay",
+            {"replay", (dir_ / "drv.mcap").string(), "--out", (dir_ / "rep").string()});
+  ASSERT_EQ(rep.wait(60.0), 0) << rep.err();
+  const nlohmann::json rs = read_json(dir_ / "rep/summary.json");
+  EXPECT_EQ(rs["source"], "drive");
+  EXPECT_TRUE(rs["estimate_identical"].get<bool>()) << rs.dump(2);
+  EXPECT_EQ(rs["steps"].get<long>(), ds["steps"].get<long>());
+  EXPECT_FALSE(rs["truth"].get<bool>());
+  EXPECT_TRUE(rs["est_position_rms_m"].is_null());
+}
+
 // The selector drives over the wire as any controller does (its table's default, the MPC, on
 // a straight path), and drive.json counts its switches.
 TEST_F(WireTest, ShortMissionCompletesWithTheControllerSelector) {

@@ -30,6 +30,9 @@ void RecordOptions::validate() const {
   if (!(std::isfinite(camera_hz) && camera_hz >= 0.0 && camera_hz <= 100.0)) {
     throw ConfigError("--record-camera-hz must be in [0, 100] Hz");
   }
+  if (!(std::isfinite(laser_hz) && laser_hz >= 0.0 && laser_hz <= 100.0)) {
+    throw ConfigError("--record-laser-hz must be in [0, 100] Hz");
+  }
   if (!(std::isfinite(datum_lat_deg) && std::abs(datum_lat_deg) < 89.0 &&
         std::isfinite(datum_lon_deg) && std::abs(datum_lon_deg) <= 180.0)) {
     throw ConfigError("record datum: latitude must be in (-89, 89) deg, longitude in [-180, 180]");
@@ -136,6 +139,7 @@ StepRecorder::StepRecorder(const RecordOptions& options,
   drivers::RecorderOptions ro;
   ro.foxglove_schema_dir = config_dir() + "/mcap";
   ro.camera_hz = opt_.camera_hz;
+  ro.laser_hz = opt_.laser_hz;
   rec_ = std::make_unique<drivers::Recorder>(opt_.path, ro);
   rec_->metadata("vcm.recording", metadata);
   // The local tangent plane at the datum (WGS-84 radii of curvature).
@@ -159,13 +163,15 @@ StepRecorder::StepRecorder(const RecordOptions& options,
 StepRecorder::~StepRecorder() = default;
 
 Devices StepRecorder::wrap(const Devices& d) {
-  wrapped_ = drivers::wrap_for_recording(rec_.get(), d.dbw, d.encoders, d.gnss, d.imu, d.stereo);
+  wrapped_ =
+      drivers::wrap_for_recording(rec_.get(), d.dbw, d.encoders, d.gnss, d.imu, d.stereo, d.laser);
   Devices out = d;
   out.dbw = wrapped_.dbw.get();
   out.encoders = wrapped_.encoders.get();
   out.gnss = wrapped_.gnss.get();
   out.imu = wrapped_.imu.get();
   out.stereo = wrapped_.stereo.get();
+  out.laser = wrapped_.laser.get();
   return out;
 }
 

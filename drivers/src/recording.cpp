@@ -1,6 +1,7 @@
 #include "vcm/drivers/recording.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
@@ -261,6 +262,7 @@ void RecorderOptions::validate() const {
   const check::Fields f("RecorderOptions");
   f.require(!foxglove_schema_dir.empty(), "foxglove_schema_dir", "must name a folder");
   f.require(check::in_range(camera_hz, 0.0, 100.0), "camera_hz", "must be in [0, 100] Hz");
+  f.require(check::in_range(laser_hz, 0.0, 100.0), "laser_hz", "must be in [0, 100] Hz");
 }
 
 std::string to_json(const EncoderReading& m) {
@@ -429,14 +431,50 @@ void Recorder::record(const StereoFrame& m) {
   write(channel(kTopicCamera, "foxglove.RawImage"), step_t_, m.t, j.dump());
 }
 
+void Recorder::record(const LaserScan& m) {
+  if (opt_.laser_hz <= 0.0 || m.t - last_laser_t_ < 1.0 / opt_.laser_hz - 1e-9) return;
+  last_laser_t_ = m.t;
+  constexpr size_t kStride = 12;
+  buf_.resize(m.returns.size() * kStride);
+  size_t n = 0;
+  for (const LaserReturn& r : m.returns) {
+    if (!(r.range_m > 0.0f)) continue;  // no return
+    const float ce = std::cos(r.elevation);
+    const float v[6] = {r.range_m * ce * std::cos(r.azimuth),
+                        r.range_m * ce * std::sin(r.azimuth),
+                        r.range_m * std::sin(r.elevation),
+                        r.range_m,
+                        r.azimuth,
+                        r.elevation};
+    std::memcpy(buf_.data() + n * kStride, v, kStride);  // little-endian hosts
+    ++n;
+  }
+  json fields = json::array();
+  const char* names[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i)
+    fields.push_back({{"name", names[i]}, {"offset", 4 * i}, {"type", 7}});
+  const json j = {{"timestamp", stamp(m.t)},
+                  {"frame_id", "laser"},
+                  {"pose",
+                   {{"position", {{"x", m.mount_x_m}, {"y", m.mount_y_m}, {"z", m.mount_z_m}}},
+                    {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", 0.0}, {"w", 1.0}}}}},
+                  {"point_stride", kStride},
+                  {"fields", fields},
+                  {"data", base64(buf_.data(), n * kStride)},
+                  {"seq", m.seq},
+                  {"max_range_m", m.max_range_m}};
+  write(channel(kTopicLaser, "foxglove.PointCloud"), step_t_, m.t, j.dump());
+}
+
 RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
-                                    Imu* imu, StereoCamera* stereo) {
+                                    Imu* imu, StereoCamera* stereo, Laser* laser) {
   RecordingDevices d;
   if (dbw) d.dbw = std::make_unique<RecDbw>(rec, dbw);
   if (enc) d.encoders = std::make_unique<RecEncoders>(rec, enc);
   if (gnss) d.gnss = std::make_unique<RecReader<Gnss, GnssFix>>(rec, gnss);
   if (imu) d.imu = std::make_unique<RecReader<Imu, ImuReading>>(rec, imu);
   if (stereo) d.stereo = std::make_unique<RecReader<StereoCamera, StereoFrame>>(rec, stereo);
+  if (laser) d.laser = std::make_unique<RecReader<Laser, LaserScan>>(rec, laser);
   return d;
 }
 

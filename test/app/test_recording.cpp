@@ -72,6 +72,25 @@ TEST_F(Recording, PerceivedMapRunWithCameraIsUnchangedToo) {
   const auto s = nlohmann::json::parse(slurp(dir_ / "rec" / "summary.json"));
   // 1 Hz by default: one frame per simulated second, give or take the ends.
   EXPECT_NEAR(frames, s["sim_time_s"].get<double>(), 2.0);
+  // The laser scans likewise, as point clouds of float32 x, y, z.
+  const auto* laser = f.channel("/vcm/laser");
+  ASSERT_NE(laser, nullptr);
+  EXPECT_EQ(f.schemas.at(laser->schema_id).name, "foxglove.PointCloud");
+  long scans = 0;
+  for (const auto& m : f.messages) {
+    if (m.channel_id != laser->id) continue;
+    ++scans;
+    const auto pc = nlohmann::json::parse(m.data);
+    ASSERT_EQ(pc["point_stride"], 12);
+    ASSERT_EQ(pc["fields"].size(), 3u);
+    const std::string b64 = pc["data"].get<std::string>();
+    const size_t pad =
+        b64.empty() ? 0 : (b64.back() == '=') + (b64.size() > 1 && b64[b64.size() - 2] == '=');
+    const size_t bytes = b64.size() / 4 * 3 - pad;
+    EXPECT_EQ(bytes % 12, 0u);
+    EXPECT_GT(bytes / 12, 1000u);  // a 32 x 1024 scan among the trees and the ground
+  }
+  EXPECT_NEAR(scans, s["sim_time_s"].get<double>(), 2.0);
 }
 
 TEST_F(Recording, OpensWithAReaderWeDidNotWrite) {

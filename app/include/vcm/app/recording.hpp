@@ -19,6 +19,7 @@ namespace vcm::app {
 struct RecordOptions {
   std::string path;        ///< the MCAP file; empty: no recording
   double camera_hz = 1.0;  ///< the stereo pair's left image at most this often (0: none) [Hz]
+  double laser_hz = 1.0;   ///< laser scans at most this often (0: none) [Hz]
   /// The local plane's origin for foxglove.LocationFix [deg] (WGS-84).
   double datum_lat_deg = 45.0;
   double datum_lon_deg = 0.0;

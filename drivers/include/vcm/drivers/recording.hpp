@@ -27,6 +27,7 @@ inline constexpr const char* kTopicImu = "/vcm/imu";
 inline constexpr const char* kTopicGnss = "/vcm/gnss";
 inline constexpr const char* kTopicDbwFeedback = "/vcm/dbw/feedback";
 inline constexpr const char* kTopicCamera = "/vcm/camera/left";
+inline constexpr const char* kTopicLaser = "/vcm/laser";
 /// The runtime's estimate, one per control step, written after the step (replay's step marker).
 inline constexpr const char* kTopicEstimate = "/vcm/estimate";
 
@@ -35,6 +36,8 @@ struct RecorderOptions {
   std::string foxglove_schema_dir;
   /// The stereo pair's left image at most this often (0: none) [Hz].
   double camera_hz = 1.0;
+  /// Laser scans at most this often (0: none) [Hz]; a scan is about 1 MB of JSON.
+  double laser_hz = 1.0;
   uint64_t chunk_size_bytes = 1 << 20;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
@@ -87,6 +90,10 @@ class Recorder {
   void record(const DbwFeedback& m);
   /// The left image, at most camera_hz (grey mono8 or rgb8, as foxglove.RawImage).
   void record(const StereoFrame& m);
+  /// A scan, at most laser_hz, as foxglove.PointCloud in the scanner's stabilised frame
+  /// (frame "laser", pose: the mount in the level frame), float32 x, y, z per return (returns
+  /// without a range left out); the scan's seq and max_range_m as two more keys.
+  void record(const LaserScan& m);
 
  private:
   RecorderOptions opt_;
@@ -95,6 +102,8 @@ class Recorder {
   std::map<std::string, uint16_t> channels_;
   double step_t_ = 0.0;
   double last_camera_t_ = -1e300;
+  double last_laser_t_ = -1e300;
+  std::vector<uint8_t> buf_;
 };
 
 /// The devices of a runtime with every message they deliver recorded on its way; each wrapper
@@ -106,10 +115,11 @@ struct RecordingDevices {
   std::unique_ptr<Gnss> gnss;
   std::unique_ptr<Imu> imu;
   std::unique_ptr<StereoCamera> stereo;  ///< null when given none
+  std::unique_ptr<Laser> laser;          ///< likewise
 };
 /// Any of the devices may be null (its wrapper is then null). The DriveByWire wrapper records
 /// each feedback() the runtime takes; commands are the runtime's to record (with their step).
 RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
-                                    Imu* imu, StereoCamera* stereo);
+                                    Imu* imu, StereoCamera* stereo, Laser* laser = nullptr);
 
 }  // namespace vcm::drivers

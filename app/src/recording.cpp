@@ -1,6 +1,7 @@
 #include "vcm/app/recording.hpp"
 
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -151,13 +152,24 @@ StepRecorder::StepRecorder(const RecordOptions& options,
   m_per_deg_lon_ = a / w * std::cos(lat) * kPi / 180.0;
   lat0_ = opt_.datum_lat_deg;
   lon0_ = opt_.datum_lon_deg;
-  // The channels of every step, created now so that a short run still has them all.
-  rec_->channel(drivers::kTopicEstimate, "vcm.Estimate");
-  rec_->channel("/vcm/dbw/command", "vcm.Command");
-  rec_->channel("/vcm/state", "vcm.State");
-  rec_->channel("/vcm/log", "foxglove.Log");
-  rec_->channel("/tf", "foxglove.FrameTransform");
-  rec_->channel("/vcm/location", "foxglove.LocationFix");
+  // The channels of every step, created now so that a short run still has them all; and the
+  // Foxglove schemas read now, so that a config folder without them fails before the run.
+  try {
+    rec_->channel(drivers::kTopicEstimate, "vcm.Estimate");
+    rec_->channel("/vcm/dbw/command", "vcm.Command");
+    rec_->channel("/vcm/state", "vcm.State");
+    rec_->channel("/vcm/log", "foxglove.Log");
+    rec_->channel("/tf", "foxglove.FrameTransform");
+    rec_->channel("/vcm/location", "foxglove.LocationFix");
+    for (const char* s : {"foxglove.RawImage", "foxglove.PointCloud"}) {
+      if (!std::ifstream(ro.foxglove_schema_dir + "/" + s + ".json")) {
+        throw std::invalid_argument(ro.foxglove_schema_dir + "/" + s +
+                                    ".json: Foxglove's schema not found");
+      }
+    }
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(std::string("--record: ") + e.what());
+  }
 }
 
 StepRecorder::~StepRecorder() = default;

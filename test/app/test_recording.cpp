@@ -2,6 +2,7 @@
 // we did not write (@mcap/core, node) opens it, replay reproduces the recorded estimate bit for
 // bit, another estimator is scored against the recorded truth, bad files exit 2 naming the file.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -203,6 +204,26 @@ TEST_F(Recording, BadRecordingsExitTwoNamingTheFile) {
   r = run("sim --quiet --map truth --record /nonexistent/dir/x.mcap --out o");
   EXPECT_NE(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("/nonexistent/dir/x.mcap"), std::string::npos) << r.err;
+}
+
+TEST_F(Recording, AConfigFolderWithoutFoxglovesSchemasIsABadInput) {
+  // A copy of config/ without mcap/: the recording cannot write foxglove.* schemas.
+  fs::copy(fs::path(VCM_SOURCE_DIR) / "config", dir_ / "config", fs::copy_options::recursive);
+  fs::remove_all(dir_ / "config" / "mcap");
+  const std::string env = "VCM_CONFIG_DIR='" + (dir_ / "config").string() + "' ";
+  ASSERT_EQ(std::system((env + "true").c_str()), 0);
+  const std::string cmd = "cd '" + dir_.string() + "' && " + env +
+                          "'" VCM_BINARY
+                          "' sim --quiet --map truth --record x.mcap --out o > out.txt 2> err.txt";
+  const int st = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 2);
+  const std::string err = slurp(dir_ / "err.txt");
+  EXPECT_NE(err.find("foxglove.Log.json"), std::string::npos) << err;
+  // Without --record the same folder runs.
+  const std::string plain = "cd '" + dir_.string() + "' && " + env +
+                            "'" VCM_BINARY "' sim --quiet --map truth --out p > /dev/null 2>&1";
+  EXPECT_EQ(std::system(plain.c_str()), 0);
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <memory>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "vcm/app/autonomy.hpp"
 #include "vcm/app/controller_selector.hpp"
 #include "vcm/app/factories.hpp"
@@ -335,15 +337,17 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       std::string ev = event;
       if (!reason.empty()) join_event(&ev, "end: " + reason);
       recorder->end_step(r, *autonomy, ev);
-      char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "{\"scored\":%s,\"slip_l\":%s,\"slip_r\":%s,\"t\":%s,\"vx\":%s,"
-                    "\"vy\":%s,\"wz\":%s,\"x\":%s,\"y\":%s,\"yaw\":%s}",
-                    active && score_estimate ? "true" : "false", exact(tr.slip_l).c_str(),
-                    exact(tr.slip_r).c_str(), exact(t).c_str(), exact(tr.vx).c_str(),
-                    exact(tr.vy).c_str(), exact(tr.wz).c_str(), exact(tr.pose.x).c_str(),
-                    exact(tr.pose.y).c_str(), exact(tr.pose.yaw).c_str());
-      recorder->recorder().write(truth_channel, t, t, buf);
+      const nlohmann::json truth = {{"t", t},
+                                    {"x", tr.pose.x},
+                                    {"y", tr.pose.y},
+                                    {"yaw", tr.pose.yaw},
+                                    {"vx", tr.vx},
+                                    {"vy", tr.vy},
+                                    {"wz", tr.wz},
+                                    {"slip_l", tr.slip_l},
+                                    {"slip_r", tr.slip_r},
+                                    {"scored", active && score_estimate}};
+      recorder->recorder().write(truth_channel, t, t, truth.dump());
     }
     if (!reason.empty()) break;
     if (opt.progress && t >= next_progress) {

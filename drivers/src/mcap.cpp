@@ -1,5 +1,6 @@
 #include "vcm/drivers/mcap.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstring>

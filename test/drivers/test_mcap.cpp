@@ -66,6 +66,16 @@ TEST_F(Mcap, Crc32IsZlibs) {
   EXPECT_EQ(mcap::crc32("123456789", 9), 0xCBF43926u);
   // Continued in two parts, the same.
   EXPECT_EQ(mcap::crc32("6789", 4, mcap::crc32("12345", 5)), 0xCBF43926u);
+  // Lengths around the 8-byte blocks, against Python's zlib.crc32 of the same bytes.
+  std::string data(1000, '\0');
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>((i * 37 + 11) % 256);
+  const std::pair<size_t, uint32_t> want[] = {
+      {0, 0x0u},          {1, 0x45d03605u},   {7, 0xef6f3b31u},  {8, 0x648bad8bu},
+      {9, 0x17dc5f9eu},   {15, 0x53605ee3u},  {16, 0x24e8a988u}, {17, 0xcdfc844au},
+      {999, 0x93beccb5u}, {1000, 0xc3905a1du}};
+  for (const auto& [n, crc] : want) EXPECT_EQ(mcap::crc32(data.data(), n), crc) << n;
+  // Split at an odd place, the same.
+  EXPECT_EQ(mcap::crc32(data.data() + 13, 987, mcap::crc32(data.data(), 13)), 0xc3905a1du);
 }
 
 TEST_F(Mcap, WhatIsWrittenReadsBackInOrder) {

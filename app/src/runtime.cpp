@@ -8,6 +8,8 @@
 #include <memory>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "vcm/app/autonomy.hpp"
 #include "vcm/app/controller_selector.hpp"
 #include "vcm/app/factories.hpp"
@@ -45,6 +47,7 @@ void RunOptions::validate() const {
   if (!(std::isfinite(physics_dt_s) && physics_dt_s > 0.0 && physics_dt_s <= 0.01)) {
     throw ConfigError("physics_dt_s must be in (0, 0.01] s");
   }
+  record.validate();
 }
 
 RunOptions default_run_options() {
@@ -119,10 +122,22 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ao.health_config = opt.health_config;
   Devices devices{dev.dbw.get(),   dev.encoders.get(), dev.gnss.get(),  dev.imu.get(),
                   dev.laser.get(), dev.stereo.get(),   dev.health.get()};
+  const VehicleDescription vehicle = describe(sc.vehicle, sc.name);
+  std::unique_ptr<StepRecorder> recorder;
+  uint16_t truth_channel = 0;
+  if (!opt.record.path.empty()) {
+    AutonomyOptions md = ao;
+    md.estimator = opt.estimator;  // "truth" stays truth: replay refuses it
+    recorder = std::make_unique<StepRecorder>(
+        opt.record,
+        recording_metadata("sim", sc.name, vehicle, *dev.encoders, sc.mission, sc.start, md));
+    truth_channel = recorder->recorder().channel("/vcm/truth", "vcm.Truth");
+    devices = recorder->wrap(devices);
+  }
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(
-        devices, describe(sc.vehicle, sc.name), sc.mission, sc.start, ao,
+        devices, vehicle, sc.mission, sc.start, ao,
         opt.estimator == "truth" ? make_truth_oracle(simulator) : nullptr);
   } catch (const std::invalid_argument& e) {
     throw ConfigError(sc.source + ": " + e.what());
@@ -180,6 +195,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       autonomy->set_obstacles(std::move(obstacles));
     }
     // 1. The vehicle-side step: read, estimate, behave, supervise, control, send.
+    if (recorder) recorder->begin_step(t);
     const StepRecord& r = autonomy->step(t);
     const sim::PlantState& tr = simulator.truth();
     const VehicleState& est = r.estimate;
@@ -328,6 +344,22 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       if (!reason.empty()) join_event(&row.event, "end: " + reason);
       log->write(row);
     }
+    if (recorder) {
+      std::string ev = event;
+      if (!reason.empty()) join_event(&ev, "end: " + reason);
+      recorder->end_step(r, *autonomy, ev);
+      const nlohmann::json truth = {{"t", t},
+                                    {"x", tr.pose.x},
+                                    {"y", tr.pose.y},
+                                    {"yaw", tr.pose.yaw},
+                                    {"vx", tr.vx},
+                                    {"vy", tr.vy},
+                                    {"wz", tr.wz},
+                                    {"slip_l", tr.slip_l},
+                                    {"slip_r", tr.slip_r},
+                                    {"scored", active && score_estimate}};
+      recorder->recorder().write(truth_channel, t, t, truth.dump());
+    }
     if (!reason.empty()) break;
     if (opt.progress && t >= next_progress) {
       opt.progress(t, sc.duration_s);
@@ -341,6 +373,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   }
 
   if (log) log->close();
+  if (recorder) recorder->close();
   sum.completed = completed;
   sum.reason = reason;
   sum.sim_time_s = simulator.now();

@@ -175,8 +175,8 @@ StepRecorder::StepRecorder(const RecordOptions& options,
 StepRecorder::~StepRecorder() = default;
 
 Devices StepRecorder::wrap(const Devices& d) {
-  wrapped_ =
-      drivers::wrap_for_recording(rec_.get(), d.dbw, d.encoders, d.gnss, d.imu, d.stereo, d.laser);
+  wrapped_ = drivers::wrap_for_recording(rec_.get(), d.dbw, d.encoders, d.gnss, d.imu, d.stereo,
+                                         d.laser, d.health);
   Devices out = d;
   out.dbw = wrapped_.dbw.get();
   out.encoders = wrapped_.encoders.get();
@@ -184,6 +184,7 @@ Devices StepRecorder::wrap(const Devices& d) {
   out.imu = wrapped_.imu.get();
   out.stereo = wrapped_.stereo.get();
   out.laser = wrapped_.laser.get();
+  out.health = wrapped_.health.get();
   return out;
 }
 

@@ -136,7 +136,8 @@ ReplaySummary run_replay(const ReplayOptions& opt) {
     throw ConfigError(f + ": metadata vcm.recording: " + e.what());
   }
 
-  Devices devices{&dev.dbw(), &dev.encoders(), &dev.gnss(), &dev.imu(), nullptr, nullptr};
+  Devices devices{&dev.dbw(), &dev.encoders(), &dev.gnss(),  &dev.imu(),
+                  nullptr,    nullptr,         &dev.health()};
   std::unique_ptr<Autonomy> autonomy;
   try {
     autonomy = std::make_unique<Autonomy>(devices, vehicle, mission, start, ao);

@@ -44,6 +44,17 @@ const std::map<std::string, std::string>& vcm_schemas() {
     m["vcm.EncoderReading"] = object_schema(
         "vcm.EncoderReading", "Cumulative sprocket encoder counts of both tracks, sampled together",
         {{"t", n("time of validity [s]")}, {"left_counts", integer}, {"right_counts", integer}});
+    m["vcm.HealthReading"] = object_schema(
+        "vcm.HealthReading",
+        "The vehicle's temperatures [deg C] as one frame or sensor gave them; null: not in it",
+        {{"t", n("time of validity [s]")},
+         {"coolant", n("engine coolant [deg C]")},
+         {"transmission_oil", n("[deg C]")},
+         {"brake_l", n("[deg C]")},
+         {"brake_r", n("[deg C]")},
+         {"electronics", n("the electronics box [deg C]")},
+         {"computer", n("the computer's own [deg C]")},
+         {"ambient", n("the air [deg C]")}});
     m["vcm.ImuReading"] = object_schema(
         "vcm.ImuReading",
         "IMU sample, body frame REP-103 (x forward, y left, z up), means over the interval ending "
@@ -281,6 +292,14 @@ std::string to_json(const ImuReading& m) {
               {"accel_z", m.accel_z}}
       .dump();
 }
+std::string to_json(const HealthReading& m) {
+  json j = {{"t", m.t}};
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    j[to_string(static_cast<HealthSensor>(i))] = m.temp_c[i];
+  }
+  j["ambient"] = m.ambient_c;
+  return j.dump();
+}
 std::string to_json(const GnssFix& m) {
   return json{{"t", m.t},
               {"kind", to_string(m.kind)},
@@ -324,6 +343,16 @@ ImuReading imu_reading_from_json(const std::string& text) {
   m.accel_x = get_num(j, "accel_x");
   m.accel_y = get_num(j, "accel_y");
   m.accel_z = get_num(j, "accel_z");
+  return m;
+}
+HealthReading health_reading_from_json(const std::string& text) {
+  const json j = parse_object(text);
+  HealthReading m;
+  m.t = get_num(j, "t");
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    m.temp_c[i] = get_num(j, to_string(static_cast<HealthSensor>(i)));
+  }
+  m.ambient_c = get_num(j, "ambient");
   return m;
 }
 GnssFix gnss_fix_from_json(const std::string& text) {
@@ -411,6 +440,9 @@ void Recorder::record(const EncoderReading& m) {
 void Recorder::record(const ImuReading& m) {
   write(channel(kTopicImu, "vcm.ImuReading"), step_t_, m.t, to_json(m));
 }
+void Recorder::record(const HealthReading& m) {
+  write(channel(kTopicHealth, "vcm.HealthReading"), step_t_, m.t, to_json(m));
+}
 void Recorder::record(const GnssFix& m) {
   write(channel(kTopicGnss, "vcm.GnssFix"), step_t_, m.t, to_json(m));
 }
@@ -467,7 +499,7 @@ void Recorder::record(const LaserScan& m) {
 }
 
 RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
-                                    Imu* imu, StereoCamera* stereo, Laser* laser) {
+                                    Imu* imu, StereoCamera* stereo, Laser* laser, Health* health) {
   RecordingDevices d;
   if (dbw) d.dbw = std::make_unique<RecDbw>(rec, dbw);
   if (enc) d.encoders = std::make_unique<RecEncoders>(rec, enc);
@@ -475,6 +507,7 @@ RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* e
   if (imu) d.imu = std::make_unique<RecReader<Imu, ImuReading>>(rec, imu);
   if (stereo) d.stereo = std::make_unique<RecReader<StereoCamera, StereoFrame>>(rec, stereo);
   if (laser) d.laser = std::make_unique<RecReader<Laser, LaserScan>>(rec, laser);
+  if (health) d.health = std::make_unique<RecReader<Health, HealthReading>>(rec, health);
   return d;
 }
 

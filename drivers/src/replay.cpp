@@ -12,6 +12,7 @@ namespace vcm::drivers {
 struct ReplayDevices::StepDevices {
   std::vector<EncoderReading> enc;
   std::vector<ImuReading> imu;
+  std::vector<HealthReading> health;
   std::vector<GnssFix> gnss;
   std::vector<DbwFeedback> fb;
 };
@@ -75,12 +76,24 @@ class ReplayImu final : public Imu {
   Q* q_;
 };
 
+class ReplayHealth final : public Health {
+ public:
+  explicit ReplayHealth(Q* q) : q_(q) {}
+  void read(std::vector<HealthReading>* out) override {
+    if (q_->cur) out->insert(out->end(), q_->cur->health.begin(), q_->cur->health.end());
+  }
+
+ private:
+  Q* q_;
+};
+
 struct Owned {
   ReplayDbw dbw;
   ReplayEncoders enc;
   ReplayGnss gnss;
   ReplayImu imu;
-  explicit Owned(Q* q) : dbw(q), enc(q), gnss(q), imu(q) {}
+  ReplayHealth health;
+  explicit Owned(Q* q) : dbw(q), enc(q), gnss(q), imu(q), health(q) {}
 };
 
 double meta_number(const std::string& path, const std::map<std::string, std::string>& m,
@@ -138,6 +151,8 @@ ReplayDevices::ReplayDevices(const std::string& path) : path_(path) {
         pending.enc.push_back(encoder_reading_from_json(m.data));
       } else if (topic == kTopicImu) {
         pending.imu.push_back(imu_reading_from_json(m.data));
+      } else if (topic == kTopicHealth) {
+        pending.health.push_back(health_reading_from_json(m.data));
       } else if (topic == kTopicGnss) {
         pending.gnss.push_back(gnss_fix_from_json(m.data));
       } else if (topic == kTopicDbwFeedback) {
@@ -190,6 +205,10 @@ Encoders& ReplayDevices::encoders() {
 Gnss& ReplayDevices::gnss() {
   return static_cast<ReplayQueuesAndDevices*>(q_.get())->dev.gnss;
 }
+Health& ReplayDevices::health() {
+  return static_cast<ReplayQueuesAndDevices*>(q_.get())->dev.health;
+}
+
 Imu& ReplayDevices::imu() {
   return static_cast<ReplayQueuesAndDevices*>(q_.get())->dev.imu;
 }

@@ -104,7 +104,7 @@ TEST_F(Recording, OpensWithAReaderWeDidNotWrite) {
   record();
   const std::string topics =
       "/vcm/encoders /vcm/imu /vcm/gnss /vcm/dbw/feedback /vcm/dbw/command /vcm/estimate "
-      "/vcm/state /vcm/log /tf /vcm/location /vcm/truth";
+      "/vcm/state /vcm/log /tf /vcm/location /vcm/truth /vcm/health";
   const std::string cmd = "cd '" + d.string() + "' && node mcap_check.mjs '" +
                           (dir_ / "rec.mcap").string() + "' " + topics + " > '" +
                           (dir_ / "node.json").string() + "' 2>&1";
@@ -168,6 +168,25 @@ TEST_F(Recording, ReplayReproducesTheEstimateBitForBit) {
   // The same controller on the same estimate, open loop: the recorded commands again.
   EXPECT_EQ(s["throttle_diff_rms"].get<double>(), 0.0);
   EXPECT_EQ(s["gear_differs"].get<long>(), 0);
+}
+
+// A derated mission (65 deg C, a hot transmission on a climb): the recorded temperatures are
+// replayed to the health monitor, so the replayed commands are the recorded, derated ones.
+TEST_F(Recording, ReplayOfADeratedMissionGivesItsCommandsAgain) {
+  const std::string scenario =
+      std::string(VCM_SOURCE_DIR) + "/config/scenarios/health/hot_climb.yaml";
+  const Result r =
+      run("sim --quiet --map truth --scenario '" + scenario + "' --out rec --record rec.mcap");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto sim = nlohmann::json::parse(slurp(dir_ / "rec" / "summary.json"));
+  ASSERT_GT(sim["derating_s"].get<double>(), 30.0);
+  const vcm::drivers::mcap::File f = vcm::drivers::mcap::read_file((dir_ / "rec.mcap").string());
+  ASSERT_NE(f.channel("/vcm/health"), nullptr);
+  const Result rp = run("replay rec.mcap --out rep");
+  ASSERT_EQ(rp.code, 0) << rp.err;
+  const auto s = nlohmann::json::parse(slurp(dir_ / "rep" / "summary.json"));
+  EXPECT_TRUE(s["estimate_identical"].get<bool>()) << s.dump(2);
+  EXPECT_EQ(s["throttle_diff_rms"].get<double>(), 0.0) << s.dump(2);
 }
 
 TEST_F(Recording, ReplayWithAnotherEstimatorIsScoredOnTheRecordedTruth) {

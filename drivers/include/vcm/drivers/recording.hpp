@@ -24,6 +24,7 @@ namespace vcm::drivers {
 /// Topics of the device channels (the messages as the runtime received them).
 inline constexpr const char* kTopicEncoders = "/vcm/encoders";
 inline constexpr const char* kTopicImu = "/vcm/imu";
+inline constexpr const char* kTopicHealth = "/vcm/health";
 inline constexpr const char* kTopicGnss = "/vcm/gnss";
 inline constexpr const char* kTopicDbwFeedback = "/vcm/dbw/feedback";
 inline constexpr const char* kTopicCamera = "/vcm/camera/left";
@@ -47,10 +48,12 @@ struct RecorderOptions {
 /// std::invalid_argument naming the missing or mistyped field.
 std::string to_json(const EncoderReading& m);
 std::string to_json(const ImuReading& m);
+std::string to_json(const HealthReading& m);
 std::string to_json(const GnssFix& m);
 std::string to_json(const DbwFeedback& m);
 EncoderReading encoder_reading_from_json(const std::string& text);
 ImuReading imu_reading_from_json(const std::string& text);
+HealthReading health_reading_from_json(const std::string& text);
 GnssFix gnss_fix_from_json(const std::string& text);
 DbwFeedback dbw_feedback_from_json(const std::string& text);
 
@@ -86,6 +89,7 @@ class Recorder {
   // The device messages as received, on their channels.
   void record(const EncoderReading& m);
   void record(const ImuReading& m);
+  void record(const HealthReading& m);
   void record(const GnssFix& m);
   void record(const DbwFeedback& m);
   /// The left image, at most camera_hz (grey mono8 or rgb8, as foxglove.RawImage).
@@ -116,10 +120,12 @@ struct RecordingDevices {
   std::unique_ptr<Imu> imu;
   std::unique_ptr<StereoCamera> stereo;  ///< null when given none
   std::unique_ptr<Laser> laser;          ///< likewise
+  std::unique_ptr<Health> health;        ///< likewise
 };
 /// Any of the devices may be null (its wrapper is then null). The DriveByWire wrapper records
 /// each feedback() the runtime takes; commands are the runtime's to record (with their step).
 RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,
-                                    Imu* imu, StereoCamera* stereo, Laser* laser = nullptr);
+                                    Imu* imu, StereoCamera* stereo, Laser* laser = nullptr,
+                                    Health* health = nullptr);
 
 }  // namespace vcm::drivers

@@ -45,6 +45,7 @@ class ReplayDevices {
   Encoders& encoders();
   Gnss& gnss();
   Imu& imu();
+  Health& health();  ///< the recorded temperatures (none in a recording without them)
   /// The command the runtime sent in the current step (what the controllers would have done).
   const DbwCommand& sent() const;
   bool sent_this_step() const;

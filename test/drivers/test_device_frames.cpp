@@ -149,7 +149,7 @@ TEST(DeviceFrames, EverySingleBitFlipIsRefused) {
 
 TEST(DeviceFrames, ForeignIdsShortFramesAndUnusedBitsAreRefusedWithAReason) {
   const CanFrame good = encode(encoder_counts(1, 2, 3));
-  for (uint32_t id : {0x060u, 0x061u, 0x062u, 0x063u, 0x000u, 0x06Fu, 0x074u, 0x170u, 0x7FFu}) {
+  for (uint32_t id : {0x060u, 0x061u, 0x062u, 0x063u, 0x000u, 0x06Fu, 0x076u, 0x170u, 0x7FFu}) {
     CanFrame f = good;
     f.id = id;
     f.data[7] = dbw::checksum(id, f.data);
@@ -164,6 +164,8 @@ TEST(DeviceFrames, ForeignIdsShortFramesAndUnusedBitsAreRefusedWithAReason) {
   EXPECT_NE(dbw_frame.reason.find("0x060"), std::string::npos);
   EXPECT_TRUE(is_device_id(kEncodersId));
   EXPECT_TRUE(is_device_id(kImuId));
+  EXPECT_TRUE(is_device_id(kHealthPowertrainId));
+  EXPECT_TRUE(is_device_id(kHealthBrakesId));
   // And the other way: the dbw decoder refuses the device frames.
   EXPECT_EQ(dbw::decode(good).status, DecodeStatus::kForeignId);
 

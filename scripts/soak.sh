@@ -3,12 +3,17 @@
 # 20 s (test/wire/test_soak.cpp), for SOAK_S seconds (default 1800), then a plot of memory and
 # descriptors over time. CI runs the same test for 120 s.
 #   scripts/soak.sh [BUILD_DIR] [OUT_DIR]    (defaults: build, docs/soak)
+# SOAK_RT=1 runs the harness (the test with its fault proxy, and the vehicle it starts) at
+# SCHED_FIFO 20, standing for the drive-by-wire unit's own hardware on a machine that also builds;
+# `vcm drive` takes SCHED_FIFO 50 for its control thread either way.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${1:-build}"
 out="${2:-docs/soak}"
 mkdir -p "$out"
-VCM_SOAK_S="${SOAK_S:-1800}" VCM_SOAK_OUT="$out" "$build/test/test_wire" \
+rt=()
+[ "${SOAK_RT:-0}" = 1 ] && rt=(chrt -f 20)
+VCM_SOAK_S="${SOAK_S:-1800}" VCM_SOAK_OUT="$out" "${rt[@]}" "$build/test/test_wire" \
   --gtest_filter='WireTest.SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly'
 python3 - "$out" <<'PY'
 import csv, sys

@@ -17,7 +17,9 @@ function(vcm_test_folder folder)
     VCM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VCM_BINARY="$<TARGET_FILE:vcm>"
     VCM_OCU_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/ocu")
-  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Labelled with the executable's name: scripts/dev asan|tsan pick suites with ctest -L.
+  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+                       LABELS test_${folder})
 endfunction()
 
 find_package(PNG REQUIRED)  # test/perception reads the Aloe stereo pair
@@ -48,3 +50,4 @@ set_tests_properties(Install.FindPackageConsumer PROPERTIES TIMEOUT 600)
 vcm_test_folder(autonomy vcm_autonomy)
 add_test(NAME Autonomy.LinksWithoutTheSimulator
          COMMAND sh -c "ldd \"$1\" > /dev/null && ! ldd \"$1\" | grep -q 'libvcm_sim\\|libvcm_drivers_sim\\|libvcm_app'" sh $<TARGET_FILE:test_autonomy>)
+set_tests_properties(Autonomy.LinksWithoutTheSimulator PROPERTIES LABELS test_autonomy)

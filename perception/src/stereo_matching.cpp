@@ -91,7 +91,9 @@ void StereoMatchOptions::validate() const {
 }
 
 // Integer arithmetic only: every version gives the same disparities.
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+// Not under ThreadSanitizer: g++ instruments the clones' ifunc resolver (__tsan_func_entry),
+// which the loader runs before the TSan runtime is set up, and the program dies at load.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #endif
 DisparityImage

@@ -87,7 +87,9 @@ class Texture {
 // octaves as Texture (seed 17), on coordinates relative to the camera (dx, dy: east and north of
 // the optical centre o [m], |d| < 2^16 m), so that single precision resolves the finest octave's
 // lattice. Differs from Texture by rounding only (below 0.01 grey levels).
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+// Not under ThreadSanitizer: g++ instruments the clones' ifunc resolver (__tsan_func_entry),
+// which the loader runs before the TSan runtime is set up, and the program dies at load.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void ground_texture(const Vec2& o, const float* __restrict dx, const float* __restrict dy,

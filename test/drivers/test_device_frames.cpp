@@ -149,7 +149,7 @@ TEST(DeviceFrames, EverySingleBitFlipIsRefused) {
 
 TEST(DeviceFrames, ForeignIdsShortFramesAndUnusedBitsAreRefusedWithAReason) {
   const CanFrame good = encode(encoder_counts(1, 2, 3));
-  for (uint32_t id : {0x060u, 0x061u, 0x062u, 0x063u, 0x000u, 0x06Fu, 0x074u, 0x170u, 0x7FFu}) {
+  for (uint32_t id : {0x060u, 0x061u, 0x062u, 0x063u, 0x000u, 0x06Fu, 0x076u, 0x170u, 0x7FFu}) {
     CanFrame f = good;
     f.id = id;
     f.data[7] = dbw::checksum(id, f.data);

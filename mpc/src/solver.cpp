@@ -68,7 +68,9 @@ std::vector<double> shift_blocks(const std::vector<double>& m, int per, double s
   const int n = static_cast<int>(m.size()) / per;
   std::vector<double> out(m.size());
   for (int k = 0; k < n; ++k) {
-    const double idx = std::min<double>(k + shift, n - 1);
+    // Clamped at both ends: a negative shift (the clock behind the solution's time, as after a
+    // controller fed an earlier input) holds the first stage instead of reading before the data.
+    const double idx = std::clamp<double>(k + shift, 0.0, n - 1);
     const int i = static_cast<int>(std::floor(idx));
     const double f = idx - i;
     for (int j = 0; j < per; ++j) {

@@ -178,6 +178,22 @@ TEST_P(SolverConformance, WarmStartFromTheShiftedSolutionConvergesInFewerIterati
               GetParam().c_str(), warm.brief().c_str());
 }
 
+TEST(ShiftSolution, ANegativeShiftHoldsTheFirstStageOfTheMultipliers) {
+  // Found by ASan (ControllerConformance.ResetMakesADifference/mpc_ipopt): an input earlier than
+  // the last solution read the multipliers before the start of their vector.
+  const int n = 6;
+  SolveResult r;
+  r.solution.resize(n);
+  for (int i = 0; i < n * Ocp::kConPerStage; ++i) r.lambda.push_back(i + 1.0);
+  for (int i = 0; i < n * Ocp::kBlock; ++i) r.z_lower.push_back(-(i + 1.0));
+  r.z_upper = r.z_lower;
+  const WarmStart w = shift_solution(r, -0.2, 0.05);
+  ASSERT_EQ(w.lambda.size(), r.lambda.size());
+  ASSERT_EQ(w.z_lower.size(), r.z_lower.size());
+  for (size_t i = 0; i < r.lambda.size(); ++i) EXPECT_EQ(w.lambda[i], r.lambda[i]) << i;
+  for (size_t i = 0; i < r.z_lower.size(); ++i) EXPECT_EQ(w.z_lower[i], r.z_lower[i]) << i;
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, SolverConformance, ::testing::ValuesIn(solver_names()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
 

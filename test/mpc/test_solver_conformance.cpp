@@ -3,6 +3,7 @@
 // from the path, an infeasible obstacle configuration, the time budget, warm starts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -187,11 +188,20 @@ TEST(ShiftSolution, ANegativeShiftHoldsTheFirstStageOfTheMultipliers) {
   for (int i = 0; i < n * Ocp::kConPerStage; ++i) r.lambda.push_back(i + 1.0);
   for (int i = 0; i < n * Ocp::kBlock; ++i) r.z_lower.push_back(-(i + 1.0));
   r.z_upper = r.z_lower;
-  const WarmStart w = shift_solution(r, -0.2, 0.05);
+  const WarmStart w = shift_solution(r, -0.2, 0.05);  // 4 stages back
   ASSERT_EQ(w.lambda.size(), r.lambda.size());
   ASSERT_EQ(w.z_lower.size(), r.z_lower.size());
-  for (size_t i = 0; i < r.lambda.size(); ++i) EXPECT_EQ(w.lambda[i], r.lambda[i]) << i;
-  for (size_t i = 0; i < r.z_lower.size(); ++i) EXPECT_EQ(w.z_lower[i], r.z_lower[i]) << i;
+  for (int k = 0; k < n; ++k) {
+    const int from = std::max(0, k - 4);  // stage k takes stage k - 4, the first held
+    for (int j = 0; j < Ocp::kConPerStage; ++j) {
+      EXPECT_NEAR(w.lambda[k * Ocp::kConPerStage + j], r.lambda[from * Ocp::kConPerStage + j], 1e-9)
+          << k << " " << j;
+    }
+    for (int j = 0; j < Ocp::kBlock; ++j) {
+      EXPECT_NEAR(w.z_lower[k * Ocp::kBlock + j], r.z_lower[from * Ocp::kBlock + j], 1e-9)
+          << k << " " << j;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, SolverConformance, ::testing::ValuesIn(solver_names()),

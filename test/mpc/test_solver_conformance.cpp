@@ -3,6 +3,7 @@
 // from the path, an infeasible obstacle configuration, the time budget, warm starts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -176,6 +177,31 @@ TEST_P(SolverConformance, WarmStartFromTheShiftedSolutionConvergesInFewerIterati
   }
   std::printf("[ %s ] cold %s\n[ %s ] warm %s\n", GetParam().c_str(), again_cold.brief().c_str(),
               GetParam().c_str(), warm.brief().c_str());
+}
+
+TEST(ShiftSolution, ANegativeShiftHoldsTheFirstStageOfTheMultipliers) {
+  // Found by ASan (ControllerConformance.ResetMakesADifference/mpc_ipopt): an input earlier than
+  // the last solution read the multipliers before the start of their vector.
+  const int n = 6;
+  SolveResult r;
+  r.solution.resize(n);
+  for (int i = 0; i < n * Ocp::kConPerStage; ++i) r.lambda.push_back(i + 1.0);
+  for (int i = 0; i < n * Ocp::kBlock; ++i) r.z_lower.push_back(-(i + 1.0));
+  r.z_upper = r.z_lower;
+  const WarmStart w = shift_solution(r, -0.2, 0.05);  // 4 stages back
+  ASSERT_EQ(w.lambda.size(), r.lambda.size());
+  ASSERT_EQ(w.z_lower.size(), r.z_lower.size());
+  for (int k = 0; k < n; ++k) {
+    const int from = std::max(0, k - 4);  // stage k takes stage k - 4, the first held
+    for (int j = 0; j < Ocp::kConPerStage; ++j) {
+      EXPECT_NEAR(w.lambda[k * Ocp::kConPerStage + j], r.lambda[from * Ocp::kConPerStage + j], 1e-9)
+          << k << " " << j;
+    }
+    for (int j = 0; j < Ocp::kBlock; ++j) {
+      EXPECT_NEAR(w.z_lower[k * Ocp::kBlock + j], r.z_lower[from * Ocp::kBlock + j], 1e-9)
+          << k << " " << j;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, SolverConformance, ::testing::ValuesIn(solver_names()),

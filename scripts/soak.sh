@@ -3,19 +3,16 @@
 # 20 s (test/wire/test_soak.cpp), for SOAK_S seconds (default 1800), then a plot of memory and
 # descriptors over time. CI runs the same test for 120 s.
 #   scripts/soak.sh [BUILD_DIR] [OUT_DIR]    (defaults: build, docs/soak)
-# SOAK_RT=1 runs the harness (the test with its fault proxy, and the vehicle it starts) at
-# SCHED_FIFO 20, standing for the drive-by-wire unit's own hardware on a machine that also builds;
-# `vcm drive` takes SCHED_FIFO 50 for its control thread either way.
+# The test puts its harness (its fault proxy, the vehicle it starts) at SCHED_FIFO 20 where it may.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${1:-build}"
 out="${2:-docs/soak}"
 mkdir -p "$out"
-rt=()
-[ "${SOAK_RT:-0}" = 1 ] && rt=(chrt -f 20)
-VCM_SOAK_S="${SOAK_S:-1800}" VCM_SOAK_OUT="$out" "${rt[@]}" "$build/test/test_wire" \
+VCM_SOAK_S="${SOAK_S:-1800}" VCM_SOAK_OUT="$out" "$build/test/test_wire" \
   --gtest_filter='WireTest.SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly'
-python3 - "$out" <<'PY'
+py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3  # Debian's, with matplotlib
+"$py" - "$out" <<'PY'
 import csv, sys
 import matplotlib
 matplotlib.use("Agg")
@@ -29,7 +26,7 @@ for key, label in [("vehicle_rss_kb", "vcm vehicle"), ("drive_rss_kb", "vcm driv
 for key, label in [("vehicle_fds", "vcm vehicle"), ("drive_fds", "vcm drive")]:
     ax[1].plot(t, [int(r[key]) for r in rows], label=label)
 for r in rows:
-    if r["fault"] == "loss on":
+    if r["fault"].startswith("loss on"):
         for a in ax:
             a.axvline(float(r["t"]) / 60, color="0.85", lw=0.8, zorder=0)
 ax[0].set_ylabel("resident memory [MiB]")

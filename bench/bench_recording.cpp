@@ -1,8 +1,10 @@
 // The cost of `--record` (docs/RECORDING.md): the default mission on the true map (the cheapest
 // run, where the recording's share is largest) with and without an MCAP recording (record:0/1;
-// camera frames: none, there is no stereo pair on the true map), and a replay of that recording
+// camera frames: none, there is no stereo pair on the true map; process_cpu_ms counts the
+// recorder's I/O thread too), and a replay of that recording
 // with the recorded estimator. Run: build/bench/bench_recording --benchmark_format=json
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,6 +15,13 @@
 #include "vcm/app/scenario.hpp"
 
 namespace {
+
+// CPU time of the whole process, every thread (the recorder writes from a thread of its own) [s].
+double process_cpu_s() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() /
@@ -26,11 +35,14 @@ void BM_MissionDefaultTruthMap(benchmark::State& state) {
   const std::string file = temp_path("mission.mcap");
   if (state.range(0) == 1) opt.record.path = file;
   double sim_s = 0.0;
+  const double cpu0 = process_cpu_s();
   for (auto _ : state) {
     const vcm::app::Summary s = vcm::app::run_mission(sc, opt);
     benchmark::DoNotOptimize(s.distance_m);
     sim_s += s.sim_time_s;
   }
+  state.counters["process_cpu_ms"] =
+      1e3 * (process_cpu_s() - cpu0) / static_cast<double>(state.iterations());
   if (state.range(0) == 1) {
     state.counters["file_bytes"] = static_cast<double>(std::filesystem::file_size(file));
   }

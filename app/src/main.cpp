@@ -273,6 +273,17 @@ int main(int argc, char** argv) {
       "--no-cameras", no_cameras,
       "Do not render the laser and the stereo pair (a module without --map perceived)");
   vehicle->add_flag("--no-video", no_video, "Do not render the operator's video camera");
+  vehicle->add_option("--record", veh_opt.record.path,
+                      "Record the vehicle into this MCAP file (its sensors, the applied command, "
+                      "the true state)");
+  vehicle
+      ->add_option("--record-camera-hz", veh_opt.record.camera_hz,
+                   "With --record: the left camera image at most this often (0: none)")
+      ->capture_default_str();
+  vehicle
+      ->add_option("--record-laser-hz", veh_opt.record.laser_hz,
+                   "With --record: laser scans at most this often (0: none)")
+      ->capture_default_str();
   veh_opt.out_dir = "vcm-out";
 
   vcm::app::DriveOptions drv_opt;

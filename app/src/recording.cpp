@@ -7,17 +7,12 @@
 
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
+#include "vcm/drivers/json_out.hpp"
 
 namespace vcm::app {
 namespace {
 
 using nlohmann::json;
-
-json stamp(double t) {
-  const double s = t > 0.0 ? t : 0.0;
-  const auto ns = static_cast<uint64_t>(std::llround(s * 1e9));
-  return {{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
-}
 
 const char* dbw_state(const drivers::DbwFeedback& fb) {
   if (fb.override_active) return "override";
@@ -119,18 +114,116 @@ std::map<std::string, std::string> recording_metadata(const std::string& source,
   return md;
 }
 
+namespace {
+
+void append_estimate(double step_t, const VehicleState& e, estimation::EstimatorStatus status,
+                     std::string* out) {
+  drivers::JsonOut j(out);
+  j.begin_object()
+      .field("step_t", step_t)
+      .field("t", e.t)
+      .field("x", e.pose.x)
+      .field("y", e.pose.y)
+      .field("yaw", e.pose.yaw)
+      .field("vx", e.vx)
+      .field("vy", e.vy)
+      .field("wz", e.wz)
+      .field("roll", e.roll)
+      .field("pitch", e.pitch)
+      .field("v_l", e.v_l)
+      .field("v_r", e.v_r)
+      .field("slip_l", e.slip_l)
+      .field("slip_r", e.slip_r)
+      .field("slip_s", e.slip_s)
+      .field("position_sigma_m", e.position_sigma_m)
+      .field("valid", e.valid)
+      .field("status", estimation::to_string(status))
+      .end_object();
+}
+
+}  // namespace
+
+// What a step's messages need, copied from the step for the recorder's thread.
+struct StepRecorder::StepFields {
+  double t;
+  VehicleState e;
+  estimation::EstimatorStatus status;
+  DbwCommand command;
+  const char* mode;
+  const char* dbw_state;
+  double speed_limit_mps;
+  const char* gnss_fix;
+  bool controller_ran;
+  const char* ctrl_status;
+  double ctrl_ms;
+  double speed_sp, heading_sp, cross_track, heading_err;
+  bool warn;
+};
+
 std::string estimate_json(const StepRecord& r) {
-  const VehicleState& e = r.estimate;
-  return json{{"step_t", r.t},      {"t", e.t},
-              {"x", e.pose.x},      {"y", e.pose.y},
-              {"yaw", e.pose.yaw},  {"vx", e.vx},
-              {"vy", e.vy},         {"wz", e.wz},
-              {"roll", e.roll},     {"pitch", e.pitch},
-              {"v_l", e.v_l},       {"v_r", e.v_r},
-              {"slip_l", e.slip_l}, {"slip_r", e.slip_r},
-              {"slip_s", e.slip_s}, {"position_sigma_m", e.position_sigma_m},
-              {"valid", e.valid},   {"status", estimation::to_string(r.estimator_status)}}
-      .dump();
+  std::string s;
+  append_estimate(r.t, r.estimate, r.estimator_status, &s);
+  return s;
+}
+
+void append_command_json(double t, const DbwCommand& c, std::string* out) {
+  drivers::JsonOut(out)
+      .begin_object()
+      .field("t", t)
+      .field("throttle", c.throttle)
+      .field("brake_l", c.brake_l)
+      .field("brake_r", c.brake_r)
+      .field("gear", static_cast<int>(c.gear))
+      .end_object();
+}
+
+void append_truth_json(double t, const VehicleState& truth, bool scored, std::string* out) {
+  drivers::JsonOut(out)
+      .begin_object()
+      .field("t", t)
+      .field("x", truth.pose.x)
+      .field("y", truth.pose.y)
+      .field("yaw", truth.pose.yaw)
+      .field("vx", truth.vx)
+      .field("vy", truth.vy)
+      .field("wz", truth.wz)
+      .field("slip_l", truth.slip_l)
+      .field("slip_r", truth.slip_r)
+      .field("scored", scored)
+      .end_object();
+}
+
+void append_log_json(double t, int level, const std::string& message, std::string* out) {
+  drivers::JsonOut j(out);
+  j.begin_object().key("timestamp");
+  drivers::foxglove_time(&j, t);
+  j.field("level", level)
+      .field("message", message)
+      .field("name", "vcm")
+      .field("file", "")
+      .field("line", 0)
+      .end_object();
+}
+
+void append_transform_json(double t, const Pose2& pose, double roll, double pitch,
+                           std::string* out) {
+  // ZYX (yaw, pitch, roll); REP-103: pitch about y (left) is nose down.
+  const double cy = std::cos(0.5 * pose.yaw), sy = std::sin(0.5 * pose.yaw);
+  const double cp = std::cos(0.5 * pitch), sp = std::sin(0.5 * pitch);
+  const double cr = std::cos(0.5 * roll), sr = std::sin(0.5 * roll);
+  drivers::JsonOut j(out);
+  j.begin_object().key("timestamp");
+  drivers::foxglove_time(&j, t);
+  j.field("parent_frame_id", "world").field("child_frame_id", "base_link");
+  j.key("translation").begin_object();
+  j.field("x", pose.x).field("y", pose.y).field("z", 0.0).end_object();
+  j.key("rotation").begin_object();
+  j.field("x", sr * cp * cy - cr * sp * sy)
+      .field("y", cr * sp * cy + sr * cp * sy)
+      .field("z", cr * cp * sy - sr * sp * cy)
+      .field("w", cr * cp * cy + sr * sp * sy)
+      .end_object();
+  j.end_object();
 }
 
 StepRecorder::StepRecorder(const RecordOptions& options,
@@ -155,12 +248,12 @@ StepRecorder::StepRecorder(const RecordOptions& options,
   // The channels of every step, created now so that a short run still has them all; and the
   // Foxglove schemas read now, so that a config folder without them fails before the run.
   try {
-    rec_->channel(drivers::kTopicEstimate, "vcm.Estimate");
-    rec_->channel("/vcm/dbw/command", "vcm.Command");
-    rec_->channel("/vcm/state", "vcm.State");
-    rec_->channel("/vcm/log", "foxglove.Log");
-    rec_->channel("/tf", "foxglove.FrameTransform");
-    rec_->channel("/vcm/location", "foxglove.LocationFix");
+    ch_estimate_ = rec_->channel(drivers::kTopicEstimate, "vcm.Estimate");
+    ch_command_ = rec_->channel("/vcm/dbw/command", "vcm.Command");
+    ch_state_ = rec_->channel("/vcm/state", "vcm.State");
+    ch_log_ = rec_->channel("/vcm/log", "foxglove.Log");
+    ch_tf_ = rec_->channel("/tf", "foxglove.FrameTransform");
+    ch_location_ = rec_->channel("/vcm/location", "foxglove.LocationFix");
     for (const char* s : {"foxglove.RawImage", "foxglove.PointCloud"}) {
       if (!std::ifstream(ro.foxglove_schema_dir + "/" + s + ".json")) {
         throw std::invalid_argument(ro.foxglove_schema_dir + "/" + s +
@@ -172,7 +265,9 @@ StepRecorder::StepRecorder(const RecordOptions& options,
   }
 }
 
-StepRecorder::~StepRecorder() = default;
+StepRecorder::~StepRecorder() {
+  rec_.reset();  // its last jobs use this object's channels: they run before it goes
+}
 
 Devices StepRecorder::wrap(const Devices& d) {
   wrapped_ = drivers::wrap_for_recording(rec_.get(), d.dbw, d.encoders, d.gnss, d.imu, d.stereo,
@@ -189,79 +284,91 @@ Devices StepRecorder::wrap(const Devices& d) {
 }
 
 void StepRecorder::end_step(const StepRecord& r, const Autonomy& a, const std::string& event) {
-  drivers::Recorder& rec = *rec_;
-  const VehicleState& e = r.estimate;
-  const double t = r.t;
-  rec.write(rec.channel(drivers::kTopicEstimate, "vcm.Estimate"), t, e.t, estimate_json(r));
-  const DbwCommand& c = r.command;
-  rec.write(rec.channel("/vcm/dbw/command", "vcm.Command"), t, t,
-            json{{"t", t},
-                 {"throttle", c.throttle},
-                 {"brake_l", c.brake_l},
-                 {"brake_r", c.brake_r},
-                 {"gear", static_cast<int>(c.gear)}}
-                .dump());
   const std::optional<GnssFix>& fix = a.last_fix();
-  rec.write(rec.channel("/vcm/state", "vcm.State"), t, t,
-            json{{"t", t},
-                 {"mode", to_string(r.decision.mode)},
-                 {"dbw_state", dbw_state(r.feedback)},
-                 {"x", e.pose.x},
-                 {"y", e.pose.y},
-                 {"yaw", e.pose.yaw},
-                 {"speed_mps", e.vx},
-                 {"yaw_rate", e.wz},
-                 {"slip_l", e.slip_l},
-                 {"slip_r", e.slip_r},
-                 {"speed_limit_mps", r.speed_limit_mps},
-                 {"gnss_fix", fix ? to_string(fix->kind) : "none"},
-                 {"event", event},
-                 {"controller_ran", r.controller_ran},
-                 {"ctrl_status", control::to_string(r.control.status)},
-                 {"ctrl_ms", r.control.time_ms},
-                 {"speed_sp", r.guidance.setpoints.speed_mps},
-                 {"heading_sp", r.guidance.setpoints.heading},
-                 {"cross_track", r.guidance.cross_track_m},
-                 {"heading_err", r.guidance.heading_error}}
-                .dump());
+  StepFields f{r.t,
+               r.estimate,
+               r.estimator_status,
+               r.command,
+               to_string(r.decision.mode),
+               dbw_state(r.feedback),
+               r.speed_limit_mps,
+               fix ? to_string(fix->kind) : "none",
+               r.controller_ran,
+               control::to_string(r.control.status),
+               r.control.time_ms,
+               r.guidance.setpoints.speed_mps,
+               r.guidance.setpoints.heading,
+               r.guidance.cross_track_m,
+               r.guidance.heading_error,
+               !r.decision.drive || r.control.status == control::ControlStatus::kException};
+  rec_->post([this, f, event](drivers::Recorder::Out& o) { write_step(f, event, o); });
+}
+
+void StepRecorder::write_step(const StepFields& f, const std::string& event,
+                              drivers::Recorder::Out& o) const {
+  const VehicleState& e = f.e;
+  const double t = f.t;
+  append_estimate(t, e, f.status, &o.text);
+  o.write(ch_estimate_, t, e.t);
+
+  append_command_json(t, f.command, &o.text);
+  o.write(ch_command_, t, t);
+
+  drivers::JsonOut(&o.text)
+      .begin_object()
+      .field("t", t)
+      .field("mode", f.mode)
+      .field("dbw_state", f.dbw_state)
+      .field("x", e.pose.x)
+      .field("y", e.pose.y)
+      .field("yaw", e.pose.yaw)
+      .field("speed_mps", e.vx)
+      .field("yaw_rate", e.wz)
+      .field("slip_l", e.slip_l)
+      .field("slip_r", e.slip_r)
+      .field("speed_limit_mps", f.speed_limit_mps)
+      .field("gnss_fix", f.gnss_fix)
+      .field("event", event)
+      .field("controller_ran", f.controller_ran)
+      .field("ctrl_status", f.ctrl_status)
+      .field("ctrl_ms", f.ctrl_ms)
+      .field("speed_sp", f.speed_sp)
+      .field("heading_sp", f.heading_sp)
+      .field("cross_track", f.cross_track)
+      .field("heading_err", f.heading_err)
+      .end_object();
+  o.write(ch_state_, t, t);
+
   if (!event.empty()) {
-    const bool warn = !r.decision.drive || r.control.status == control::ControlStatus::kException;
-    rec.write(rec.channel("/vcm/log", "foxglove.Log"), t, t,
-              json{{"timestamp", stamp(t)},
-                   {"level", warn ? 3 : 2},
-                   {"message", event},
-                   {"name", "vcm"},
-                   {"file", ""},
-                   {"line", 0}}
-                  .dump());
+    append_log_json(t, f.warn ? 3 : 2, event, &o.text);
+    o.write(ch_log_, t, t);
   }
   if (e.valid) {
-    // ZYX (yaw, pitch, roll); REP-103: pitch about y (left) is nose down.
-    const double cy = std::cos(0.5 * e.pose.yaw), sy = std::sin(0.5 * e.pose.yaw);
-    const double cp = std::cos(0.5 * e.pitch), sp = std::sin(0.5 * e.pitch);
-    const double cr = std::cos(0.5 * e.roll), sr = std::sin(0.5 * e.roll);
-    const json q = {{"w", cr * cp * cy + sr * sp * sy},
-                    {"x", sr * cp * cy - cr * sp * sy},
-                    {"y", cr * sp * cy + sr * cp * sy},
-                    {"z", cr * cp * sy - sr * sp * cy}};
-    rec.write(rec.channel("/tf", "foxglove.FrameTransform"), t, e.t,
-              json{{"timestamp", stamp(t)},
-                   {"parent_frame_id", "world"},
-                   {"child_frame_id", "base_link"},
-                   {"translation", {{"x", e.pose.x}, {"y", e.pose.y}, {"z", 0.0}}},
-                   {"rotation", q}}
-                  .dump());
+    append_transform_json(t, e.pose, e.roll, e.pitch, &o.text);
+    o.write(ch_tf_, t, e.t);
+
     const double var = e.position_sigma_m * e.position_sigma_m;
-    rec.write(rec.channel("/vcm/location", "foxglove.LocationFix"), t, e.t,
-              json{{"timestamp", stamp(t)},
-                   {"frame_id", "base_link"},
-                   {"latitude", lat0_ + e.pose.y / m_per_deg_lat_},
-                   {"longitude", lon0_ + e.pose.x / m_per_deg_lon_},
-                   {"altitude", 0.0},
-                   {"position_covariance", {var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 0.0}},
-                   {"position_covariance_type", 2}}
-                  .dump());
+    drivers::JsonOut l(&o.text);
+    l.begin_object().key("timestamp");
+    drivers::foxglove_time(&l, t);
+    l.field("frame_id", "base_link")
+        .field("latitude", lat0_ + e.pose.y / m_per_deg_lat_)
+        .field("longitude", lon0_ + e.pose.x / m_per_deg_lon_)
+        .field("altitude", 0.0)
+        .key("position_covariance")
+        .begin_array();
+    for (int i = 0; i < 9; ++i) l.value(i == 0 || i == 4 ? var : 0.0);
+    l.end_array().field("position_covariance_type", 2).end_object();
+    o.write(ch_location_, t, e.t);
   }
+}
+
+void StepRecorder::write_truth(double t, const VehicleState& truth, bool scored) {
+  if (!ch_truth_) ch_truth_ = rec_->channel("/vcm/truth", "vcm.Truth");
+  rec_->post([ch = *ch_truth_, t, truth, scored](drivers::Recorder::Out& o) {
+    append_truth_json(t, truth, scored, &o.text);
+    o.write(ch, t, t);
+  });
 }
 
 void StepRecorder::close() {

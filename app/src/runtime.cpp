@@ -8,8 +8,6 @@
 #include <memory>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "vcm/app/autonomy.hpp"
 #include "vcm/app/controller_selector.hpp"
 #include "vcm/app/factories.hpp"
@@ -124,14 +122,13 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
                   dev.laser.get(), dev.stereo.get(),   dev.health.get()};
   const VehicleDescription vehicle = describe(sc.vehicle, sc.name);
   std::unique_ptr<StepRecorder> recorder;
-  uint16_t truth_channel = 0;
   if (!opt.record.path.empty()) {
     AutonomyOptions md = ao;
     md.estimator = opt.estimator;  // "truth" stays truth: replay refuses it
     recorder = std::make_unique<StepRecorder>(
         opt.record,
         recording_metadata("sim", sc.name, vehicle, *dev.encoders, sc.mission, sc.start, md));
-    truth_channel = recorder->recorder().channel("/vcm/truth", "vcm.Truth");
+    recorder->recorder().channel("/vcm/truth", "vcm.Truth");  // there from the start
     devices = recorder->wrap(devices);
   }
   std::unique_ptr<Autonomy> autonomy;
@@ -348,17 +345,14 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       std::string ev = event;
       if (!reason.empty()) join_event(&ev, "end: " + reason);
       recorder->end_step(r, *autonomy, ev);
-      const nlohmann::json truth = {{"t", t},
-                                    {"x", tr.pose.x},
-                                    {"y", tr.pose.y},
-                                    {"yaw", tr.pose.yaw},
-                                    {"vx", tr.vx},
-                                    {"vy", tr.vy},
-                                    {"wz", tr.wz},
-                                    {"slip_l", tr.slip_l},
-                                    {"slip_r", tr.slip_r},
-                                    {"scored", active && score_estimate}};
-      recorder->recorder().write(truth_channel, t, t, truth.dump());
+      VehicleState truth;
+      truth.pose = tr.pose;
+      truth.vx = tr.vx;
+      truth.vy = tr.vy;
+      truth.wz = tr.wz;
+      truth.slip_l = tr.slip_l;
+      truth.slip_r = tr.slip_r;
+      recorder->write_truth(t, truth, active && score_estimate);
     }
     if (!reason.empty()) break;
     if (opt.progress && t >= next_progress) {

@@ -13,6 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "vcm/app/factories.hpp"
+#include "vcm/app/recording.hpp"
+#include "vcm/app/vehicle.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/events.hpp"
 #include "vcm/core/path_tracker.hpp"
@@ -20,6 +23,7 @@
 #include "vcm/core/validate.hpp"
 #include "vcm/drivers/device_frames.hpp"
 #include "vcm/drivers/payload_wire.hpp"
+#include "vcm/drivers/recording.hpp"
 #include "vcm/drivers/sensor_stream.hpp"
 #include "vcm/drivers/sim_payloads.hpp"
 #include "vcm/drivers/wire_devices.hpp"
@@ -61,6 +65,7 @@ void VehicleServerOptions::validate() const {
   } catch (const std::invalid_argument& e) {
     throw ConfigError(e.what());
   }
+  if (!record.path.empty()) record.validate();
 }
 
 std::string vehicle_summary_json(const VehicleSummary& v) {
@@ -166,6 +171,44 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
            "slip_r,gear_engaged,cross_track,clearance\n";
   }
 
+  // The recording (--record): what the vehicle's sensors gave (before the wire), the command the
+  // unit applied and the plant's true state at the vehicle.csv rows, the events.
+  std::unique_ptr<drivers::Recorder> rec;
+  uint16_t ch_applied = 0, ch_truth = 0, ch_tf = 0, ch_log = 0;
+  if (!opt.record.path.empty()) {
+    drivers::RecorderOptions ro;
+    ro.foxglove_schema_dir = config_dir() + "/mcap";
+    ro.camera_hz = opt.record.camera_hz;
+    ro.laser_hz = opt.record.laser_hz;
+    rec = std::make_unique<drivers::Recorder>(opt.record.path, ro);
+    const VehicleDescription vd = describe(sc.vehicle, sc.name);
+    nlohmann::json veh = {{"name", vd.name},
+                          {"track_gauge_m", vd.track_gauge_m},
+                          {"length_m", vd.length_m},
+                          {"width_m", vd.width_m},
+                          {"encoder_counts_per_rev", vd.encoder_counts_per_rev},
+                          {"sprocket_radius_m", vd.sprocket_radius_m}};
+    rec->metadata(
+        "vcm.recording",
+        {{"source", "vehicle"},
+         {"scenario", sc.name},
+         {"seed", std::to_string(seed)},
+         {"vehicle", veh.dump()},
+         {"mission", mission_to_json(sc.mission)},
+         {"start",
+          nlohmann::json{{"x", sc.start.x}, {"y", sc.start.y}, {"yaw", sc.start.yaw}}.dump()},
+         {"physics_dt_s", exact(opt.physics_dt_s)},
+         {"wire", opt.can.empty() ? "udp://" + opt.listen.str() : opt.can}});
+    try {
+      ch_applied = rec->channel("/vcm/dbw/applied", "vcm.Command");
+      ch_truth = rec->channel("/vcm/truth", "vcm.Truth");
+      ch_tf = rec->channel("/tf", "foxglove.FrameTransform");
+      ch_log = rec->channel("/vcm/log", "foxglove.Log");
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(std::string("--record: ") + e.what());
+    }
+  }
+
   VehicleSummary vs;
   vs.temp_max_c.fill(std::numeric_limits<double>::quiet_NaN());
   Summary& sum = vs.base;
@@ -246,9 +289,11 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     sum.distance_m += std::hypot(tr.pose.x - before.pose.x, tr.pose.y - before.pose.y);
 
     // 3. The sensors onto the wire.
+    if (rec) rec->set_step_time(now);
     enc_buf.clear();
     simulator.encoders().drain(now, &enc_buf);
     for (const EncoderReading& e : enc_buf) {
+      if (rec) rec->record(e);
       enc_counter = static_cast<uint8_t>((enc_counter + 1) & 0x0F);
       bus->send(drivers::frames::encode(
           drivers::frames::encoder_counts(e.left_counts, e.right_counts, enc_counter)));
@@ -256,6 +301,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     imu_buf.clear();
     simulator.imu().drain(now, &imu_buf);
     for (const ImuReading& m : imu_buf) {
+      if (rec) rec->record(m);
       imu_counter = static_cast<uint8_t>((imu_counter + 1) & 0x0F);
       if (m.six_axis) {
         drivers::frames::ImuAccel a;
@@ -280,6 +326,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     health_buf.clear();
     simulator.health().drain(now, &health_buf);
     for (const HealthReading& h : health_buf) {
+      if (rec) rec->record(h);
       for (size_t i = 0; i < kHealthSensorCount; ++i) {
         if (std::isfinite(h.temp_c[i])) {
           vs.temp_max_c[i] = std::isfinite(vs.temp_max_c[i])
@@ -304,6 +351,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     gnss_buf.clear();
     simulator.gnss().drain(now, &gnss_buf);
     for (const GnssFix& g : gnss_buf) {
+      if (rec) rec->record(g);
       const std::string text = nmea.epoch(g);
       // A client that has gone is not a slow one: only the latter's losses are drops.
       if (nmea_srv.has_client() && !nmea_srv.client().write_all_or_drop(text.data(), text.size()) &&
@@ -325,8 +373,14 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       stereo_buf.clear();
       simulator.laser()->drain(now, &scan_buf);
       simulator.stereo()->drain(now, &stereo_buf);
-      for (auto& s : scan_buf) serve(std::move(s));
-      for (auto& s : stereo_buf) serve(std::move(s));
+      for (auto& s : scan_buf) {
+        if (rec) rec->record(s);
+        serve(std::move(s));
+      }
+      for (auto& s : stereo_buf) {
+        if (rec) rec->record(s);
+        serve(std::move(s));
+      }
     }
     if (opt.video) {
       video_buf.clear();
@@ -401,7 +455,37 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       reason = "stopped by a signal";
     }
 
-    // 5. vehicle.csv: one row per 10 ms (events of the rows between are kept for the next).
+    // 5. vehicle.csv and the recording: one row per 10 ms (events of the rows between are kept
+    // for the next).
+    if (rec && (now >= next_row - 1e-9 || !reason.empty())) {
+      std::string ev = events;
+      if (!reason.empty()) join_event(&ev, "end: " + reason);
+      VehicleState truth;
+      truth.pose = tr.pose;
+      truth.vx = tr.vx;
+      truth.vy = tr.vy;
+      truth.wz = tr.wz;
+      truth.slip_l = tr.slip_l;
+      truth.slip_r = tr.slip_r;
+      const bool warn = unit.state() == dbw::UnitState::kFault;
+      rec->post([now, applied, truth, scored = metrics_on, roll = tr.roll, pitch = tr.pitch, ev,
+                 warn, ch_applied, ch_truth, ch_tf, ch_log](drivers::Recorder::Out& o) {
+        append_command_json(now, applied, &o.text);
+        o.write(ch_applied, now, now);
+        append_truth_json(now, truth, scored, &o.text);
+        o.write(ch_truth, now, now);
+        append_transform_json(now, truth.pose, roll, pitch, &o.text);
+        o.write(ch_tf, now, now);
+        if (!ev.empty()) {
+          append_log_json(now, warn ? 3 : 2, ev, &o.text);
+          o.write(ch_log, now, now);
+        }
+      });
+      if (!csv.is_open()) {
+        events.clear();
+        next_row += kRowPeriodS;
+      }
+    }
     if (csv.is_open() && (now >= next_row - 1e-9 || !reason.empty())) {
       if (!reason.empty()) join_event(&events, "end: " + reason);
       const double age = unit.command_age(now);
@@ -438,6 +522,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     csv.close();
     if (!csv) throw std::runtime_error(opt.out_dir + "/vehicle.csv: write error");
   }
+  if (rec) rec->close();
   sum.completed = completed;
   sum.reason = reason;
   sum.sim_time_s = simulator.now();

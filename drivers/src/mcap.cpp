@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 #include <stdexcept>
+#include <utility>
 
 #include "vcm/core/error.hpp"
 
@@ -51,14 +52,20 @@ std::array<std::array<uint32_t, 256>, 8> make_tables() {
 void u8(std::string* s, uint8_t v) {
   s->push_back(static_cast<char>(v));
 }
+template <class T>
+void little_endian(std::string* s, T v) {
+  char b[sizeof(T)];
+  for (size_t i = 0; i < sizeof(T); ++i) b[i] = static_cast<char>((v >> (8 * i)) & 0xFF);
+  s->append(b, sizeof(T));
+}
 void u16(std::string* s, uint16_t v) {
-  for (int i = 0; i < 2; ++i) s->push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+  little_endian(s, v);
 }
 void u32(std::string* s, uint32_t v) {
-  for (int i = 0; i < 4; ++i) s->push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+  little_endian(s, v);
 }
 void u64(std::string* s, uint64_t v) {
-  for (int i = 0; i < 8; ++i) s->push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+  little_endian(s, v);
 }
 void str(std::string* s, const std::string& v) {
   u32(s, static_cast<uint32_t>(v.size()));
@@ -98,6 +105,44 @@ uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   return ~c;
 }
 
+namespace {
+
+// Multiplication modulo the CRC polynomial in the reflected bit order (bit 31 is x^0).
+uint32_t mult_mod_p(uint32_t a, uint32_t b) {
+  uint32_t m = uint32_t{1} << 31;
+  uint32_t p = 0;
+  for (;;) {
+    if (a & m) {
+      p ^= b;
+      if ((a & (m - 1)) == 0) break;
+    }
+    m >>= 1;
+    b = (b & 1u) ? (b >> 1) ^ 0xEDB88320u : b >> 1;
+  }
+  return p;
+}
+
+// x^(8 n) modulo the polynomial: the operator that moves a CRC past n zero bytes.
+uint32_t x8n_mod_p(uint64_t n) {
+  static const std::array<uint32_t, 64> x2k = [] {
+    std::array<uint32_t, 64> t{};
+    t[0] = uint32_t{1} << 30;  // x^1
+    for (size_t k = 1; k < t.size(); ++k) t[k] = mult_mod_p(t[k - 1], t[k - 1]);
+    return t;
+  }();
+  uint32_t p = uint32_t{1} << 31;  // x^0
+  for (size_t k = 3; n != 0; n >>= 1, ++k) {
+    if (n & 1u) p = mult_mod_p(x2k[k & 63], p);
+  }
+  return p;
+}
+
+}  // namespace
+
+uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b) {
+  return mult_mod_p(x8n_mod_p(size_b), crc_a) ^ crc_b;
+}
+
 void WriterOptions::validate() const {
   if (chunk_size_bytes < 1024 || chunk_size_bytes > (uint64_t{1} << 30)) {
     throw std::invalid_argument("mcap::WriterOptions.chunk_size_bytes: must be in [1 KiB, 1 GiB]");
@@ -123,14 +168,19 @@ Writer::~Writer() {
       // Reported only through close().
     }
   }
+  if (f_) std::fclose(f_);
 }
 
 void Writer::put(const std::string& bytes) {
-  if (std::fwrite(bytes.data(), 1, bytes.size(), f_) != bytes.size()) {
+  put(bytes.data(), bytes.size(), crc32(bytes.data(), bytes.size()));
+}
+
+void Writer::put(const char* data, size_t size, uint32_t crc) {
+  if (std::fwrite(data, 1, size, f_) != size) {
     throw std::runtime_error(path_ + ": write error: " + std::strerror(errno));
   }
-  data_crc_ = crc32(bytes.data(), bytes.size(), data_crc_);
-  offset_ += bytes.size();
+  data_crc_ = crc32_combine(data_crc_, crc, size);
+  offset_ += size;
 }
 
 uint16_t Writer::add_schema(const std::string& name, const std::string& encoding,
@@ -170,33 +220,35 @@ uint16_t Writer::add_channel(const std::string& topic, const std::string& messag
 }
 
 void Writer::write(uint16_t channel_id, uint64_t log_time_ns, uint64_t publish_time_ns,
-                   const std::string& data) {
+                   std::string_view data) {
   if (channel_id >= channels_.size()) {
     throw std::invalid_argument("mcap::Writer: unknown channel id " + std::to_string(channel_id));
   }
   if (closed_) throw std::logic_error("mcap::Writer: write after close");
-  const bool first_in_chunk = chunk_index_.empty();
-  if (first_in_chunk) {
-    chunk_start_ = log_time_ns;
-    chunk_end_ = log_time_ns;
-  }
-  chunk_start_ = std::min(chunk_start_, log_time_ns);
-  chunk_end_ = std::max(chunk_end_, log_time_ns);
   if (message_count_ == 0) {
     start_time_ = log_time_ns;
     end_time_ = log_time_ns;
   }
   start_time_ = std::min(start_time_, log_time_ns);
   end_time_ = std::max(end_time_, log_time_ns);
+  if (chunk_messages_ == 0) {
+    chunk_start_ = log_time_ns;
+    chunk_end_ = log_time_ns;
+    if (chunk_.capacity() < opt_.chunk_size_bytes + 4096)
+      chunk_.reserve(opt_.chunk_size_bytes + 4096);
+  }
+  chunk_start_ = std::min(chunk_start_, log_time_ns);
+  chunk_end_ = std::max(chunk_end_, log_time_ns);
+  if (chunk_index_.size() < channels_.size()) chunk_index_.resize(channels_.size());
   chunk_index_[channel_id].emplace_back(log_time_ns, chunk_.size());
-  std::string c;
-  c.reserve(data.size() + 22);
-  u16(&c, channel_id);
-  u32(&c, sequence_[channel_id]++);
-  u64(&c, log_time_ns);
-  u64(&c, publish_time_ns);
-  c.append(data);
-  chunk_.append(record(kMessage, c));
+  ++chunk_messages_;
+  u8(&chunk_, kMessage);
+  u64(&chunk_, 22 + data.size());
+  u16(&chunk_, channel_id);
+  u32(&chunk_, sequence_[channel_id]++);
+  u64(&chunk_, log_time_ns);
+  u64(&chunk_, publish_time_ns);
+  chunk_.append(data);
   ++message_count_;
   ++channel_counts_[channel_id];
   if (chunk_.size() >= opt_.chunk_size_bytes) flush_chunk();
@@ -205,37 +257,44 @@ void Writer::write(uint16_t channel_id, uint64_t log_time_ns, uint64_t publish_t
 void Writer::flush_chunk() {
   if (chunk_.empty()) return;
   ChunkIndex ci{};
-  ci.start_time = chunk_index_.empty() ? 0 : chunk_start_;
-  ci.end_time = chunk_index_.empty() ? 0 : chunk_end_;
+  ci.start_time = chunk_messages_ == 0 ? 0 : chunk_start_;
+  ci.end_time = chunk_messages_ == 0 ? 0 : chunk_end_;
   ci.offset = offset_;
   ci.uncompressed_size = chunk_.size();
-  std::string c;
-  u64(&c, ci.start_time);
-  u64(&c, ci.end_time);
-  u64(&c, chunk_.size());
-  u32(&c, crc32(chunk_.data(), chunk_.size()));
-  str(&c, "");  // no compression
-  u64(&c, chunk_.size());
-  c.append(chunk_);
-  const std::string r = record(kChunk, c);
-  ci.length = r.size();
-  put(r);
+  // The record: its head (opcode, length, the fields before the records), the records, then
+  // the message indexes. The records' CRC is the chunk's and a part of the data section's.
+  const uint32_t chunk_crc = crc32(chunk_.data(), chunk_.size());
+  std::string head;
+  u8(&head, kChunk);
+  u64(&head, 8 + 8 + 8 + 4 + 4 + 8 + chunk_.size());
+  u64(&head, ci.start_time);
+  u64(&head, ci.end_time);
+  u64(&head, chunk_.size());
+  u32(&head, chunk_crc);
+  str(&head, "");  // no compression
+  u64(&head, chunk_.size());
+  put(head);
+  put(chunk_.data(), chunk_.size(), chunk_crc);
+  ci.length = head.size() + chunk_.size();
   const uint64_t indexes_start = offset_;
-  for (const auto& [ch, entries] : chunk_index_) {
+  for (size_t ch = 0; ch < chunk_index_.size(); ++ch) {
+    const auto& entries = chunk_index_[ch];
+    if (entries.empty()) continue;
     std::string m;
-    u16(&m, ch);
+    u16(&m, static_cast<uint16_t>(ch));
     u32(&m, static_cast<uint32_t>(entries.size() * 16));
     for (const auto& [t, off] : entries) {
       u64(&m, t);
       u64(&m, off);
     }
-    ci.message_index_offsets[ch] = offset_;
+    ci.message_index_offsets[static_cast<uint16_t>(ch)] = offset_;
     put(record(kMessageIndex, m));
   }
   ci.message_index_length = offset_ - indexes_start;
   chunk_indexes_.push_back(std::move(ci));
   chunk_.clear();
-  chunk_index_.clear();
+  for (auto& entries : chunk_index_) entries.clear();
+  chunk_messages_ = 0;
 }
 
 void Writer::add_metadata(const std::string& name, const std::map<std::string, std::string>& md) {

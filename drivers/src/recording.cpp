@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "vcm/core/validate.hpp"
+#include "vcm/drivers/json_out.hpp"
 
 namespace vcm::drivers {
 namespace {
@@ -189,35 +190,13 @@ json parse_object(const std::string& text) {
   return j;
 }
 
+// Messages handed to the recorder's thread at a time.
+constexpr size_t kBatch = 512;
+
 uint64_t to_ns(double t) {
   if (!(t > 0.0)) return 0;  // negative, zero and NaN
   if (t > 1.8e10) return uint64_t{18000000000} * 1000000000u;
   return static_cast<uint64_t>(std::llround(t * 1e9));
-}
-
-const char* kBase64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-std::string base64(const uint8_t* p, size_t n) {
-  std::string out;
-  out.reserve((n + 2) / 3 * 4);
-  size_t i = 0;
-  for (; i + 2 < n; i += 3) {
-    const uint32_t v = (uint32_t{p[i]} << 16) | (uint32_t{p[i + 1]} << 8) | p[i + 2];
-    for (int k = 3; k >= 0; --k) out.push_back(kBase64[(v >> (6 * k)) & 63]);
-  }
-  if (i < n) {
-    uint32_t v = uint32_t{p[i]} << 16;
-    if (i + 1 < n) v |= uint32_t{p[i + 1]} << 8;
-    out.push_back(kBase64[(v >> 18) & 63]);
-    out.push_back(kBase64[(v >> 12) & 63]);
-    out.push_back(i + 1 < n ? kBase64[(v >> 6) & 63] : '=');
-    out.push_back('=');
-  }
-  return out;
-}
-
-json stamp(double t) {
-  const uint64_t ns = to_ns(t);
-  return {{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
 }
 
 // The recording wrappers.
@@ -274,52 +253,94 @@ void RecorderOptions::validate() const {
   f.require(!foxglove_schema_dir.empty(), "foxglove_schema_dir", "must name a folder");
   f.require(check::in_range(camera_hz, 0.0, 100.0), "camera_hz", "must be in [0, 100] Hz");
   f.require(check::in_range(laser_hz, 0.0, 100.0), "laser_hz", "must be in [0, 100] Hz");
+  f.require(queue_messages >= 1, "queue_messages", "must be at least 1");
 }
 
+namespace {
+
+void encode(const EncoderReading& m, std::string* out) {
+  JsonOut j(out);
+  j.begin_object()
+      .field("t", m.t)
+      .field("left_counts", m.left_counts)
+      .field("right_counts", m.right_counts)
+      .end_object();
+}
+void encode(const ImuReading& m, std::string* out) {
+  JsonOut j(out);
+  j.begin_object()
+      .field("t", m.t)
+      .field("yaw_rate", m.yaw_rate)
+      .field("roll", m.roll)
+      .field("pitch", m.pitch)
+      .field("six_axis", m.six_axis)
+      .field("roll_rate", m.roll_rate)
+      .field("pitch_rate", m.pitch_rate)
+      .field("accel_x", m.accel_x)
+      .field("accel_y", m.accel_y)
+      .field("accel_z", m.accel_z)
+      .end_object();
+}
+void encode(const HealthReading& m, std::string* out) {
+  JsonOut j(out);
+  j.begin_object().field("t", m.t);
+  for (size_t i = 0; i < kHealthSensorCount; ++i) {
+    j.field(to_string(static_cast<HealthSensor>(i)), m.temp_c[i]);
+  }
+  j.field("ambient", m.ambient_c).end_object();
+}
+void encode(const GnssFix& m, std::string* out) {
+  JsonOut j(out);
+  j.begin_object()
+      .field("t", m.t)
+      .field("kind", to_string(m.kind))
+      .field("x", m.x)
+      .field("y", m.y)
+      .field("sigma_m", m.sigma_m)
+      .field("hdop", m.hdop)
+      .field("has_velocity", m.has_velocity)
+      .field("speed_mps", m.speed_mps)
+      .field("course", m.course)
+      .end_object();
+}
+void encode(const DbwFeedback& m, std::string* out) {
+  JsonOut j(out);
+  j.begin_object()
+      .field("t", m.t)
+      .field("gear", static_cast<int>(m.gear))
+      .field("ok", m.ok)
+      .field("fault", m.fault)
+      .field("enabled", m.enabled)
+      .field("override_active", m.override_active)
+      .end_object();
+}
+
+}  // namespace
+
 std::string to_json(const EncoderReading& m) {
-  return json{{"t", m.t}, {"left_counts", m.left_counts}, {"right_counts", m.right_counts}}.dump();
+  std::string s;
+  encode(m, &s);
+  return s;
 }
 std::string to_json(const ImuReading& m) {
-  return json{{"t", m.t},
-              {"yaw_rate", m.yaw_rate},
-              {"roll", m.roll},
-              {"pitch", m.pitch},
-              {"six_axis", m.six_axis},
-              {"roll_rate", m.roll_rate},
-              {"pitch_rate", m.pitch_rate},
-              {"accel_x", m.accel_x},
-              {"accel_y", m.accel_y},
-              {"accel_z", m.accel_z}}
-      .dump();
+  std::string s;
+  encode(m, &s);
+  return s;
 }
 std::string to_json(const HealthReading& m) {
-  json j = {{"t", m.t}};
-  for (size_t i = 0; i < kHealthSensorCount; ++i) {
-    j[to_string(static_cast<HealthSensor>(i))] = m.temp_c[i];
-  }
-  j["ambient"] = m.ambient_c;
-  return j.dump();
+  std::string s;
+  encode(m, &s);
+  return s;
 }
 std::string to_json(const GnssFix& m) {
-  return json{{"t", m.t},
-              {"kind", to_string(m.kind)},
-              {"x", m.x},
-              {"y", m.y},
-              {"sigma_m", m.sigma_m},
-              {"hdop", m.hdop},
-              {"has_velocity", m.has_velocity},
-              {"speed_mps", m.speed_mps},
-              {"course", m.course}}
-      .dump();
+  std::string s;
+  encode(m, &s);
+  return s;
 }
 std::string to_json(const DbwFeedback& m) {
-  return json{{"t", m.t},
-              {"gear", static_cast<int>(m.gear)},
-              {"ok", m.ok},
-              {"fault", m.fault},
-              {"enabled", m.enabled},
-              {"override_active", m.override_active}}
-      .dump();
+  std::string s;
+  encode(m, &s);
+  return s;
 }
 
 EncoderReading encoder_reading_from_json(const std::string& text) {
@@ -396,11 +417,27 @@ Recorder::Recorder(const std::string& path, RecorderOptions options)
         mcap::WriterOptions w;
         w.chunk_size_bytes = opt_.chunk_size_bytes;
         return w;
-      }()) {}
+      }()) {
+  if (opt_.thread) thread_ = std::thread([this] { thread_main(); });
+}
 
-Recorder::~Recorder() = default;
+Recorder::~Recorder() {
+  if (!closed_) {
+    try {
+      close();
+    } catch (...) {
+      // Reported only through close().
+    }
+  }
+  stop_thread();
+}
 
 uint16_t Recorder::channel(const std::string& topic, const std::string& schema) {
+  std::lock_guard<std::mutex> lk(file_mutex_);
+  return channel_locked(topic, schema);
+}
+
+uint16_t Recorder::channel_locked(const std::string& topic, const std::string& schema) {
   const auto it = channels_.find(topic);
   if (it != channels_.end()) return it->second;
   auto s = schemas_.find(schema);
@@ -421,81 +458,231 @@ uint16_t Recorder::channel(const std::string& topic, const std::string& schema) 
   return id;
 }
 
-void Recorder::write(uint16_t ch, double log_time_s, double publish_time_s,
-                     const std::string& text) {
-  w_.write(ch, to_ns(log_time_s), to_ns(publish_time_s), text);
+uint16_t Recorder::cached_channel(const char* topic, const char* schema) {
+  for (const auto& [t, id] : cached_) {
+    if (t == topic) return id;
+  }
+  const uint16_t id = channel_locked(topic, schema);
+  cached_.emplace_back(topic, id);
+  return id;
+}
+
+void Recorder::Out::write(uint16_t ch, double log_time_s, double publish_time_s) {
+  rec_->w_.write(ch, to_ns(log_time_s), to_ns(publish_time_s), text);
+  text.clear();
+}
+
+void Recorder::write(uint16_t ch, double log_time_s, double publish_time_s, std::string_view text) {
+  post([ch, log_time_s, publish_time_s, copy = std::string(text)](Out& o) {
+    o.text = copy;
+    o.write(ch, log_time_s, publish_time_s);
+  });
+}
+
+void Recorder::post(Job job) {
+  if (closed_) throw std::logic_error("Recorder: post after close");
+  pending_.push_back(std::move(job));
+  if (!opt_.thread || pending_.size() >= kBatch) commit();
+}
+
+void Recorder::run_jobs(std::vector<Job>* jobs) {
+  std::vector<Job> run;
+  run.swap(*jobs);
+  std::lock_guard<std::mutex> lk(file_mutex_);
+  for (Job& j : run) {
+    out_.text.clear();
+    j(out_);
+  }
+  run.clear();
+  if (jobs->empty()) jobs->swap(run);  // keeps the capacity
+}
+
+void Recorder::commit() {
+  if (pending_.empty()) return;
+  if (!opt_.thread) {
+    run_jobs(&pending_);
+    return;
+  }
+  std::unique_lock<std::mutex> lk(queue_mutex_);
+  if (!error_.empty()) throw std::runtime_error(error_);
+  if (!queue_.empty() && queue_.size() + pending_.size() > opt_.queue_messages) {
+    ++waits_;
+    space_.wait(lk, [&] {
+      return queue_.empty() || queue_.size() + pending_.size() <= opt_.queue_messages ||
+             !error_.empty();
+    });
+    if (!error_.empty()) throw std::runtime_error(error_);
+  }
+  if (queue_.empty()) {
+    queue_.swap(pending_);
+  } else {
+    for (Job& j : pending_) queue_.push_back(std::move(j));
+    pending_.clear();
+  }
+  if (idle_) ready_.notify_one();  // a wake-up is a system call: only when it sleeps
+}
+
+void Recorder::thread_main() {
+  std::vector<Job> batch;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lk(queue_mutex_);
+      idle_ = true;
+      ready_.wait(lk, [&] { return !queue_.empty() || stop_; });
+      idle_ = false;
+      if (queue_.empty()) return;  // stopped, everything written
+      batch.swap(queue_);
+      space_.notify_all();
+    }
+    std::string error;
+    try {
+      run_jobs(&batch);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    batch.clear();
+    if (!error.empty()) {
+      std::lock_guard<std::mutex> lk(queue_mutex_);
+      if (error_.empty()) error_ = error;
+      stop_ = true;
+      queue_.clear();
+      space_.notify_all();
+      return;
+    }
+  }
+}
+
+void Recorder::stop_thread() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lk(queue_mutex_);
+    stop_ = true;
+  }
+  ready_.notify_one();
+  thread_.join();
 }
 
 void Recorder::metadata(const std::string& name, const std::map<std::string, std::string>& md) {
-  w_.add_metadata(name, md);
+  post([this, name, md](Out&) { w_.add_metadata(name, md); });
 }
 
 void Recorder::close() {
+  if (closed_) return;
+  commit();
+  closed_ = true;
+  stop_thread();
+  {
+    std::lock_guard<std::mutex> lk(queue_mutex_);
+    if (!error_.empty()) throw std::runtime_error(error_);
+  }
+  std::lock_guard<std::mutex> lk(file_mutex_);
   w_.close();
 }
 
+uint64_t Recorder::message_count() const {
+  std::lock_guard<std::mutex> lk(file_mutex_);
+  return w_.message_count();
+}
+
+uint64_t Recorder::bytes_written() const {
+  std::lock_guard<std::mutex> lk(file_mutex_);
+  return w_.bytes_written();
+}
+
 void Recorder::record(const EncoderReading& m) {
-  write(channel(kTopicEncoders, "vcm.EncoderReading"), step_t_, m.t, to_json(m));
+  post([m, t = step_t_](Out& o) {
+    encode(m, &o.text);
+    o.write(o.rec_->cached_channel(kTopicEncoders, "vcm.EncoderReading"), t, m.t);
+  });
 }
 void Recorder::record(const ImuReading& m) {
-  write(channel(kTopicImu, "vcm.ImuReading"), step_t_, m.t, to_json(m));
+  post([m, t = step_t_](Out& o) {
+    encode(m, &o.text);
+    o.write(o.rec_->cached_channel(kTopicImu, "vcm.ImuReading"), t, m.t);
+  });
 }
 void Recorder::record(const HealthReading& m) {
-  write(channel(kTopicHealth, "vcm.HealthReading"), step_t_, m.t, to_json(m));
+  post([m, t = step_t_](Out& o) {
+    encode(m, &o.text);
+    o.write(o.rec_->cached_channel(kTopicHealth, "vcm.HealthReading"), t, m.t);
+  });
 }
 void Recorder::record(const GnssFix& m) {
-  write(channel(kTopicGnss, "vcm.GnssFix"), step_t_, m.t, to_json(m));
+  post([m, t = step_t_](Out& o) {
+    encode(m, &o.text);
+    o.write(o.rec_->cached_channel(kTopicGnss, "vcm.GnssFix"), t, m.t);
+  });
 }
 void Recorder::record(const DbwFeedback& m) {
-  write(channel(kTopicDbwFeedback, "vcm.DbwFeedback"), step_t_, m.t, to_json(m));
+  post([m, t = step_t_](Out& o) {
+    encode(m, &o.text);
+    o.write(o.rec_->cached_channel(kTopicDbwFeedback, "vcm.DbwFeedback"), t, m.t);
+  });
 }
 void Recorder::record(const StereoFrame& m) {
   if (opt_.camera_hz <= 0.0 || m.t - last_camera_t_ < 1.0 / opt_.camera_hz - 1e-9) return;
   if (m.channels != 1 && m.channels != 3) return;
   last_camera_t_ = m.t;
-  const json j = {{"timestamp", stamp(m.t)},
-                  {"frame_id", "camera_left"},
-                  {"width", m.width},
-                  {"height", m.height},
-                  {"encoding", m.channels == 1 ? "mono8" : "rgb8"},
-                  {"step", m.width * m.channels},
-                  {"data", base64(m.left.data(), m.left.size())}};
-  write(channel(kTopicCamera, "foxglove.RawImage"), step_t_, m.t, j.dump());
+  post([t = step_t_, stamp = m.t, width = m.width, height = m.height, channels = m.channels,
+        left = m.left](Out& o) {
+    JsonOut j(&o.text);
+    j.begin_object().key("timestamp");
+    foxglove_time(&j, stamp);
+    j.field("frame_id", "camera_left")
+        .field("width", width)
+        .field("height", height)
+        .field("encoding", channels == 1 ? "mono8" : "rgb8")
+        .field("step", width * channels)
+        .key("data")
+        .base64(left.data(), left.size())
+        .end_object();
+    o.write(o.rec_->cached_channel(kTopicCamera, "foxglove.RawImage"), t, stamp);
+  });
 }
 
 void Recorder::record(const LaserScan& m) {
   if (opt_.laser_hz <= 0.0 || m.t - last_laser_t_ < 1.0 / opt_.laser_hz - 1e-9) return;
   last_laser_t_ = m.t;
-  constexpr size_t kStride = 12;
-  buf_.resize(m.returns.size() * kStride);
-  size_t n = 0;
-  for (const LaserReturn& r : m.returns) {
-    if (!(r.range_m > 0.0f)) continue;  // no return
-    const float ce = std::cos(r.elevation);
-    const float v[6] = {r.range_m * ce * std::cos(r.azimuth),
-                        r.range_m * ce * std::sin(r.azimuth),
-                        r.range_m * std::sin(r.elevation),
-                        r.range_m,
-                        r.azimuth,
-                        r.elevation};
-    std::memcpy(buf_.data() + n * kStride, v, kStride);  // little-endian hosts
-    ++n;
-  }
-  json fields = json::array();
-  const char* names[3] = {"x", "y", "z"};
-  for (int i = 0; i < 3; ++i)
-    fields.push_back({{"name", names[i]}, {"offset", 4 * i}, {"type", 7}});
-  const json j = {{"timestamp", stamp(m.t)},
-                  {"frame_id", "laser"},
-                  {"pose",
-                   {{"position", {{"x", m.mount_x_m}, {"y", m.mount_y_m}, {"z", m.mount_z_m}}},
-                    {"orientation", {{"x", 0.0}, {"y", 0.0}, {"z", 0.0}, {"w", 1.0}}}}},
-                  {"point_stride", kStride},
-                  {"fields", fields},
-                  {"data", base64(buf_.data(), n * kStride)},
-                  {"seq", m.seq},
-                  {"max_range_m", m.max_range_m}};
-  write(channel(kTopicLaser, "foxglove.PointCloud"), step_t_, m.t, j.dump());
+  post([t = step_t_, m](Out& o) {
+    std::vector<uint8_t>& buf = o.rec_->buf_;
+    constexpr size_t kStride = 12;
+    buf.resize(m.returns.size() * kStride);
+    size_t n = 0;
+    for (const LaserReturn& r : m.returns) {
+      if (!(r.range_m > 0.0f)) continue;  // no return
+      const float ce = std::cos(r.elevation);
+      const float v[3] = {r.range_m * ce * std::cos(r.azimuth),
+                          r.range_m * ce * std::sin(r.azimuth), r.range_m * std::sin(r.elevation)};
+      std::memcpy(buf.data() + n * kStride, v, kStride);  // little-endian hosts
+      ++n;
+    }
+    JsonOut j(&o.text);
+    j.begin_object().key("timestamp");
+    foxglove_time(&j, m.t);
+    j.field("frame_id", "laser").key("pose").begin_object();
+    j.key("position").begin_object();
+    j.field("x", m.mount_x_m).field("y", m.mount_y_m).field("z", m.mount_z_m).end_object();
+    j.key("orientation").begin_object();
+    j.field("x", 0.0).field("y", 0.0).field("z", 0.0).field("w", 1.0).end_object();
+    j.end_object();
+    j.field("point_stride", kStride).key("fields").begin_array();
+    const char* names[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i) {
+      j.begin_object().field("name", names[i]).field("offset", 4 * i).field("type", 7).end_object();
+    }
+    j.end_array()
+        .key("data")
+        .base64(buf.data(), n * kStride)
+        .field("seq", m.seq)
+        .field("max_range_m", m.max_range_m)
+        .end_object();
+    o.write(o.rec_->cached_channel(kTopicLaser, "foxglove.PointCloud"), t, m.t);
+  });
+}
+
+void foxglove_time(JsonOut* j, double t_s) {
+  const uint64_t ns = to_ns(t_s);
+  j->begin_object().field("sec", ns / 1000000000u).field("nsec", ns % 1000000000u).end_object();
 }
 
 RecordingDevices wrap_for_recording(Recorder* rec, DriveByWire* dbw, Encoders* enc, Gnss* gnss,

@@ -133,6 +133,13 @@ ReplayDevices::ReplayDevices(const std::string& path) : path_(path) {
     }
   }
   if (!found) throw ConfigError(path + ": no vcm.recording metadata: not a vcm recording");
+  const auto src = meta_.find("source");
+  if (src != meta_.end() && src->second == "vehicle") {
+    throw ConfigError(path +
+                      ": a recording of vcm vehicle (the vehicle's sensors and the applied "
+                      "commands, no estimate to step by): replay the module's recording (vcm "
+                      "drive --record or vcm sim --record)");
+  }
   auto q = std::make_unique<ReplayQueuesAndDevices>();
   q->counts_per_rev = meta_number(path, meta_, "encoder_counts_per_rev");
   q->sprocket_radius_m = meta_number(path, meta_, "sprocket_radius_m");

@@ -78,6 +78,19 @@ TEST_F(Mcap, Crc32IsZlibs) {
   EXPECT_EQ(mcap::crc32(data.data() + 13, 987, mcap::crc32(data.data(), 13)), 0xc3905a1du);
 }
 
+TEST_F(Mcap, Crc32CombineIsTheCrcOfTheJoinedBytes) {
+  std::string data(70000, '\0');
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>((i * 2654435761u) >> 13);
+  const uint32_t whole = mcap::crc32(data.data(), data.size());
+  for (size_t cut :
+       {size_t{0}, size_t{1}, size_t{7}, size_t{8}, size_t{4097}, size_t{69999}, data.size()}) {
+    const uint32_t a = mcap::crc32(data.data(), cut);
+    const uint32_t b = mcap::crc32(data.data() + cut, data.size() - cut);
+    EXPECT_EQ(mcap::crc32_combine(a, b, data.size() - cut), whole) << cut;
+  }
+  EXPECT_EQ(mcap::crc32_combine(0, 0, 0), 0u);
+}
+
 TEST_F(Mcap, WhatIsWrittenReadsBackInOrder) {
   const std::string p = write_sample();
   const mcap::File f = mcap::read_file(p);
@@ -143,6 +156,77 @@ TEST_F(Mcap, CorruptedBytesAreCaughtByTheCrcs) {
   EXPECT_THROW(mcap::read_file((dir_ / "missing.mcap").string()), vcm::ConfigError);
   spit(dir_ / "text.mcap", "not an mcap file at all, but long enough to have a magic");
   EXPECT_THROW(mcap::read_file((dir_ / "text.mcap").string()), vcm::ConfigError);
+}
+
+// The same messages recorded by the recorder's thread and in the caller's thread, and with a
+// queue so short that the caller waits: the same messages, in the same order, with the same
+// times and bytes, and the same metadata (the records of a channel may sit elsewhere).
+TEST_F(Mcap, TheRecordersThreadWritesWhatTheCallersThreadWrites) {
+  auto record = [&](const std::string& name, bool thread, size_t queue) {
+    vcm::drivers::RecorderOptions o;
+    o.foxglove_schema_dir = VCM_SOURCE_DIR "/config/mcap";
+    o.chunk_size_bytes = 4096;
+    o.thread = thread;
+    o.queue_messages = queue;
+    const std::string p = (dir_ / name).string();
+    vcm::drivers::Recorder r(p, o);
+    r.metadata("vcm.recording", {{"k", "v"}});
+    const uint16_t ch = r.channel("/vcm/log", "foxglove.Log");
+    for (int i = 0; i < 5000; ++i) {
+      r.set_step_time(0.01 * i);
+      vcm::ImuReading m;
+      m.t = 0.01 * i - 0.002;
+      m.yaw_rate = std::sin(0.001 * i);
+      r.record(m);
+      r.record(vcm::EncoderReading{0.01 * i, i, -i});
+      if (i % 100 == 0) r.write(ch, 0.01 * i, 0.01 * i, R"({"message":"step"})");
+    }
+    r.close();
+    EXPECT_EQ(r.message_count(), 10050u);
+    if (queue == 1) {
+      EXPECT_GT(r.waits(), 0u);
+    }
+    return mcap::read_file(p);
+  };
+  auto messages = [](const mcap::File& f) {
+    std::vector<std::string> out;
+    for (const mcap::Message& m : f.messages) {
+      out.push_back(f.channels.at(m.channel_id).topic + " " + std::to_string(m.sequence) + " " +
+                    std::to_string(m.log_time) + " " + std::to_string(m.publish_time) + " " +
+                    m.data);
+    }
+    return out;
+  };
+  const mcap::File sync = record("sync.mcap", false, 1 << 16);
+  ASSERT_EQ(sync.messages.size(), 10050u);
+  for (const auto& [name, queue] : {std::pair<const char*, size_t>{"thread.mcap", 1 << 16},
+                                    std::pair<const char*, size_t>{"short_queue.mcap", 1}}) {
+    const mcap::File f = record(name, true, queue);
+    EXPECT_TRUE(messages(f) == messages(sync)) << name;
+    EXPECT_TRUE(f.metadata == sync.metadata) << name;
+  }
+}
+
+// A write error on the recorder's thread is not lost: close() throws it, naming the file, and
+// so does the sync recorder at the write.
+TEST_F(Mcap, AWriteErrorOnTheRecordersThreadIsThrownByClose) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  for (bool thread : {true, false}) {
+    vcm::drivers::RecorderOptions o;
+    o.foxglove_schema_dir = VCM_SOURCE_DIR "/config/mcap";
+    o.chunk_size_bytes = 1024;
+    o.thread = thread;
+    bool thrown = false;
+    try {
+      vcm::drivers::Recorder r("/dev/full", o);
+      for (int i = 0; i < 20000; ++i) r.record(vcm::EncoderReading{0.01 * i, i, i});
+      r.close();
+    } catch (const std::runtime_error& e) {
+      thrown = true;
+      EXPECT_NE(std::string(e.what()).find("/dev/full"), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(thrown) << "thread " << thread;
+  }
 }
 
 TEST(RecordingCodec, DeviceMessagesRoundTripExactly) {

@@ -1,8 +1,10 @@
 // `vcm vehicle` and `vcm drive` as two processes on loopback: a short mission, and the faults of
 // the module's side that must never leave the vehicle driving.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
+#include "vcm/drivers/mcap.hpp"
 #include "wire_fixture.hpp"
 
 namespace vcm::testing {
@@ -103,7 +105,7 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
 // for bit (no truth in it: the replay's scores are null).
 TEST_F(WireTest, ARecordingOfTheModuleReplaysToTheSameEstimate) {
   write("m.yaml", kStraight);
-  Child veh = vehicle("m.yaml", {"--seed", "3"});
+  Child veh = vehicle("m.yaml", {"--seed", "3", "--record", (dir_ / "veh.mcap").string()});
   Child drv = drive("m.yaml", {"--record", (dir_ / "drv.mcap").string()});
   ASSERT_EQ(drv.wait(40.0), 0) << drv.err();
   ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
@@ -118,6 +120,68 @@ TEST_F(WireTest, ARecordingOfTheModuleReplaysToTheSameEstimate) {
   EXPECT_EQ(rs["steps"].get<long>(), ds["steps"].get<long>());
   EXPECT_FALSE(rs["truth"].get<bool>());
   EXPECT_TRUE(rs["est_position_rms_m"].is_null());
+
+  // The vehicle's recording: its sensors before the wire, the applied commands, the truth.
+  namespace mcap = drivers::mcap;
+  const mcap::File vf = mcap::read_file((dir_ / "veh.mcap").string());
+  const mcap::File df = mcap::read_file((dir_ / "drv.mcap").string());
+  ASSERT_EQ(vf.metadata.size(), 1u);
+  EXPECT_EQ(vf.metadata[0].second.at("source"), "vehicle");
+  for (const char* topic : {"/vcm/encoders", "/vcm/imu", "/vcm/gnss", "/vcm/health",
+                            "/vcm/dbw/applied", "/vcm/truth", "/tf"}) {
+    EXPECT_NE(vf.channel(topic), nullptr) << topic;
+  }
+  auto messages = [](const mcap::File& f, const char* topic) {
+    std::vector<nlohmann::json> out;
+    const mcap::ChannelInfo* ch = f.channel(topic);
+    if (!ch) return out;
+    for (const mcap::Message& m : f.messages) {
+      if (m.channel_id == ch->id) out.push_back(nlohmann::json::parse(m.data));
+    }
+    return out;
+  };
+  // Every fix the module took is one the vehicle's receiver gave (NMEA keeps about 1 cm), in
+  // the same order, the module's clock a constant offset from the vehicle's (its start).
+  const auto vfix = messages(vf, "/vcm/gnss");
+  const auto dfix = messages(df, "/vcm/gnss");
+  ASSERT_GT(dfix.size(), 100u);
+  size_t matched = 0, from = 0;
+  double offset_min = 1e9, offset_max = -1e9;
+  for (const auto& d : dfix) {
+    for (size_t i = from; i < vfix.size(); ++i) {
+      const auto& v = vfix[i];
+      if (std::hypot(v["x"].get<double>() - d["x"].get<double>(),
+                     v["y"].get<double>() - d["y"].get<double>()) < 0.05) {
+        ++matched;
+        from = i + 1;
+        const double off = d["t"].get<double>() - v["t"].get<double>();
+        offset_min = std::min(offset_min, off);
+        offset_max = std::max(offset_max, off);
+        break;
+      }
+    }
+  }
+  EXPECT_EQ(matched, dfix.size());
+  EXPECT_LT(offset_max - offset_min, 0.02);
+  // The truth at the end is where the module's estimate ended (within the estimate's error).
+  const auto truth = messages(vf, "/vcm/truth");
+  const auto est = messages(df, "/vcm/estimate");
+  ASSERT_FALSE(truth.empty());
+  ASSERT_FALSE(est.empty());
+  EXPECT_LT(std::hypot(truth.back()["x"].get<double>() - est.back()["x"].get<double>(),
+                       truth.back()["y"].get<double>() - est.back()["y"].get<double>()),
+            1.0);
+  // The commands the unit applied reached full throttle and ended braked, as the module's did.
+  const auto applied = messages(vf, "/vcm/dbw/applied");
+  double max_throttle = 0.0;
+  for (const auto& a : applied) max_throttle = std::max(max_throttle, a["throttle"].get<double>());
+  EXPECT_GT(max_throttle, 0.3);
+  EXPECT_EQ(applied.back()["throttle"].get<double>(), 0.0);
+  // Replay refuses the vehicle's recording: it has no estimate to step by.
+  Child bad(dir_, "replay_vehicle",
+            {"replay", (dir_ / "veh.mcap").string(), "--out", (dir_ / "rep2").string()});
+  EXPECT_EQ(bad.wait(30.0), 2);
+  EXPECT_NE(bad.err().find("a recording of vcm vehicle"), std::string::npos) << bad.err();
 }
 
 // The selector drives over the wire as any controller does (its table's default, the MPC, on

@@ -8,6 +8,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "vcm/app/autonomy.hpp"
@@ -38,6 +39,14 @@ std::map<std::string, std::string> recording_metadata(const std::string& source,
 /// mission_from_json throws std::invalid_argument naming the field.
 std::string mission_to_json(const Mission& m);
 Mission mission_from_json(const std::string& text);
+/// The JSON of a vcm.Command, a vcm.Truth, a foxglove.Log (level 2 info, 3 warning) and a
+/// foxglove.FrameTransform (world -> base_link, the pose with its roll and pitch [rad]),
+/// appended to *out; times in s.
+void append_command_json(double t, const DbwCommand& c, std::string* out);
+void append_truth_json(double t, const VehicleState& truth, bool scored, std::string* out);
+void append_log_json(double t, int level, const std::string& message, std::string* out);
+void append_transform_json(double t, const Pose2& pose, double roll, double pitch,
+                           std::string* out);
 /// The step's /vcm/estimate message (vcm.Estimate): replay compares these texts, which are equal
 /// exactly when every value is the same double.
 std::string estimate_json(const StepRecord& r);
@@ -58,15 +67,23 @@ class StepRecorder {
   /// After the step: its estimate, command, state, events and transforms. `event` is the
   /// step's events as the caller logs them.
   void end_step(const StepRecord& r, const Autonomy& a, const std::string& event);
+  /// The simulated plant's true state at the step (vcm.Truth on /vcm/truth; scoring only).
+  void write_truth(double t, const VehicleState& truth, bool scored);
   drivers::Recorder& recorder() { return *rec_; }
   /// Ends the file. Throws std::runtime_error on an I/O error.
   void close();
 
  private:
+  struct StepFields;
+  void write_step(const StepFields& f, const std::string& event, drivers::Recorder::Out& o) const;
+
   RecordOptions opt_;
   std::unique_ptr<drivers::Recorder> rec_;
   drivers::RecordingDevices wrapped_;
   double lat0_, lon0_, m_per_deg_lat_, m_per_deg_lon_;
+  uint16_t ch_estimate_ = 0, ch_command_ = 0, ch_state_ = 0, ch_log_ = 0, ch_tf_ = 0,
+           ch_location_ = 0;
+  std::optional<uint16_t> ch_truth_;
 };
 
 }  // namespace vcm::app

@@ -26,6 +26,7 @@
 #include <string>
 
 #include "vcm/app/metrics.hpp"
+#include "vcm/app/recording.hpp"
 #include "vcm/app/scenario.hpp"
 #include "vcm/drivers/dbw_unit.hpp"
 #include "vcm/drivers/net.hpp"
@@ -44,6 +45,9 @@ struct VehicleServerOptions {
   double end_standstill_s = 1.0;
   drivers::dbw::UnitOptions unit;
   drivers::NmeaWriterOptions nmea;
+  /// --record: the vehicle's sensors as they gave their readings (before the wire), the command
+  /// the unit applied, the plant's true state and the events, every 10 ms (an MCAP file).
+  RecordOptions record;
   /// Polled every step: true ends the run (a signal).
   const std::atomic<bool>* stop = nullptr;
   /// Called about once a second with (time, duration).

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -21,6 +22,8 @@ namespace vcm::drivers::mcap {
 
 /// CRC-32 (IEEE 802.3, zlib's), as MCAP uses it; `crc` continues an earlier value.
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
+/// The CRC-32 of A followed by B from the CRCs of A and of B and the size of B [bytes].
+uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b);
 
 struct WriterOptions {
   std::string profile;                  ///< the Header's profile ("" : none)
@@ -49,7 +52,7 @@ class Writer {
                        uint16_t schema_id, const std::map<std::string, std::string>& metadata = {});
   /// A Message record on the channel, in the current chunk.
   void write(uint16_t channel_id, uint64_t log_time_ns, uint64_t publish_time_ns,
-             const std::string& data);
+             std::string_view data);
   /// A Metadata record (in the data section, indexed in the summary).
   void add_metadata(const std::string& name, const std::map<std::string, std::string>& metadata);
   /// Flushes the last chunk, writes DataEnd, the summary, the summary offsets and the footer.
@@ -74,6 +77,8 @@ class Writer {
     std::string name, encoding, data;
   };
   void put(const std::string& bytes);
+  /// Bytes whose CRC-32 the caller has.
+  void put(const char* data, size_t size, uint32_t crc);
   void flush_chunk();
 
   std::string path_;
@@ -91,7 +96,8 @@ class Writer {
   // The open chunk.
   std::string chunk_;
   uint64_t chunk_start_ = 0, chunk_end_ = 0;
-  std::map<uint16_t, std::vector<std::pair<uint64_t, uint64_t>>> chunk_index_;
+  std::vector<std::vector<std::pair<uint64_t, uint64_t>>> chunk_index_;  ///< per channel
+  uint64_t chunk_messages_ = 0;
   uint64_t message_count_ = 0, start_time_ = 0, end_time_ = 0;
   bool closed_ = false;
 };

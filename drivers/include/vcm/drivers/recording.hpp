@@ -10,13 +10,20 @@
 // values the runtime saw. Non-finite doubles are written as null and read back as NaN.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <string_view>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "vcm/drivers/devices.hpp"
+#include "vcm/drivers/json_out.hpp"
 #include "vcm/drivers/mcap.hpp"
 
 namespace vcm::drivers {
@@ -40,6 +47,11 @@ struct RecorderOptions {
   /// Laser scans at most this often (0: none) [Hz]; a scan is about 1 MB of JSON.
   double laser_hz = 1.0;
   uint64_t chunk_size_bytes = 1 << 20;
+  /// Encode and write on a thread of the recorder's own, the caller's thread only copying each
+  /// message into a queue; false: encode and write in the caller's thread.
+  bool thread = true;
+  /// Messages that may wait for that thread; past it, commit() waits (counted in waits()).
+  size_t queue_messages = 1 << 16;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -62,29 +74,56 @@ DbwFeedback dbw_feedback_from_json(const std::string& text);
 /// std::invalid_argument for another name.
 const std::string& vcm_schema(const std::string& name);
 
-/// An MCAP file being recorded: schemas registered once by name, channels by topic. Not
-/// thread-safe: one control thread writes. Throws std::runtime_error naming the file on an I/O
-/// error, std::invalid_argument for a foxglove schema whose file is not in the folder.
+/// An MCAP file being recorded: schemas registered once by name, channels by topic. One thread
+/// (the control thread) calls it; with options.thread the messages are encoded and written in
+/// the order given by a thread of the recorder's own, and an I/O error there is thrown by the
+/// next commit() or by close(). Throws std::runtime_error naming the file on an I/O error,
+/// std::invalid_argument for a foxglove schema whose file is not in the folder.
 class Recorder {
  public:
+  /// Where a posted job encodes: `text` is empty when the job starts; write() records it as
+  /// one message on the channel and empties it. Used on the recorder's thread only.
+  class Out {
+   public:
+    std::string text;
+    void write(uint16_t channel, double log_time_s, double publish_time_s);
+
+   private:
+    friend class Recorder;
+    explicit Out(Recorder* r) : rec_(r) {}
+    Recorder* rec_;
+  };
+  using Job = std::function<void(Out&)>;
+
   Recorder(const std::string& path, RecorderOptions options);
+  /// Ends the file if close() was not called (errors then are lost: call close()).
   ~Recorder();
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
   /// The channel on topic with the schema (foxglove.* or vcm.*), created on first use.
   uint16_t channel(const std::string& topic, const std::string& schema);
-  /// One JSON message; times in s (see the file's comment).
-  void write(uint16_t channel, double log_time_s, double publish_time_s, const std::string& json);
+  /// One JSON message (copied); times in s (see the file's comment).
+  void write(uint16_t channel, double log_time_s, double publish_time_s, std::string_view json);
+  /// A job that encodes and writes messages, run after everything queued before it. It must
+  /// hold copies of what it writes.
+  void post(Job job);
+  /// Hands what was queued to the recorder's thread now (done every 512 messages and by
+  /// close()). Throws the recorder thread's error.
+  void commit();
   void metadata(const std::string& name, const std::map<std::string, std::string>& md);
   /// The control step whose device messages come next (their log time).
   void set_step_time(double t) { step_t_ = t; }
   double step_time() const { return step_t_; }
   const RecorderOptions& options() const { return opt_; }
-  /// Ends the file (summary, index, footer). Throws std::runtime_error on an I/O error.
+  /// Writes what is queued and ends the file (summary, index, footer). Throws
+  /// std::runtime_error on an I/O error.
   void close();
-  uint64_t message_count() const { return w_.message_count(); }
-  uint64_t bytes_written() const { return w_.bytes_written(); }
+  /// After close(): the messages and bytes of the file.
+  uint64_t message_count() const;
+  uint64_t bytes_written() const;
+  /// How often commit() waited for the recorder's thread to make room.
+  uint64_t waits() const { return waits_; }
 
   // The device messages as received, on their channels.
   void record(const EncoderReading& m);
@@ -100,15 +139,42 @@ class Recorder {
   void record(const LaserScan& m);
 
  private:
+  uint16_t channel_locked(const std::string& topic, const std::string& schema);
+  /// channel() for the device topics, looked up by the literal's address (recorder's thread).
+  uint16_t cached_channel(const char* topic, const char* schema);
+  void run_jobs(std::vector<Job>* jobs);
+  void thread_main();
+  void stop_thread();
+
   RecorderOptions opt_;
-  mcap::Writer w_;
-  std::map<std::string, uint16_t> schemas_;
-  std::map<std::string, uint16_t> channels_;
   double step_t_ = 0.0;
   double last_camera_t_ = -1e300;
   double last_laser_t_ = -1e300;
+  std::vector<Job> pending_;  ///< queued by the caller, not yet committed
+  uint64_t waits_ = 0;
+  bool closed_ = false;
+
+  // The file and what encodes into it: the recorder's thread's while it runs a batch.
+  mutable std::mutex file_mutex_;
+  mcap::Writer w_;
+  std::map<std::string, uint16_t> schemas_;
+  std::map<std::string, uint16_t> channels_;
+  std::vector<std::pair<const char*, uint16_t>> cached_;
   std::vector<uint8_t> buf_;
+  Out out_{this};
+
+  // The queue between the threads.
+  std::mutex queue_mutex_;
+  std::condition_variable ready_, space_;
+  std::vector<Job> queue_;
+  bool stop_ = false;
+  bool idle_ = false;  ///< the recorder's thread waits for work
+  std::string error_;  ///< the recorder thread's first error; later jobs are dropped
+  std::thread thread_;
 };
+
+/// A Foxglove time object {"sec": S, "nsec": N} of t_s (negative and NaN as 0) as the next value.
+void foxglove_time(JsonOut* j, double t_s);
 
 /// The devices of a runtime with every message they deliver recorded on its way; each wrapper
 /// forwards to the device it wraps (which the caller keeps alive), so the run is the same with

@@ -8,6 +8,6 @@ cd "$root/test/ocu"
 node -e '
 const s = require("@foxglove/schemas/jsonschema");
 const fs = require("fs");
-for (const n of ["LocationFix", "FrameTransform", "RawImage", "CompressedImage", "Log", "PointCloud", "Grid"]) {
+for (const n of ["LocationFix", "FrameTransform", "RawImage", "CompressedImage", "Log", "PointCloud", "Grid", "PosesInFrame"]) {
   fs.writeFileSync(process.argv[1] + "/foxglove." + n + ".json", JSON.stringify(s[n], null, 2) + "\n");
 }' "$root/config/mcap"

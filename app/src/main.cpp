@@ -202,6 +202,9 @@ int main(int argc, char** argv) {
   sim->add_option("--record-laser-hz", opt.record.laser_hz,
                   "With --record: laser scans at most this often (0: none)")
       ->capture_default_str();
+  sim->add_option("--record-map-hz", opt.record.map_hz,
+                  "With --record: the obstacle map, when it changed, at most this often (0: none)")
+      ->capture_default_str();
 
   vcm::app::ReplayOptions rp_opt;
   std::string rp_estimator, rp_controller, rp_solver, rp_estimator_config;
@@ -332,6 +335,10 @@ int main(int argc, char** argv) {
   drive
       ->add_option("--record-laser-hz", drv_opt.record.laser_hz,
                    "With --record: laser scans at most this often (0: none)")
+      ->capture_default_str();
+  drive
+      ->add_option("--record-map-hz", drv_opt.record.map_hz,
+                   "With --record: the obstacle map, when it changed, at most this often (0: none)")
       ->capture_default_str();
 
   vcm::app::PlanCommandOptions plan_opt;

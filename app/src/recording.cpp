@@ -26,6 +26,9 @@ void RecordOptions::validate() const {
   if (!(std::isfinite(camera_hz) && camera_hz >= 0.0 && camera_hz <= 100.0)) {
     throw ConfigError("--record-camera-hz must be in [0, 100] Hz");
   }
+  if (!(std::isfinite(map_hz) && map_hz >= 0.0 && map_hz <= 10.0)) {
+    throw ConfigError("--record-map-hz must be in [0, 10] Hz");
+  }
   if (!(std::isfinite(laser_hz) && laser_hz >= 0.0 && laser_hz <= 100.0)) {
     throw ConfigError("--record-laser-hz must be in [0, 100] Hz");
   }
@@ -205,6 +208,53 @@ void append_log_json(double t, int level, const std::string& message, std::strin
       .end_object();
 }
 
+void append_grid_json(double t, const GridMap& map, std::string* out) {
+  // Occupancy 0..100 as uint8, unknown (-1) as 255, one cell per map cell.
+  std::vector<uint8_t> cells(map.cells().size());
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const int8_t v = map.cells()[i];
+    cells[i] = v < 0 ? 255 : static_cast<uint8_t>(std::min<int>(v, 100));
+  }
+  drivers::JsonOut j(out);
+  j.begin_object().key("timestamp");
+  drivers::foxglove_time(&j, t);
+  j.field("frame_id", "world").key("pose").begin_object();
+  j.key("position").begin_object();
+  j.field("x", map.origin().x()).field("y", map.origin().y()).field("z", 0.0).end_object();
+  j.key("orientation").begin_object();
+  j.field("x", 0.0).field("y", 0.0).field("z", 0.0).field("w", 1.0).end_object();
+  j.end_object();
+  j.field("column_count", map.width()).key("cell_size").begin_object();
+  j.field("x", map.resolution()).field("y", map.resolution()).end_object();
+  j.field("row_stride", map.width()).field("cell_stride", 1).key("fields").begin_array();
+  j.begin_object().field("name", "occupancy").field("offset", 0).field("type", 1).end_object();
+  j.end_array().key("data").base64(cells.data(), cells.size()).end_object();
+}
+
+void append_path_json(double t, const std::vector<Vec2>& points, std::string* out) {
+  drivers::JsonOut j(out);
+  j.begin_object().key("timestamp");
+  drivers::foxglove_time(&j, t);
+  j.field("frame_id", "world").key("poses").begin_array();
+  for (size_t i = 0; i < points.size(); ++i) {
+    // Each pose faces the next point (the last one the previous segment's way).
+    const Vec2 d = i + 1 < points.size() ? points[i + 1] - points[i]
+                   : i > 0               ? points[i] - points[i - 1]
+                                         : Vec2(1.0, 0.0);
+    const double yaw = std::atan2(d.y(), d.x());
+    j.begin_object().key("position").begin_object();
+    j.field("x", points[i].x()).field("y", points[i].y()).field("z", 0.0).end_object();
+    j.key("orientation").begin_object();
+    j.field("x", 0.0)
+        .field("y", 0.0)
+        .field("z", std::sin(0.5 * yaw))
+        .field("w", std::cos(0.5 * yaw))
+        .end_object();
+    j.end_object();
+  }
+  j.end_array().end_object();
+}
+
 void append_transform_json(double t, const Pose2& pose, double roll, double pitch,
                            std::string* out) {
   // ZYX (yaw, pitch, roll); REP-103: pitch about y (left) is nose down.
@@ -254,6 +304,8 @@ StepRecorder::StepRecorder(const RecordOptions& options,
     ch_log_ = rec_->channel("/vcm/log", "foxglove.Log");
     ch_tf_ = rec_->channel("/tf", "foxglove.FrameTransform");
     ch_location_ = rec_->channel("/vcm/location", "foxglove.LocationFix");
+    ch_map_ = rec_->channel("/vcm/map", "foxglove.Grid");
+    ch_path_ = rec_->channel("/vcm/path", "foxglove.PosesInFrame");
     for (const char* s : {"foxglove.RawImage", "foxglove.PointCloud"}) {
       if (!std::ifstream(ro.foxglove_schema_dir + "/" + s + ".json")) {
         throw std::invalid_argument(ro.foxglove_schema_dir + "/" + s +
@@ -302,6 +354,28 @@ void StepRecorder::end_step(const StepRecord& r, const Autonomy& a, const std::s
                r.guidance.heading_error,
                !r.decision.drive || r.control.status == control::ControlStatus::kException};
   rec_->post([this, f, event](drivers::Recorder::Out& o) { write_step(f, event, o); });
+
+  // The planner's obstacle map when it has changed, at most map_hz; the reference path when
+  // it has been replaced.
+  const std::shared_ptr<const GridMap>& map = a.obstacles().map;
+  if (map && map != last_map_ && opt_.map_hz > 0.0 &&
+      r.t - last_map_t_ >= 1.0 / opt_.map_hz - 1e-9) {
+    last_map_ = map;
+    last_map_t_ = r.t;
+    rec_->post([ch = ch_map_, t = r.t, map](drivers::Recorder::Out& o) {
+      append_grid_json(t, *map, &o.text);
+      o.write(ch, t, t);
+    });
+  }
+  const planning::Navigator& nav = a.navigator();
+  if ((!path_revision_ || nav.revision() != *path_revision_) && !nav.reference().empty()) {
+    path_revision_ = nav.revision();
+    rec_->post(
+        [ch = ch_path_, t = r.t, points = nav.reference().points](drivers::Recorder::Out& o) {
+          append_path_json(t, points, &o.text);
+          o.write(ch, t, t);
+        });
+  }
 }
 
 void StepRecorder::write_step(const StepFields& f, const std::string& event,

@@ -104,7 +104,7 @@ TEST_F(Recording, OpensWithAReaderWeDidNotWrite) {
   record();
   const std::string topics =
       "/vcm/encoders /vcm/imu /vcm/gnss /vcm/dbw/feedback /vcm/dbw/command /vcm/estimate "
-      "/vcm/state /vcm/log /tf /vcm/location /vcm/truth /vcm/health";
+      "/vcm/state /vcm/log /tf /vcm/location /vcm/truth /vcm/health /vcm/map /vcm/path";
   const std::string cmd = "cd '" + d.string() + "' && node mcap_check.mjs '" +
                           (dir_ / "rec.mcap").string() + "' " + topics + " > '" +
                           (dir_ / "node.json").string() + "' 2>&1";

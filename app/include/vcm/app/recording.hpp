@@ -21,6 +21,7 @@ struct RecordOptions {
   std::string path;        ///< the MCAP file; empty: no recording
   double camera_hz = 1.0;  ///< the stereo pair's left image at most this often (0: none) [Hz]
   double laser_hz = 1.0;   ///< laser scans at most this often (0: none) [Hz]
+  double map_hz = 0.2;     ///< the obstacle map, when it changed, at most this often (0: none) [Hz]
   /// The local plane's origin for foxglove.LocationFix [deg] (WGS-84).
   double datum_lat_deg = 45.0;
   double datum_lon_deg = 0.0;
@@ -47,6 +48,10 @@ void append_truth_json(double t, const VehicleState& truth, bool scored, std::st
 void append_log_json(double t, int level, const std::string& message, std::string* out);
 void append_transform_json(double t, const Pose2& pose, double roll, double pitch,
                            std::string* out);
+/// A foxglove.Grid of the map in frame "world" (occupancy 0..100 as uint8, unknown as 255) and
+/// a foxglove.PosesInFrame of a path (each pose facing the next point).
+void append_grid_json(double t, const GridMap& map, std::string* out);
+void append_path_json(double t, const std::vector<Vec2>& points, std::string* out);
 /// The step's /vcm/estimate message (vcm.Estimate): replay compares these texts, which are equal
 /// exactly when every value is the same double.
 std::string estimate_json(const StepRecord& r);
@@ -82,7 +87,10 @@ class StepRecorder {
   drivers::RecordingDevices wrapped_;
   double lat0_, lon0_, m_per_deg_lat_, m_per_deg_lon_;
   uint16_t ch_estimate_ = 0, ch_command_ = 0, ch_state_ = 0, ch_log_ = 0, ch_tf_ = 0,
-           ch_location_ = 0;
+           ch_location_ = 0, ch_map_ = 0, ch_path_ = 0;
+  std::shared_ptr<const GridMap> last_map_;
+  double last_map_t_ = -1e300;
+  std::optional<uint64_t> path_revision_;
   std::optional<uint16_t> ch_truth_;
 };
 

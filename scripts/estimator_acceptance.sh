@@ -42,7 +42,7 @@ run_one='f="$0"; e="$1"; n=$(basename "$f" .yaml); d="'"$out"'/runs/$n-$e"
   [ -f "$d/summary.json" ] || nice "'"$vcm"'" sim --scenario "$f" --estimator "$e" \
     --controller "'"$controller"'" --map "'"$map"'" --out "$d" --quiet $extra'
 if command -v parallel > /dev/null 2>&1; then
-  parallel -j "$jobs" --colsep ' ' sh -c "$run_one" {1} {2} < "$out/jobs.txt"
+  parallel -j "$jobs" --colsep ' ' -q sh -c "$run_one" {1} {2} < "$out/jobs.txt"
 else
   xargs -P "$jobs" -n 2 sh -c "$run_one" < "$out/jobs.txt"
 fi

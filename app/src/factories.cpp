@@ -32,8 +32,12 @@ std::unique_ptr<estimation::Estimator> make_truth_oracle(const sim::Simulator& s
   return std::make_unique<TruthOracle>(sim);
 }
 
-VehicleDescription describe(const sim::VehicleParams& v, const std::string& name) {
+VehicleDescription describe(const sim::VehicleParams& v, const std::string& name,
+                            const sim::GnssParams& gnss) {
   VehicleDescription d;
+  // The simulated receiver's class (not its error values): correlated errors when its model has
+  // the multipath term (`errors: honest`), white and truly reported otherwise.
+  d.gnss_errors_correlated = gnss.multipath_sigma_m > 0.0;
   d.name = name;
   d.track_gauge_m = v.track_gauge_m;
   d.length_m = v.length_m;

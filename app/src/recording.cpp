@@ -110,7 +110,8 @@ std::map<std::string, std::string> recording_metadata(const std::string& source,
                        {"length_m", vehicle.length_m},
                        {"width_m", vehicle.width_m},
                        {"encoder_counts_per_rev", vehicle.encoder_counts_per_rev},
-                       {"sprocket_radius_m", vehicle.sprocket_radius_m}}
+                       {"sprocket_radius_m", vehicle.sprocket_radius_m},
+                       {"gnss_errors_correlated", vehicle.gnss_errors_correlated}}
                       .dump();
   md["mission"] = mission_to_json(mission);
   md["start"] = json{{"x", start.x}, {"y", start.y}, {"yaw", start.yaw}}.dump();

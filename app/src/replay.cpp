@@ -124,6 +124,8 @@ ReplaySummary run_replay(const ReplayOptions& opt) {
     vehicle.width_m = v.at("width_m").get<double>();
     vehicle.encoder_counts_per_rev = v.at("encoder_counts_per_rev").get<double>();
     vehicle.sprocket_radius_m = v.at("sprocket_radius_m").get<double>();
+    // Recordings made before the estimator had GNSS bias states ran without them.
+    vehicle.gnss_errors_correlated = v.value("gnss_errors_correlated", false);
     vehicle.validate();
     mission = mission_from_json(meta(md, "mission"));
     const json s = parse_meta(f, md, "start");

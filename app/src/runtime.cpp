@@ -120,7 +120,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   ao.health_config = opt.health_config;
   Devices devices{dev.dbw.get(),   dev.encoders.get(), dev.gnss.get(),  dev.imu.get(),
                   dev.laser.get(), dev.stereo.get(),   dev.health.get()};
-  const VehicleDescription vehicle = describe(sc.vehicle, sc.name);
+  const VehicleDescription vehicle = describe(sc.vehicle, sc.name, sc.gnss);
   std::unique_ptr<StepRecorder> recorder;
   if (!opt.record.path.empty()) {
     AutonomyOptions md = ao;

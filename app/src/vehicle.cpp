@@ -42,6 +42,7 @@ VehicleDescription load_vehicle_description(const std::string& path) {
   m.get("width_m", &v.width_m);
   m.get("encoder_counts_per_rev", &v.encoder_counts_per_rev);
   m.get("sprocket_radius_m", &v.sprocket_radius_m);
+  m.get("gnss_errors_correlated", &v.gnss_errors_correlated);
   m.finish();
   validate_from_yaml(v, root, path);
   return v;
@@ -156,6 +157,8 @@ std::unique_ptr<estimation::Estimator> make_estimator(const std::string& name,
     eo.ekf.counts_per_rev = encoders.counts_per_rev();
     eo.ekf.estimate_slips = name == "slip";
     eo.ekf.initial_yaw = initial_yaw;
+    // A receiver whose errors are white and truly reported needs no bias states.
+    if (!vehicle.gnss_errors_correlated) eo.ekf.gnss_bias_fraction = 0.0;
     try {
       return std::make_unique<estimation::SlipEstimator>(eo);
     } catch (const std::invalid_argument& e) {

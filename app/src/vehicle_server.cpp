@@ -181,13 +181,14 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     ro.camera_hz = opt.record.camera_hz;
     ro.laser_hz = opt.record.laser_hz;
     rec = std::make_unique<drivers::Recorder>(opt.record.path, ro);
-    const VehicleDescription vd = describe(sc.vehicle, sc.name);
+    const VehicleDescription vd = describe(sc.vehicle, sc.name, sc.gnss);
     nlohmann::json veh = {{"name", vd.name},
                           {"track_gauge_m", vd.track_gauge_m},
                           {"length_m", vd.length_m},
                           {"width_m", vd.width_m},
                           {"encoder_counts_per_rev", vd.encoder_counts_per_rev},
-                          {"sprocket_radius_m", vd.sprocket_radius_m}};
+                          {"sprocket_radius_m", vd.sprocket_radius_m},
+                          {"gnss_errors_correlated", vd.gnss_errors_correlated}};
     rec->metadata(
         "vcm.recording",
         {{"source", "vehicle"},

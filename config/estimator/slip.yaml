@@ -51,6 +51,13 @@ sigma_dgps_m: 0.5
 sigma_rtk_float_m: 0.2
 sigma_rtk_fixed_m: 0.02
 gnss_sigma_floor_m: 0.01          # no fix is trusted more than this
+# The fixes' error correlated in time (code multipath): a Gauss-Markov bias in the state of
+# steady 1-sigma gnss_bias_fraction x the fix's sigma; the rest of the sigma is white. A DGPS
+# receiver's code multipath is about 0.8 of its error (docs/ESTIMATOR.md, "Correlated GNSS
+# errors"). A vehicle whose receiver's errors are white (gnss_errors_correlated: false in its
+# description: the simulator's `errors: ideal` receiver) runs with 0.
+gnss_bias_fraction: 0.8
+gnss_bias_tau_s: 30.0             # its correlation time [s]
 
 # -- Bounds (the random walks are clamped after every correction)
 slip_min: -1.0

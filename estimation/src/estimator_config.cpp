@@ -48,6 +48,8 @@ constexpr Key<SlipEkfOptions> kFilterKeys[] = {
     {"sigma_rtk_float_m", &SlipEkfOptions::sigma_rtk_float_m},
     {"sigma_rtk_fixed_m", &SlipEkfOptions::sigma_rtk_fixed_m},
     {"gnss_sigma_floor_m", &SlipEkfOptions::gnss_sigma_floor_m},
+    {"gnss_bias_fraction", &SlipEkfOptions::gnss_bias_fraction},
+    {"gnss_bias_tau_s", &SlipEkfOptions::gnss_bias_tau_s},
     {"slip_min", &SlipEkfOptions::slip_min},
     {"slip_max", &SlipEkfOptions::slip_max},
     {"side_slip_max", &SlipEkfOptions::side_slip_max},

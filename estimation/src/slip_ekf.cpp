@@ -82,6 +82,10 @@ void SlipEkfOptions::validate() const {
   positive("sigma_rtk_float_m", sigma_rtk_float_m);
   positive("sigma_rtk_fixed_m", sigma_rtk_fixed_m);
   positive("gnss_sigma_floor_m", gnss_sigma_floor_m);
+  if (!(gnss_bias_fraction >= 0.0 && gnss_bias_fraction < 1.0)) {
+    throw std::invalid_argument("SlipEkfOptions.gnss_bias_fraction: must be in [0, 1)");
+  }
+  positive("gnss_bias_tau_s", gnss_bias_tau_s);
   require(check::finite(slip_min) && slip_min >= -10.0 && slip_min < 0.0, "slip_min",
           "finite and in [-10, 0)", slip_min);
   require(check::positive(slip_max) && slip_max <= 1.0, "slip_max", "finite and in (0, 1]",
@@ -158,7 +162,23 @@ EkfState SlipEkf::initial_state(double t, double x, double y, double pos_sigma, 
   s.P(kSpeed, kSpeed) = kInitialSpeedVariance;
   s.P(kAccelBiasX, kAccelBiasX) = s.P(kAccelBiasY, kAccelBiasY) =
       opt_.initial_accel_bias_sigma_mps2 * opt_.initial_accel_bias_sigma_mps2;
+  // The position is the fix's: its error is minus the fix's bias and white error.
+  reset_gnss_bias(s, opt_.gnss_bias_fraction * pos_sigma);
+  for (int a = 0; a < 2; ++a)
+    s.P(kX + a, kGnssBiasE + a) = s.P(kGnssBiasE + a, kX + a) =
+        -s.P(kGnssBiasE + a, kGnssBiasE + a);
   return s;
+}
+
+void SlipEkf::reset_gnss_bias(EkfState& s, double sigma) const {
+  s.gnss_bias_sigma = sigma;
+  for (int a = 0; a < 2; ++a) {
+    const int i = kGnssBiasE + a;
+    s.x[i] = 0.0;
+    s.P.row(i).setZero();
+    s.P.col(i).setZero();
+    s.P(i, i) = sigma * sigma;
+  }
 }
 
 int SlipEkf::free_track(const EkfInput& u) const {
@@ -361,6 +381,9 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
     F(kSpeed, kAccelBiasX) = -h;
     F(kSpeed, kPitch) = h * kGravity * cp;
   }
+  // The GNSS bias decays towards 0 with its correlation time.
+  const double decay = std::exp(-h / opt_.gnss_bias_tau_s);
+  F(kGnssBiasE, kGnssBiasE) = F(kGnssBiasN, kGnssBiasN) = decay;
 
   // State.
   const double vx = body_velocity(s, u).vx;
@@ -368,6 +391,8 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
   x[kY] += h * vel[1];
   x[kYaw] = wrap_angle(x[kYaw] + h * wz * att);
   if (acc) x[kSpeed] += h * (u.spec_force_x - x[kAccelBiasX] + kGravity * sp);
+  x[kGnssBiasE] *= decay;
+  x[kGnssBiasN] *= decay;
 
   // Process noise, discretised as Q h.
   bool held[kStateDim];
@@ -405,6 +430,11 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
                 std::pow(opt_.accel_vibration_density_per_mps * v, 2);
     q[kAccelBiasX] = q[kAccelBiasY] = opt_.accel_bias_walk * opt_.accel_bias_walk;
   }
+  if (!held[kGnssBiasE]) {
+    // Its steady variance kept: sigma^2 (1 - decay^2) per step, as a density over h.
+    q[kGnssBiasE] = q[kGnssBiasN] =
+        s.gnss_bias_sigma * s.gnss_bias_sigma * (1.0 - decay * decay) / h;
+  }
 
   s.P = (F * s.P * F.transpose()).eval();
   s.P.diagonal() += h * q;
@@ -415,6 +445,7 @@ void SlipEkf::step(EkfState& s, const EkfInput& u, double h) const {
 
 void SlipEkf::held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDim]) const {
   for (int i = 0; i < kStateDim; ++i) held[i] = false;
+  held[kGnssBiasE] = held[kGnssBiasN] = !(opt_.gnss_bias_fraction > 0.0);
   if (!opt_.estimate_slips) {
     held[kSlipL] = held[kSlipR] = held[kSlipS] = true;
     held[kSpeed] = held[kAccelBiasX] = held[kAccelBiasY] = true;
@@ -500,11 +531,23 @@ UpdateInfo SlipEkf::apply(EkfState& s, const EkfInput& u, const Eigen::Matrix<do
 
 UpdateInfo SlipEkf::update_position(EkfState& s, const EkfInput& u, double x, double y,
                                     double sigma_m, bool force) const {
+  // The fix's sigma split into the bias's steady part and the white rest. A fix of another
+  // kind (its sigma more than twice or less than half the bias's) starts a new bias process.
+  const double f = opt_.gnss_bias_fraction;
+  const double sb = f * sigma_m;
+  if (f > 0.0 && !(sb <= 2.0 * s.gnss_bias_sigma && 2.0 * sb >= s.gnss_bias_sigma)) {
+    reset_gnss_bias(s, sb);
+  } else if (f > 0.0) {
+    s.gnss_bias_sigma = sb;
+  }
   Eigen::Matrix<double, 2, kStateDim> H = Eigen::Matrix<double, 2, kStateDim>::Zero();
   H(0, kX) = 1.0;
   H(1, kY) = 1.0;
-  const Eigen::Vector2d innov(x - s.x[kX], y - s.x[kY]);
-  const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * (sigma_m * sigma_m);
+  H(0, kGnssBiasE) = 1.0;
+  H(1, kGnssBiasN) = 1.0;
+  const Eigen::Vector2d innov(x - s.x[kX] - s.x[kGnssBiasE], y - s.x[kY] - s.x[kGnssBiasN]);
+  const double white = sigma_m * sigma_m * (1.0 - f * f);
+  const Eigen::Matrix2d R = Eigen::Matrix2d::Identity() * white;
   return apply<2>(s, u, innov, H, R, force, false);
 }
 

@@ -11,7 +11,11 @@ namespace {
 TEST(VehicleDescription, ConfigMatchesTheSimulatedPreset) {
   const VehicleDescription cfg =
       load_vehicle_description(std::string(VCM_SOURCE_DIR) + "/config/vehicles/tracked_15t.yaml");
-  const VehicleDescription sim = describe(sim::vehicle_preset("tracked_15t"), "tracked_15t");
+  // A real receiver (errors: honest): its errors correlated in time, as the config says.
+  sim::GnssParams honest;
+  honest.multipath_sigma_m = 0.4;
+  const VehicleDescription sim =
+      describe(sim::vehicle_preset("tracked_15t"), "tracked_15t", honest);
   EXPECT_EQ(cfg.name, sim.name);
   EXPECT_DOUBLE_EQ(cfg.track_gauge_m, sim.track_gauge_m);
   EXPECT_DOUBLE_EQ(cfg.length_m, sim.length_m);
@@ -19,6 +23,13 @@ TEST(VehicleDescription, ConfigMatchesTheSimulatedPreset) {
   EXPECT_DOUBLE_EQ(cfg.sprocket_radius_m, sim.sprocket_radius_m);
   // The simulated encoders' resolution (the wire does not carry it).
   EXPECT_DOUBLE_EQ(cfg.encoder_counts_per_rev, sim::EncoderParams{}.counts_per_rev);
+  EXPECT_TRUE(cfg.gnss_errors_correlated);
+  EXPECT_EQ(cfg.gnss_errors_correlated, sim.gnss_errors_correlated);
+  // The simulator's ideal receiver (white errors, the true sigma reported) has none.
+  sim::GnssParams ideal;
+  ideal.multipath_sigma_m = 0.0;
+  EXPECT_FALSE(
+      describe(sim::vehicle_preset("tracked_15t"), "tracked_15t", ideal).gnss_errors_correlated);
 }
 
 }  // namespace

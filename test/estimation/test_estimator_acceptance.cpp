@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -21,6 +22,7 @@
 #include "vcm/app/factories.hpp"
 #include "vcm/app/runtime.hpp"
 #include "vcm/app/scenario.hpp"
+#include "vcm/app/scenario_generator.hpp"
 #include "vcm/control/guidance.hpp"
 #include "vcm/control/pid_controller.hpp"
 #include "vcm/core/units.hpp"
@@ -187,8 +189,7 @@ struct Nees {
   std::map<long, double> by_step;  // NEES at step k (t = 0.05 k)
 };
 
-Nees nees_run(const std::string& name, int seed) {
-  const app::Scenario sc = app::load_scenario(scenario_path(name));
+Nees nees_run(const app::Scenario& sc, int seed, std::optional<double> gnss_bias_fraction = {}) {
   sim::SimulatorOptions so;
   so.seed = static_cast<uint64_t>(seed);
   so.encoders = sc.encoders;
@@ -203,6 +204,9 @@ Nees nees_run(const std::string& name, int seed) {
   eo.ekf.sprocket_radius_m = sc.vehicle.sprocket_radius_m;
   eo.ekf.counts_per_rev = sc.encoders.counts_per_rev;
   eo.ekf.initial_yaw = sc.start.yaw;
+  // As the runtime does (make_estimator): no bias states for a receiver with white errors.
+  if (sc.gnss.multipath_sigma_m <= 0.0) eo.ekf.gnss_bias_fraction = 0.0;
+  if (gnss_bias_fraction) eo.ekf.gnss_bias_fraction = *gnss_bias_fraction;
   estimation::SlipEstimator est(eo);
   Path path;
   path.points.emplace_back(sc.start.x, sc.start.y);
@@ -281,7 +285,7 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
     std::map<long, std::pair<double, int>> ensemble;  // step -> (sum over seeds, seeds)
     for (int seed = 1; seed <= kSeeds; ++seed) {
       SCOPED_TRACE(sc + " seed " + std::to_string(seed));
-      const Nees r = nees_run(sc, seed);
+      const Nees r = nees_run(scenario, seed);
       for (const auto& [k, v] : r.by_step) {
         ensemble[k].first += v;
         ++ensemble[k].second;
@@ -329,6 +333,34 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
   }
   ASSERT_GT(runs, 0);
   EXPECT_GE(inside_sum / runs, 0.8);
+}
+
+// The same NEES on generated ground (seed 505, a set nothing was tuned on), whose receiver is the
+// honest one (errors correlated over 30 s, a nominal reported sigma, outliers): the fixes taken
+// as white against the GNSS bias states (gnss_bias_fraction 0.8, docs/ESTIMATOR.md). Measured
+// (10 scenarios): inside the band 27 % of the time with white fixes, 85 % with the bias states;
+// above it (over-confident) 72 % against 9 %.
+TEST(EstimatorAcceptance, GnssBiasStatesKeepTheNeesInItsBandWithAnHonestReceiver) {
+  double in_white = 0.0, in_bias = 0.0, above_white = 0.0, above_bias = 0.0;
+  constexpr int kCount = 10;
+  for (int k = 0; k < kCount; ++k) {
+    const app::GeneratedScenario g = app::generate_scenario(505, k);
+    const app::Scenario sc = app::load_scenario_string(g.yaml, g.name);
+    const Nees w = nees_run(sc, 1, 0.0);
+    const Nees b = nees_run(sc, 1, 0.8);
+    std::printf(
+        "%s: NEES inside the band %.1f %% (white fixes) / %.1f %% (bias states), above it "
+        "%.1f %% / %.1f %%\n",
+        g.name.c_str(), 100 * w.inside, 100 * b.inside, 100 * w.above, 100 * b.above);
+    in_white += w.inside / kCount;
+    in_bias += b.inside / kCount;
+    above_white += w.above / kCount;
+    above_bias += b.above / kCount;
+  }
+  std::printf("mean: inside %.1f %% / %.1f %%, above %.1f %% / %.1f %%\n", 100 * in_white,
+              100 * in_bias, 100 * above_white, 100 * above_bias);
+  EXPECT_GT(in_bias, in_white + 0.2);
+  EXPECT_LT(above_bias, 0.5 * above_white);
 }
 
 }  // namespace

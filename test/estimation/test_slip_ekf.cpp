@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <random>
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
@@ -23,6 +25,7 @@ SlipEkfOptions quiet_options() {
   o.slip_mean_walk = o.slip_mean_walk_per_accel = o.slip_mean_walk_per_slip = 0.0;
   o.slip_diff_walk = o.side_slip_walk = o.gyro_noise_density = o.gyro_bias_walk = 0.0;
   o.attitude_walk = 0.0;
+  o.gnss_bias_fraction = 0.0;  // the GNSS bias states held
   return o;
 }
 
@@ -112,7 +115,9 @@ TEST(SlipEkf, CovariancePropagatesWithTheJacobianOfTheStep) {
 }
 
 TEST(SlipEkf, PositionUpdateMovesTowardTheFixAndShrinksTheCovariance) {
-  const SlipEkf f{SlipEkfOptions{}};
+  SlipEkfOptions o;
+  o.gnss_bias_fraction = 0.0;  // the fixes' errors white: a plain 2-D position update
+  const SlipEkf f{o};
   EkfState s = moving_state(f);  // position sigma 0.3, uncorrelated
   const double px = s.P(kX, kX);
   const double r = 0.5 * 0.5;
@@ -127,6 +132,51 @@ TEST(SlipEkf, PositionUpdateMovesTowardTheFixAndShrinksTheCovariance) {
   // Nothing else moved or lost certainty.
   EXPECT_DOUBLE_EQ(s.x[kYaw], 0.7);
   EXPECT_NEAR(s.P(kYaw, kYaw), 0.05 * 0.05, 1e-15);
+}
+
+// A vehicle standing still under fixes whose error is mostly a Gauss-Markov bias (0.4 m per
+// axis, 30 s) plus white noise (0.15 m), the receiver reporting the total: the filter that takes
+// the fixes as white averages them and believes its position to a few centimetres while it is
+// off by the bias (mean position NEES far above 2); the one with the bias states keeps the
+// bias's uncertainty (mean NEES near 2, the position's two degrees of freedom).
+TEST(SlipEkf, GnssBiasStatesKeepThePositionConsistentUnderCorrelatedErrors) {
+  constexpr double kBias = 0.4, kWhite = 0.15, kTau = 30.0, kDt = 0.1;
+  const double reported = std::hypot(kBias, kWhite);
+  auto mean_nees = [&](double fraction) {
+    SlipEkfOptions o;
+    o.gnss_bias_fraction = fraction;
+    o.gnss_bias_tau_s = kTau;
+    const SlipEkf f(o);
+    double sum = 0.0;
+    long n = 0;
+    for (uint32_t seed = 1; seed <= 8; ++seed) {
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> g(0.0, 1.0);
+      const double a = std::exp(-kDt / kTau);
+      Eigen::Vector2d bias(kBias * g(rng), kBias * g(rng));
+      auto fix = [&] { return Eigen::Vector2d(bias + kWhite * Eigen::Vector2d(g(rng), g(rng))); };
+      const Eigen::Vector2d z0 = fix();
+      EkfState s = f.initial_state(0.0, z0.x(), z0.y(), reported, 0.0, 0.01, 0.0, 0.0);
+      const EkfInput u;  // standing: tracks and gyro still
+      for (int k = 1; k <= 6000; ++k) {
+        bias = a * bias + kBias * std::sqrt(1.0 - a * a) * Eigen::Vector2d(g(rng), g(rng));
+        f.predict(s, u, kDt);
+        const Eigen::Vector2d z = fix();
+        f.update_position(s, u, z.x(), z.y(), reported, true);
+        if (k * kDt < 60.0) continue;                 // past the start
+        const Eigen::Vector2d err(s.x[kX], s.x[kY]);  // the truth is at the origin
+        sum += err.dot(s.P.block<2, 2>(kX, kX).ldlt().solve(err));
+        ++n;
+      }
+    }
+    return sum / static_cast<double>(n);
+  };
+  const double white = mean_nees(0.0);
+  const double biased = mean_nees(kBias / reported);
+  std::printf("mean position NEES: white %.1f, with the bias states %.2f\n", white, biased);
+  EXPECT_GT(white, 20.0);  // over-confident
+  EXPECT_GT(biased, 1.0);
+  EXPECT_LT(biased, 3.5);
 }
 
 TEST(SlipEkf, VelocityUpdateCorrectsTheMeanSlip) {
@@ -145,7 +195,9 @@ TEST(SlipEkf, VelocityUpdateCorrectsTheMeanSlip) {
 }
 
 TEST(SlipEkf, OutlierIsRejectedByTheGateAndAcceptedWhenForced) {
-  const SlipEkf f{SlipEkfOptions{}};
+  SlipEkfOptions o;
+  o.gnss_bias_fraction = 0.0;  // the gate's arithmetic below for white fixes
+  const SlipEkf f{o};
   EkfState s = moving_state(f);
   const EkfState before = s;
   const UpdateInfo info = f.update_position(s, moving_input(), 60.0, -5.0, 0.5);

@@ -15,8 +15,10 @@ namespace vcm::app {
 /// separate control from estimation in trials; it is not an estimator a vehicle could run.
 std::unique_ptr<estimation::Estimator> make_truth_oracle(const sim::Simulator& sim);
 
-/// The simulated vehicle as the vehicle-side runtime knows it (its geometry).
-VehicleDescription describe(const sim::VehicleParams& vehicle, const std::string& name);
+/// The simulated vehicle as the vehicle-side runtime knows it: its geometry, and whether its GNSS
+/// receiver's errors are correlated in time.
+VehicleDescription describe(const sim::VehicleParams& vehicle, const std::string& name,
+                            const sim::GnssParams& gnss);
 
 /// Folder of the helper scripts (trial report): $VCM_SCRIPTS_DIR, else the source tree's
 /// scripts/ when it exists, else the installed share/vcm/scripts.

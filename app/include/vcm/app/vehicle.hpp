@@ -21,6 +21,10 @@ struct VehicleDescription {
   /// The sprocket encoders, for devices that do not report them (the wire) [counts/rev], [m].
   double encoder_counts_per_rev = 4096.0;
   double sprocket_radius_m = 0.35;
+  /// The GNSS receiver's errors are correlated in time (code multipath: every real receiver);
+  /// the estimator then keeps its GNSS bias states. false: white errors whose sigma the
+  /// receiver reports truly (the simulator's `errors: ideal` receiver).
+  bool gnss_errors_correlated = true;
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
   /// Radius of the circle around the footprint [m].
@@ -28,7 +32,7 @@ struct VehicleDescription {
 };
 
 /// Reads config/vehicles/NAME.yaml (keys: name, track_gauge_m, length_m, width_m,
-/// encoder_counts_per_rev, sprocket_radius_m). Throws
+/// encoder_counts_per_rev, sprocket_radius_m, gnss_errors_correlated). Throws
 /// ConfigError with file, line and key.
 VehicleDescription load_vehicle_description(const std::string& path);
 

@@ -11,6 +11,9 @@
 //   roll, pitch   phi (left side up) and theta (nose down) [rad] (random walks)
 //   v      the body's forward speed over the ground [m/s], driven by the accelerometer
 //   b_ax, b_ay    the x and y accelerometer biases [m/s^2] (random walks)
+//   b_e, b_n      the GNSS position error correlated in time (code multipath, the atmosphere's
+//                 residual), east and north [m]: first-order Gauss-Markov, a fix measures
+//                 the position plus it
 //
 // Prediction (inputs: track speeds V_L, V_R from the encoders, gyro rate w_g):
 //   [x_dot, y_dot] = c_theta * SkidSteerKinematics::pose_rate(...)[0..1]   (the seed's model,
@@ -63,6 +66,8 @@ enum StateIndex : int {
   kSpeed,
   kAccelBiasX,
   kAccelBiasY,
+  kGnssBiasE,
+  kGnssBiasN,
   kStateDim
 };
 using StateVec = Eigen::Matrix<double, kStateDim, 1>;
@@ -155,6 +160,11 @@ struct SlipEkfOptions {
   double sigma_rtk_float_m = 0.2;
   double sigma_rtk_fixed_m = 0.02;
   double gnss_sigma_floor_m = 0.01;  ///< no fix is trusted more than this [m]
+  /// The share of a fix's sigma that is correlated in time: the GNSS bias states' steady
+  /// 1-sigma is this times the fix's sigma, the white rest sqrt(1 - this^2) times it. 0: the
+  /// fixes' errors are white (the bias states are held at 0).
+  double gnss_bias_fraction = 0.8;
+  double gnss_bias_tau_s = 30.0;  ///< the bias's correlation time [s]
 
   // --- Bounds (the random walks are clamped to a physical range after every correction).
   double slip_min = -1.0;
@@ -227,6 +237,8 @@ struct EkfState {
   /// accelerometer data, again after kUnlinkAfterS without).
   bool speed_linked = false;
   double without_accel_s = 0.0;  ///< time predicted without accelerometer data [s]
+  /// The GNSS bias's steady 1-sigma for the fixes of late [m] (0 before the first fix).
+  double gnss_bias_sigma = 0.0;
 };
 
 enum class UpdateResult { kAccepted, kGated, kSkipped };
@@ -362,6 +374,8 @@ class SlipEkf {
   /// Which states a correction may change (slips held at standstill or not estimated).
   void held_mask(const EkfState& s, const EkfInput& u, bool held[kStateDim]) const;
   void clamp(StateVec& x) const;
+  /// The GNSS bias states at 0 with their steady variance sigma^2, uncorrelated.
+  void reset_gnss_bias(EkfState& s, double sigma) const;
   template <int M>
   UpdateInfo apply(EkfState& s, const EkfInput& u, const Eigen::Matrix<double, M, 1>& y,
                    const Eigen::Matrix<double, M, kStateDim>& H,

@@ -338,8 +338,8 @@ TEST(EstimatorAcceptance, NeesStaysInsideIts95PercentBandMostOfTheTime) {
 // The same NEES on generated ground (seed 505, a set nothing was tuned on), whose receiver is the
 // honest one (errors correlated over 30 s, a nominal reported sigma, outliers): the fixes taken
 // as white against the GNSS bias states (gnss_bias_fraction 0.8, docs/ESTIMATOR.md). Measured
-// (10 scenarios): inside the band 27 % of the time with white fixes, 85 % with the bias states;
-// above it (over-confident) 72 % against 9 %.
+// (10 scenarios, simulator seed 1): inside the band 26.4 % of the time with white fixes, 89.1 %
+// with the bias states; above it (over-confident) 72.8 % against 10.3 %.
 TEST(EstimatorAcceptance, GnssBiasStatesKeepTheNeesInItsBandWithAnHonestReceiver) {
   double in_white = 0.0, in_bias = 0.0, above_white = 0.0, above_bias = 0.0;
   constexpr int kCount = 10;

@@ -23,6 +23,8 @@ w_terminal_speed: 2.0          # [s^2/m^2]
 w_corner: 10.0                 # per m^2 from a corner vertex, on the stage whose reference passes it
 corner_min_turn_deg: 30.0      # path vertices turning by more are corners (waypoints are not cut)
 w_obstacle: 200.0              # per m^2 of clearance slack (soft obstacle constraint)
+w_turn_limit: 200.0            # per (rad/s)^2 of yaw rate beyond what the ground gives at the speed
+w_speed_floor: 20.0            # per (m/s)^2 below the speed a corner needs where no pivot is possible
 
 # -- Limits --
 clearance_m: 2.5               # d_safe: wanted distance of the reference point to obstacles
@@ -57,6 +59,19 @@ max_heading_error_deg: 30.0    #   controller drives until both are back below h
 stall_speed_mps: 0.2           # |V_x| below it while driving counts as not moving
 stall_time_s: 4.0              # not moving this long: the rule controller drives ...
 stall_handover_s: 5.0          # ... for this long [s]
+
+# -- Corners on soft ground (docs/MPC.md, "Corners on soft ground") --
+contact_length_m: 3.8          # L of one track [m]
+ground_shear_modulus_m: 0.05   # K assumed in the thrust-slip curve (est.; Wong: 0.01 sand .. 0.08 mud)
+turn_resistance_ratio: 1.0     # mu_t over the traction coefficient 2 F_max / W (est.)
+traction_use_max: 0.95         # F / F_max a track keeps up
+pivot_rate_radps: 0.5          # yaw-rate limit at standstill where a pivot is possible
+min_turn_radius_m: 2.5         # tightest turn while moving (the track gauge B) [m]
+ground_slip_tau_s: 2.0         # low-pass of the driving slip seen [s]
+ground_min_speed_mps: 0.5      # the slip is read only above this mean track speed
+turn_decel_mps2: 1.5           # f_r g in a brake-steer turn (f_r 0.15, mud) -> the speed floor
+speed_floor_window_s: 10.0     # the floor is capped at the highest setpoint of this long
+turn_max_model_slip: 0.95      # spinning-track hand-over in a corner under the floor
 
 # -- Input validation --
 very_small_speed_mps: 0.1      # |setpoint| below it: full brake, reset

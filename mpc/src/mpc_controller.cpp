@@ -148,6 +148,33 @@ void MpcControllerOptions::validate() const {
   if (!(std::isfinite(stall_handover_s) && stall_handover_s > 0.0)) {
     fail("stall_handover_s", "must be > 0");
   }
+  auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if (!positive(contact_length_m)) fail("contact_length_m", "must be > 0 [m]");
+  if (!positive(ground_shear_modulus_m)) fail("ground_shear_modulus_m", "must be > 0 [m]");
+  if (!positive(turn_resistance_ratio)) fail("turn_resistance_ratio", "must be > 0");
+  if (!(positive(traction_use_max) && traction_use_max <= 1.0)) {
+    fail("traction_use_max", "must be in (0, 1]");
+  }
+  if (!(std::isfinite(pivot_rate_radps) && pivot_rate_radps >= 0.0)) {
+    fail("pivot_rate_radps", "must be >= 0 [rad/s]");
+  }
+  if (!positive(min_turn_radius_m)) fail("min_turn_radius_m", "must be > 0 [m]");
+  if (!(std::isfinite(ground_slip_tau_s) && ground_slip_tau_s >= 0.0)) {
+    fail("ground_slip_tau_s", "must be >= 0 [s]");
+  }
+  if (!(std::isfinite(ground_min_speed_mps) && ground_min_speed_mps >= 0.0)) {
+    fail("ground_min_speed_mps", "must be >= 0 [m/s]");
+  }
+  if (!(std::isfinite(turn_decel_mps2) && turn_decel_mps2 >= 0.0)) {
+    fail("turn_decel_mps2", "must be >= 0 [m/s^2]");
+  }
+  if (!(std::isfinite(speed_floor_window_s) && speed_floor_window_s > 0.0)) {
+    fail("speed_floor_window_s", "must be > 0 [s]");
+  }
+  if (!(std::isfinite(turn_max_model_slip) && turn_max_model_slip >= max_model_slip &&
+        turn_max_model_slip <= 1.0)) {
+    fail("turn_max_model_slip", "must be in [max_model_slip, 1]");
+  }
   rule.validate();
 }
 
@@ -177,6 +204,35 @@ void MpcController::reset() {
   dist_ = 0.0;
   if (fit_) fit_->reset();
   stall_until_ = -1.0;
+  ground_slip_ = 0.0;
+  v_recent_ = 0.0;
+  v_recent_t_ = 0.0;
+}
+
+double MpcController::traction_use() const {
+  // Janosi-Hanamoto over the contact length at slip i: F / F_max = 1 - (1 - exp(-x)) / x,
+  // x = i L / K.
+  const double x = ground_slip_ * opt_.contact_length_m / opt_.ground_shear_modulus_m;
+  if (x < 1e-6) return 0.5 * x;
+  return 1.0 + std::expm1(-x) / x;
+}
+
+bool MpcController::pivot_allowed() const {
+  // A pivot (radius 0) needs the outer track's reserve B (F_max - R) to overcome the turning
+  // moment mu_t W L / (4 * 0.925) (Wong's mu(R) at R = 0). With mu_t = r 2 F_max / W and the
+  // straight-driving use u = R / F_max: u + r L / (2 B 0.925) <= u_max.
+  const double need =
+      opt_.turn_resistance_ratio * opt_.contact_length_m / (2.0 * opt_.ocp.track_gauge_m * 0.925);
+  return traction_use() + need <= opt_.traction_use_max;
+}
+
+void MpcController::observe_ground(const ControlInput& in) {
+  const VehicleState& st = in.state;
+  if (0.5 * (std::abs(st.v_l) + std::abs(st.v_r)) < opt_.ground_min_speed_mps) return;
+  const double i = std::clamp(std::max(st.slip_l, st.slip_r), 0.0, 1.0);
+  const double a =
+      opt_.ground_slip_tau_s > 0.0 ? std::min(1.0, in.dt / opt_.ground_slip_tau_s) : 1.0;
+  ground_slip_ += a * (i - ground_slip_);
 }
 
 void MpcController::restart() {
@@ -192,6 +248,8 @@ void MpcController::restart() {
   have_prev_ = false;
   stall_s_ = 0.0;
   off_path_ = false;
+  corner_slip_ = false;
+  params_.speed_floor = 0.0;
 }
 
 void MpcController::do_take_over(const ControlInput& in, const DbwCommand& applied) {
@@ -336,6 +394,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
                     Eigen::Vector2d(std::cos(head), std::sin(head)).dot(q0 - pt) > 0.5;
   double s_prev = path_->s;
   double s_from = path_->s;
+  double turn_ahead = 0.0;  // the largest heading change the reference asks over the horizon
   double unwrap_ref = yaw;
   const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
   for (int k = 0; k < n; ++k) {
@@ -358,6 +417,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
       }
     }
     s_from = s;
+    turn_ahead = std::max(turn_ahead, std::abs(p.ref_heading[k] - yaw));
     // Obstacles: the distance field linearised at the nominal position.
     if (in.map && in.map->has_distance_field()) {
       const double r = in.map->resolution();
@@ -375,6 +435,18 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
       p.obs_gradient[k] = g;
       p.obs_point[k] = q;
     }
+  }
+  // Speed floor where the ground allows no pivot: the turn is made while moving, with the
+  // inner track braked; both tracks' thrusts then cancel and the vehicle decelerates at about
+  // the rolling resistance f_r g, so a turn by dpsi at radius R needs v^2 >= 2 f_r g R dpsi.
+  // Only for a corner (a turn ahead of corner_min_turn_rad or more), not above the recent speed
+  // setpoint, and not where the reference reaches the path's end.
+  p.speed_floor = 0.0;
+  const bool to_end = s_prev >= path_->length() - 1e-6;
+  if (opt_.ocp.w_speed_floor > 0.0 && !pivot_allowed() && !to_end &&
+      turn_ahead >= opt_.corner_min_turn_rad) {
+    const double v = std::sqrt(2.0 * opt_.turn_decel_mps2 * opt_.min_turn_radius_m * turn_ahead);
+    p.speed_floor = std::min({v, v_recent_, opt_.ocp.max_speed_mps});
   }
   return true;
 }
@@ -409,6 +481,13 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     }
   }
   observe_disturbance(in, dir);
+  observe_ground(in);
+  // The highest speed setpoint of about the last speed_floor_window_s (the speed floor's cap).
+  if (const double v = std::abs(in.setpoints.speed_mps);
+      v >= v_recent_ || in.t - v_recent_t_ > opt_.speed_floor_window_s) {
+    v_recent_ = v;
+    v_recent_t_ = in.t;
+  }
   if (!in.path || in.path->points.size() < 2) {
     // No reference path: the MPC has nothing to track; the rule controller steers to the
     // heading setpoint.
@@ -416,7 +495,16 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   }
   // A spinning track (slip beyond max_model_slip): the OCP holds the slips over the horizon
   // while the track speeds evolve, which then predicts turns that do not happen.
-  if (const double sl = std::max(s.slip_l, s.slip_r); sl > opt_.max_model_slip) {
+  // In a corner under the speed floor the outer track runs near saturation by design; the
+  // higher limit holds from the last solve with a floor until the slip is back in range.
+  const double sl_max = std::max(s.slip_l, s.slip_r);
+  if (params_.speed_floor > 0.0) {
+    corner_slip_ = true;
+  } else if (sl_max <= opt_.max_model_slip) {
+    corner_slip_ = false;
+  }
+  const double slip_lim = corner_slip_ ? opt_.turn_max_model_slip : opt_.max_model_slip;
+  if (const double sl = sl_max; sl > slip_lim) {
     have_warm_ = false;
     char buf[100];
     std::snprintf(buf, sizeof buf, "mpc: track slip %.2f beyond the model's range: rule controller",
@@ -452,6 +540,8 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   const Eigen::Vector2d sc = track_model_scales();
   params_.k_d_scale = sc(0);
   params_.c_d_scale = sc(1);
+  params_.turn_rate_rest = pivot_allowed() ? opt_.pivot_rate_radps : 0.0;
+  params_.turn_curvature = 1.0 / opt_.min_turn_radius_m;
   if (path_->past_end) {
     have_warm_ = false;
     return run_rule(in, dir, Handover::kPastEnd,
@@ -462,7 +552,11 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   {
     const double ct = std::abs(path_->cross_track), he = std::abs(path_->heading_error);
     const double f = off_path_ ? 0.5 : 1.0;  // hysteresis
-    off_path_ = ct > f * opt_.max_cross_track_m || he > f * opt_.max_heading_error_rad;
+    // In a corner under the speed floor the yaw error to the next leg is the turn being made
+    // while moving: only the distance counts there.
+    const bool turning = params_.speed_floor > 0.0;
+    off_path_ =
+        ct > f * opt_.max_cross_track_m || (!turning && he > f * opt_.max_heading_error_rad);
     if (off_path_) {
       have_warm_ = false;
       char buf[120];
@@ -536,6 +630,19 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("w_terminal_speed", &o.ocp.w_terminal_speed);
   m.get("w_obstacle", &o.ocp.w_obstacle);
   m.get("w_corner", &o.ocp.w_corner);
+  m.get("w_turn_limit", &o.ocp.w_turn_limit);
+  m.get("w_speed_floor", &o.ocp.w_speed_floor);
+  m.get("contact_length_m", &o.contact_length_m);
+  m.get("ground_shear_modulus_m", &o.ground_shear_modulus_m);
+  m.get("turn_resistance_ratio", &o.turn_resistance_ratio);
+  m.get("traction_use_max", &o.traction_use_max);
+  m.get("pivot_rate_radps", &o.pivot_rate_radps);
+  m.get("min_turn_radius_m", &o.min_turn_radius_m);
+  m.get("ground_slip_tau_s", &o.ground_slip_tau_s);
+  m.get("ground_min_speed_mps", &o.ground_min_speed_mps);
+  m.get("turn_decel_mps2", &o.turn_decel_mps2);
+  m.get("speed_floor_window_s", &o.speed_floor_window_s);
+  m.get("turn_max_model_slip", &o.turn_max_model_slip);
   if (YAML::Node n = m.take("corner_min_turn_deg"); n.IsDefined()) {
     o.corner_min_turn_rad = deg_to_rad(yaml_double(n, path, "corner_min_turn_deg"));
   }

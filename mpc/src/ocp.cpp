@@ -76,6 +76,8 @@ void OcpOptions::validate() const {
   f.require(check::nonnegative(w_terminal_speed), "w_terminal_speed", "must be >= 0");
   f.require(check::nonnegative(w_corner), "w_corner", "must be >= 0");
   f.require(check::positive(w_obstacle), "w_obstacle", "must be > 0");
+  f.require(check::nonnegative(w_turn_limit), "w_turn_limit", "must be >= 0");
+  f.require(check::nonnegative(w_speed_floor), "w_speed_floor", "must be >= 0");
   f.require(check::nonnegative(clearance_m), "clearance_m", "must be >= 0");
   f.require(check::positive(max_speed_mps), "max_speed_mps", "must be > 0");
   f.require(check::positive(speed_limit_decel_mps2), "speed_limit_decel_mps2", "must be > 0");
@@ -114,6 +116,11 @@ std::string OcpParameters::check(int n) const {
     return "k_d_scale and c_d_scale must be finite and > 0";
   }
   if (!(std::abs(pitch) < 1.4)) return "|pitch| too large";
+  if (!(std::isfinite(turn_rate_rest) && turn_rate_rest >= 0.0 && std::isfinite(turn_curvature) &&
+        turn_curvature >= 0.0)) {
+    return "turn_rate_rest and turn_curvature must be finite and >= 0";
+  }
+  if (!(std::isfinite(speed_floor) && speed_floor >= 0.0)) return "speed_floor must be >= 0";
   for (int k = 0; k < n; ++k) {
     if (!ref_point[k].allFinite() || !ref_normal[k].allFinite() || !std::isfinite(ref_heading[k]) ||
         !std::isfinite(obs_distance[k]) || !obs_gradient[k].allFinite() ||
@@ -142,6 +149,10 @@ const char* to_string(CostTerm t) {
       return "corner";
     case CostTerm::kObstacle:
       return "obstacle";
+    case CostTerm::kTurnLimit:
+      return "turn_limit";
+    case CostTerm::kSpeedFloor:
+      return "speed_floor";
   }
   return "?";
 }
@@ -159,6 +170,11 @@ Ocp::Ocp(OcpOptions options, TrackModel model) : opt_(options), model_(model) {
 
 double Ocp::forward_speed(const StateVec& s, const OcpParameters& p) const {
   return 0.5 * ((1.0 - p.slip_l) * s(3) + (1.0 - p.slip_r) * s(4));
+}
+
+double Ocp::yaw_rate(const StateVec& s, const OcpParameters& p) const {
+  const double c = std::cos(p.roll) / std::cos(p.pitch);
+  return c * ((1.0 - p.slip_r) * s(4) - (1.0 - p.slip_l) * s(3)) / opt_.track_gauge_m;
 }
 
 double Ocp::speed_limit(int k, const OcpParameters& p) const {
@@ -302,6 +318,46 @@ double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVe
       (*hs)(1, 1) += 2.0 * wc;
     }
   }
+  // Turn limit: e = +-psi_dot - kappa V_x - w_0 = q . (V_L, V_R) - w_0, one side at a time.
+  double ft = 0.0;
+  if (opt_.w_turn_limit > 0.0) {
+    const double c = std::cos(p.roll) / std::cos(p.pitch), gb = opt_.track_gauge_m;
+    const double wl = -c * (1.0 - p.slip_l) / gb, wr = c * (1.0 - p.slip_r) / gb;  // d psi_dot
+    for (double sign : {1.0, -1.0}) {
+      const double ql = sign * wl - p.turn_curvature * al, qr = sign * wr - p.turn_curvature * ar;
+      const double ex = ql * s(3) + qr * s(4) - p.turn_rate_rest;
+      if (ex <= 0.0) continue;
+      ft += opt_.w_turn_limit * ex * ex;
+      if (g) {
+        (*g)(3) += 2.0 * opt_.w_turn_limit * ex * ql;
+        (*g)(4) += 2.0 * opt_.w_turn_limit * ex * qr;
+      }
+      if (hs) {
+        (*hs)(3, 3) += 2.0 * opt_.w_turn_limit * ql * ql;
+        (*hs)(3, 4) += 2.0 * opt_.w_turn_limit * ql * qr;
+        (*hs)(4, 3) += 2.0 * opt_.w_turn_limit * ql * qr;
+        (*hs)(4, 4) += 2.0 * opt_.w_turn_limit * qr * qr;
+      }
+    }
+  }
+  // Speed floor: e = v_floor - V_x.
+  if (opt_.w_speed_floor > 0.0 && p.speed_floor > 0.0) {
+    const double ef = p.speed_floor - (al * s(3) + ar * s(4));
+    if (ef > 0.0) {
+      const double w = opt_.w_speed_floor;
+      ft += w * ef * ef;
+      if (g) {
+        (*g)(3) -= 2.0 * w * ef * al;
+        (*g)(4) -= 2.0 * w * ef * ar;
+      }
+      if (hs) {
+        (*hs)(3, 3) += 2.0 * w * al * al;
+        (*hs)(3, 4) += 2.0 * w * al * ar;
+        (*hs)(4, 3) += 2.0 * w * al * ar;
+        (*hs)(4, 4) += 2.0 * w * ar * ar;
+      }
+    }
+  }
   if (hs) {
     (*hs)(0, 0) += 2.0 * wct * n.x() * n.x();
     (*hs)(0, 1) += 2.0 * wct * n.x() * n.y();
@@ -313,7 +369,7 @@ double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVe
     (*hs)(4, 3) += 2.0 * wv * al * ar;
     (*hs)(4, 4) += 2.0 * wv * ar * ar;
   }
-  return wct * e * e + wh * eh * eh + wv * ev * ev + fc;
+  return wct * e * e + wh * eh * eh + wv * ev * ev + fc + ft;
 }
 
 InputVec Ocp::effort_hessian() const {
@@ -354,15 +410,21 @@ double Ocp::cost_term(CostTerm t, const Eigen::VectorXd& z, const OcpParameters&
     only.w_cross_track = only.w_heading = only.w_speed = 0.0;
     only.w_terminal_cross_track = only.w_terminal_heading = only.w_terminal_speed = 0.0;
     only.w_corner = 0.0;
+    only.w_turn_limit = 0.0;
+    only.w_speed_floor = 0.0;
   };
   switch (t) {
     case CostTerm::kCrossTrack:
     case CostTerm::kHeading:
     case CostTerm::kSpeed:
     case CostTerm::kTerminal:
-    case CostTerm::kCorner: {
+    case CostTerm::kCorner:
+    case CostTerm::kTurnLimit:
+    case CostTerm::kSpeedFloor: {
       zero_state_weights();
+      if (t == CostTerm::kSpeedFloor) only.w_speed_floor = opt_.w_speed_floor;
       if (t == CostTerm::kCorner) only.w_corner = opt_.w_corner;
+      if (t == CostTerm::kTurnLimit) only.w_turn_limit = opt_.w_turn_limit;
       if (t == CostTerm::kCrossTrack) only.w_cross_track = opt_.w_cross_track;
       if (t == CostTerm::kHeading) only.w_heading = opt_.w_heading;
       if (t == CostTerm::kSpeed) only.w_speed = opt_.w_speed;

@@ -3,6 +3,8 @@
 // obstacle safety, gear handling, for both backends.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "vcm/core/error.hpp"
@@ -372,6 +374,84 @@ TEST_P(MpcControllerTest, AdaptsTheTrackModelToTheMeasuredDifferenceResponse) {
 
 INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
+
+// The ground as the turn limit reads it: 10 s of a driving slip through the low-pass, on a path
+// with a 90-degree corner 10 m ahead.
+struct GroundCase {
+  double slip;
+  bool pivot;
+};
+
+OcpParameters drive_towards_a_corner(MpcController* c, double slip, int steps) {
+  static const Path path = [] {
+    Path p;
+    p.points = {{-50.0, 0.0}, {10.0, 0.0}, {10.0, 60.0}};
+    return p;
+  }();
+  for (int i = 0; i < steps; ++i) {
+    ControlInput in = input(0.05 * i, 0.0, 0.0, 3.0);
+    in.path = &path;
+    in.state.slip_l = in.state.slip_r = slip;
+    c->update(in);
+  }
+  return c->last_parameters();
+}
+
+TEST_P(MpcControllerTest, OnMudNoPivotAndTheCornerAheadSetsASpeedFloor) {
+  const MpcControllerOptions o = shipped(GetParam());
+  MpcController c(o);
+  // Mud at 4 m/s: the driving slip is about 0.035 (docs/PLANT.md).
+  const OcpParameters p = drive_towards_a_corner(&c, 0.035, 200);
+  EXPECT_NEAR(c.ground_slip(), 0.035, 0.035 * 0.01);
+  const double x = c.ground_slip() * o.contact_length_m / o.ground_shear_modulus_m;
+  EXPECT_NEAR(c.traction_use(), 1.0 - (1.0 - std::exp(-x)) / x, 1e-12);
+  EXPECT_FALSE(c.pivot_allowed());
+  EXPECT_EQ(p.turn_rate_rest, 0.0);
+  EXPECT_DOUBLE_EQ(p.turn_curvature, 1.0 / o.min_turn_radius_m);
+  // The floor: sqrt(2 f_r g R dpsi) for the largest heading change over the horizon.
+  double dpsi = 0.0;
+  for (double th : p.ref_heading) dpsi = std::max(dpsi, std::abs(th - 0.0));
+  ASSERT_GT(dpsi, 1.0);  // the horizon sees the corner
+  EXPECT_NEAR(p.speed_floor,
+              std::min(4.0, std::sqrt(2.0 * o.turn_decel_mps2 * o.min_turn_radius_m * dpsi)), 1e-9);
+}
+
+TEST_P(MpcControllerTest, OnFirmGroundAPivotIsAllowedAndThereIsNoFloor) {
+  const MpcControllerOptions o = shipped(GetParam());
+  MpcController c(o);
+  const OcpParameters p = drive_towards_a_corner(&c, 0.002, 100);  // sandy loam
+  EXPECT_TRUE(c.pivot_allowed());
+  EXPECT_DOUBLE_EQ(p.turn_rate_rest, o.pivot_rate_radps);
+  EXPECT_EQ(p.speed_floor, 0.0);
+}
+
+TEST_P(MpcControllerTest, InACornerOnMudTheOuterTrackMaySpinUpWithoutAHandOver) {
+  MpcController c(shipped(GetParam()));  // max_model_slip 0.4, turn_max_model_slip 0.95
+  drive_towards_a_corner(&c, 0.035, 100);
+  ASSERT_GT(c.last_parameters().speed_floor, 0.0);
+  static const Path corner = [] {
+    Path p;
+    p.points = {{-50.0, 0.0}, {10.0, 0.0}, {10.0, 60.0}};
+    return p;
+  }();
+  ControlInput in = input(5.0, 0.0, 0.0, 3.0);
+  in.path = &corner;
+  in.state.slip_r = 0.7;
+  c.update(in);
+  EXPECT_NE(c.handover(), MpcController::Handover::kSpinningTrack) << c.drive_reason();
+  // On the straight with no corner ahead the same slip hands over (the limit of 0.95 holds only
+  // from a corner until the slip is back below max_model_slip).
+  in.path = &straight();
+  in.state.slip_r = 0.3;
+  for (double t : {5.05, 5.10}) {  // the first still sees the corner's floor of the last solve
+    in.t = in.state.t = t;
+    c.update(in);
+  }
+  in.t = in.state.t = 5.15;
+  in.state.slip_r = 0.7;
+  c.update(in);
+  EXPECT_EQ(c.handover(), MpcController::Handover::kSpinningTrack) << c.drive_reason();
+}
 
 TEST(MpcOptions, YamlIsStrictAndBadValuesNameTheField) {
   EXPECT_NO_THROW(load_mpc_options(std::string(VCM_SOURCE_DIR) + "/config/controllers/mpc.yaml"));

@@ -21,8 +21,17 @@ using testing::test_trajectory;
 
 class OcpTest : public ::testing::Test {
  protected:
-  OcpTest() : ocp(fixture_options(12), shipped_model()) {
+  static OcpOptions options() {
+    OcpOptions o = fixture_options(12);
+    o.w_turn_limit = 50.0;  // the corner terms are off by default
+    o.w_speed_floor = 5.0;
+    return o;
+  }
+  OcpTest() : ocp(options(), shipped_model()) {
     p = straight_params(ocp, 0.8, 0.2, 3.0, 4.0);
+    p.turn_rate_rest = 0.0;  // every yaw rate is beyond the limit
+    p.turn_curvature = 0.0;
+    p.speed_floor = 3.5;
     p.k_d_scale = 3.5;  // adapted track model: the derivatives must carry the scales
     p.c_d_scale = 0.6;
     p.cross_track_scale = 0.7;  // and a discounted cross-track weight
@@ -85,6 +94,45 @@ TEST_F(OcpTest, CostTermValuesByHand) {
   EXPECT_NEAR(small.cost_term(CostTerm::kSmoothness, zz, q, nullptr),
               o.w_dthrottle * (0.04 + 0.01) + o.w_dbrake * (0.01 + 0.01 + 0.04), 1e-12);
   EXPECT_NEAR(small.cost_term(CostTerm::kObstacle, zz, q, nullptr), o.w_obstacle * 0.09, 1e-12);
+}
+
+TEST_F(OcpTest, TurnLimitAndSpeedFloorByHand) {
+  OcpOptions o = fixture_options(2);
+  o.w_turn_limit = 30.0;
+  o.w_speed_floor = 7.0;
+  const Ocp small(o, shipped_model());
+  OcpParameters q = straight_params(small, 0.0, 0.0, 2.0, 3.0);  // slips 0.06 / 0.04
+  q.turn_rate_rest = 0.1;
+  q.turn_curvature = 0.05;
+  q.speed_floor = 3.0;
+  Trajectory t;
+  t.resize(2);
+  t.states[1] << 1.0, 0.0, 0.0, 2.0, 3.0;  // turning left
+  t.states[2] << 2.0, 0.0, 0.0, 4.0, 4.0;  // almost straight, above the floor
+  const Eigen::VectorXd zz = small.pack(t);
+  const double c = std::cos(q.roll) / std::cos(q.pitch);
+  const double w1 = c * (0.96 * 3.0 - 0.94 * 2.0) / 2.5, v1 = 0.5 * (0.94 * 2.0 + 0.96 * 3.0);
+  const double w2 = c * (0.96 * 4.0 - 0.94 * 4.0) / 2.5, v2 = 0.5 * (0.94 * 4.0 + 0.96 * 4.0);
+  EXPECT_NEAR(small.yaw_rate(t.states[1], q), w1, 1e-12);
+  const double e1 = w1 - 0.1 - 0.05 * v1;
+  ASSERT_GT(e1, 0.0);
+  ASSERT_LT(w2 - 0.1 - 0.05 * v2, 0.0);  // within the limit: no cost
+  EXPECT_NEAR(small.cost_term(CostTerm::kTurnLimit, zz, q, nullptr), 30.0 * e1 * e1, 1e-12);
+  // The same turn to the right costs the same.
+  Trajectory r = t;
+  r.states[1] << 1.0, 0.0, 0.0, 3.0 * 0.96 / 0.94, 2.0 * 0.94 / 0.96;
+  EXPECT_NEAR(small.yaw_rate(r.states[1], q), -w1, 1e-12);
+  const double vr = small.forward_speed(r.states[1], q);
+  const double er = w1 - 0.1 - 0.05 * vr;
+  EXPECT_NEAR(small.cost_term(CostTerm::kTurnLimit, small.pack(r), q, nullptr), 30.0 * er * er,
+              1e-12);
+  EXPECT_NEAR(small.cost_term(CostTerm::kSpeedFloor, zz, q, nullptr), 7.0 * (3.0 - v1) * (3.0 - v1),
+              1e-12);
+  // A floor of 0 is off.
+  q.speed_floor = 0.0;
+  EXPECT_EQ(small.cost_term(CostTerm::kSpeedFloor, zz, q, nullptr), 0.0);
+  q.turn_curvature = -1.0;
+  EXPECT_NE(q.check(2).find("turn_curvature"), std::string::npos);
 }
 
 TEST_F(OcpTest, DynamicsJacobiansMatchFiniteDifferences) {

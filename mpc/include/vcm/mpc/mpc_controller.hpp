@@ -43,6 +43,13 @@
 // the OCP holds the slips over the horizon while the track speeds change, and a spinning track
 // makes it predict turns that do not happen.
 //
+// Corners (OcpOptions::w_turn_limit > 0): the OCP penalises yaw rates beyond
+// turn_rate_rest + turn_curvature V_x. The ground's traction use in straight driving is read
+// from the estimated slips through the Janosi-Hanamoto thrust-slip curve; a pivot is allowed
+// (turn_rate_rest = pivot_rate_radps) only where the outer track's traction reserve can
+// overcome the turning moment at radius 0, otherwise turn_rate_rest is 0 and the vehicle turns
+// only while it moves (docs/MPC.md, "Corners on soft ground").
+//
 // Stall watchdog: if the MPC keeps solving but the vehicle has not moved (|V_x| below
 // stall_speed_mps for stall_time_s with a speed setpoint of at least 2 stall_speed_mps), the
 // rule-based controller drives for stall_handover_s (kFallback, "mpc: stalled ...").
@@ -90,6 +97,22 @@ struct MpcControllerOptions {
   double stall_speed_mps = 0.2;            ///< the watchdog's "not moving" [m/s]
   double stall_time_s = 4.0;               ///< not moving this long while driving: rule
   double stall_handover_s = 5.0;           ///< how long the rule controller then drives [s]
+  // The ground's turning limits (used when ocp.w_turn_limit > 0).
+  double contact_length_m = 3.8;         ///< L, one track's ground contact length [m]
+  double ground_shear_modulus_m = 0.05;  ///< K assumed in the thrust-slip curve [m]
+  double turn_resistance_ratio = 1.0;    ///< mu_t over the traction coefficient 2 F_max / W [-]
+  double traction_use_max = 0.95;        ///< F / F_max a track can keep up (the curve's range)
+  double pivot_rate_radps = 0.5;         ///< yaw-rate limit at standstill where a pivot is possible
+  double min_turn_radius_m = 2.5;        ///< tightest turn while moving [m]
+  double ground_slip_tau_s = 2.0;        ///< low-pass time of the slip seen [s]
+  double ground_min_speed_mps = 0.5;     ///< the slip is read only above this mean track speed
+  /// Deceleration in a brake-steer turn where no pivot is possible: the rolling resistance f_r g
+  /// (TERRAMECHANICS.md: f_r 0.15-0.2 in mud) [m/s^2]; sets the speed floor (w_speed_floor).
+  double turn_decel_mps2 = 1.5;
+  double speed_floor_window_s = 10.0;  ///< the floor is capped at the highest recent setpoint
+  /// The spinning-track hand-over's slip while the speed floor is active (a brake-steer turn on
+  /// soft ground runs the outer track near its saturation slip by design).
+  double turn_max_model_slip = 0.8;
   /// Identified calibration tables (demand -> command); empty: refuse to drive (safe command).
   std::optional<CalibrationTable> throttle_table;
   std::optional<CalibrationTable> brake_table;
@@ -152,6 +175,11 @@ class MpcController final : public control::Controller {
   Eigen::Vector2d track_model_scales() const {
     return fit_ ? fit_->scales() : Eigen::Vector2d::Ones();
   }
+  /// The ground as the turn limit sees it: the low-passed driving slip, the traction use
+  /// F / F_max it means on the thrust-slip curve, and whether a pivot is allowed.
+  double ground_slip() const { return ground_slip_; }
+  double traction_use() const;
+  bool pivot_allowed() const;
   /// The parameters of the last solve (for tests and logs).
   const OcpParameters& last_parameters() const { return params_; }
 
@@ -196,6 +224,10 @@ class MpcController final : public control::Controller {
   double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving
   double stall_until_ = -1.0;  ///< the watchdog's hand-over ends at this time
   bool off_path_ = false;
+  double ground_slip_ = 0.0;                  ///< low-passed max(slip_l, slip_r, 0) while driving
+  double v_recent_ = 0.0, v_recent_t_ = 0.0;  ///< highest recent speed setpoint, and when
+  bool corner_slip_ = false;                  ///< the spinning-track limit is turn_max_model_slip
+  void observe_ground(const control::ControlInput& in);
 };
 
 }  // namespace vcm::mpc

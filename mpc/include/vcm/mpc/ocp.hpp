@@ -31,6 +31,13 @@
 //   obstacle     w_obs sum sigma_k^2 with the soft clearance constraint
 //                d_k + g_k . (p_k - pbar_k) + sigma_k >= d_safe, sigma_k >= 0
 //                (the distance field linearised at the nominal trajectory pbar_k).
+//   turn_limit   w_tl sum max(0, |psi_dot_k| - (w_0 + kappa V_x,k))^2: the yaw rate the ground
+//                lets the vehicle reach at its speed (a pivot rate w_0 where the ground allows a
+//                pivot, and the curvature kappa of the tightest turn made while moving); both
+//                are parameters set by the controller from the estimated slips. psi_dot and V_x
+//                are linear in (V_L, V_R) at the held slips, so the term is piecewise quadratic.
+//   speed_floor  w_sf sum max(0, v_floor - V_x,k)^2: where the ground allows no pivot, the
+//                speed the vehicle must keep to make the turn ahead (set by the controller).
 // Constraints: 0 <= u <= 1; |u_k - u_{k-1}| <= rate * h; V_x,k <= v_max,k (the speed limit, relaxed
 // by a feasible deceleration when the vehicle starts above it).
 //
@@ -91,6 +98,8 @@ struct OcpOptions {
   double w_terminal_speed = 2.0;
   double w_corner = 10.0;        ///< per m^2 from a corner vertex (0: off)
   double w_obstacle = 200.0;     ///< per m^2 of slack
+  double w_turn_limit = 0.0;     ///< per (rad/s)^2 of yaw rate beyond the ground's limit (0: off)
+  double w_speed_floor = 0.0;    ///< per (m/s)^2 of forward speed below the floor (0: off)
   double clearance_m = 2.5;      ///< d_safe: from the reference point to the nearest obstacle
   double max_speed_mps = 5.556;  ///< speed limit (20 km/h)
   double speed_limit_decel_mps2 = 1.5;  ///< relaxation of the limit when starting above it
@@ -116,6 +125,13 @@ struct OcpParameters {
   /// Multiplies w_cross_track and w_terminal_cross_track (the controller discounts them while
   /// the estimate dead reckons). In [0, 1].
   double cross_track_scale = 1.0;
+  /// The yaw-rate limit of the turn_limit term, |psi_dot| <= turn_rate_rest + turn_curvature V_x:
+  /// the yaw rate at standstill [rad/s] (a pivot; 0 where the ground does not allow one) and
+  /// the curvature of the tightest turn while moving [1/m]. Finite, >= 0.
+  double turn_rate_rest = 10.0, turn_curvature = 1.0;
+  /// The speed_floor term's floor [m/s] (0: off): on ground that does not allow a pivot, the
+  /// speed below which the vehicle cannot make the turn ahead. Finite, >= 0.
+  double speed_floor = 0.0;
   std::vector<Eigen::Vector2d> ref_point;     ///< r_k
   std::vector<Eigen::Vector2d> ref_normal;    ///< n_k, unit, left of the path
   std::vector<double> ref_heading;            ///< theta_k [rad], unwrapped
@@ -141,11 +157,14 @@ enum class CostTerm {
   kSmoothness,
   kTerminal,
   kCorner,
-  kObstacle
+  kObstacle,
+  kTurnLimit,
+  kSpeedFloor
 };
-constexpr std::array<CostTerm, 8> kAllCostTerms = {
-    CostTerm::kCrossTrack, CostTerm::kHeading,  CostTerm::kSpeed,  CostTerm::kEffort,
-    CostTerm::kSmoothness, CostTerm::kTerminal, CostTerm::kCorner, CostTerm::kObstacle};
+constexpr std::array<CostTerm, 10> kAllCostTerms = {
+    CostTerm::kCrossTrack, CostTerm::kHeading,   CostTerm::kSpeed,  CostTerm::kEffort,
+    CostTerm::kSmoothness, CostTerm::kTerminal,  CostTerm::kCorner, CostTerm::kObstacle,
+    CostTerm::kTurnLimit,  CostTerm::kSpeedFloor};
 const char* to_string(CostTerm t);
 
 /// A trajectory over the horizon: states s_0..s_N, inputs u_0..u_{N-1}, slacks sigma_1..sigma_N.
@@ -187,6 +206,8 @@ class Ocp {
                                     double cd_scale = 1.0) const;
   /// Body forward speed V_x = (a_L V_L + a_R V_R)/2 of a state.
   double forward_speed(const StateVec& s, const OcpParameters& p) const;
+  /// The model's yaw rate psi_dot = c (a_R V_R - a_L V_L)/b of a state [rad/s].
+  double yaw_rate(const StateVec& s, const OcpParameters& p) const;
   /// Speed limit of state k+1 (k = 0..N-1).
   double speed_limit(int k, const OcpParameters& p) const;
   /// s_0 .. s_N from the inputs (single shooting); slacks left empty.
@@ -194,8 +215,8 @@ class Ocp {
                std::vector<StateVec>* states) const;
 
   // ---- Cost, stage-wise (what the backends call) ----
-  /// State terms of state k+1 (k = 0..N-1): cross-track, heading, speed, and terminal at
-  /// k = N-1. Adds gradient (5) and Hessian (5x5) when non-null.
+  /// State terms of state k+1 (k = 0..N-1): cross-track, heading, speed, corner, turn limit,
+  /// and terminal at k = N-1. Adds gradient (5) and Hessian (5x5) when non-null.
   double state_cost(int k, const StateVec& s, const OcpParameters& p, StateVec* grad,
                     StateMat* hess) const;
   /// Effort and smoothness of u_k given u_{k-1} (u_prev for k = 0); gradient parts added to

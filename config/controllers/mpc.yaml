@@ -62,13 +62,15 @@ stall_handover_s: 5.0          # ... for this long [s]
 
 # -- Corners on soft ground (docs/MPC.md, "Corners on soft ground") --
 contact_length_m: 3.8          # L of one track [m]
-ground_shear_modulus_m: 0.05   # K assumed in the thrust-slip curve (est.; Wong: 0.01 sand .. 0.08 mud)
+ground_shear_modulus_m: 0.08   # K assumed in the thrust-slip curve: the softest soil's (mud), so a slip
+                               #   reads as the lowest traction use it can mean
 turn_resistance_ratio: 1.0     # mu_t over the traction coefficient 2 F_max / W (est.)
-traction_use_max: 0.95         # F / F_max a track keeps up
+traction_use_max: 1.0          # F / F_max the outer track may reach in a pivot (saturation)
 pivot_rate_radps: 0.5          # yaw-rate limit at standstill where a pivot is possible
 min_turn_radius_m: 2.5         # tightest turn while moving (the track gauge B) [m]
-ground_slip_tau_s: 2.0         # low-pass of the driving slip seen [s]
-ground_min_speed_mps: 0.5      # the slip is read only above this mean track speed
+ground_slip_tau_s: 1.0         # low-pass of the straight-driving slip [s]
+ground_min_speed_mps: 0.5      # the slip (mean of the tracks) is read only above this mean track
+ground_max_yaw_rate_radps: 0.05  #   speed and below this yaw rate (driving straight)
 turn_decel_mps2: 1.5           # f_r g in a brake-steer turn (f_r 0.15, mud) -> the speed floor
 speed_floor_window_s: 10.0     # the floor is capped at the highest setpoint of this long
 turn_max_model_slip: 0.95      # spinning-track hand-over in a corner under the floor

@@ -41,15 +41,20 @@ struct MpcController::PathCache {
     for (size_t i = 1; i < size; ++i) cum[i] = cum[i - 1] + (p.points[i] - p.points[i - 1]).norm();
     have_s = false;
     corners.clear();
+    corner_turn.clear();
     for (size_t i = 1; i + 1 < size; ++i) {
       const Vec2 a = p.points[i] - p.points[i - 1], b = p.points[i + 1] - p.points[i];
       if (a.norm() < 1e-6 || b.norm() < 1e-6) continue;
-      const double turn = std::abs(std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b)));
-      if (turn >= corner_min_turn) corners.push_back(i);
+      const double turn = std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
+      if (std::abs(turn) >= corner_min_turn) {
+        corners.push_back(i);
+        corner_turn.push_back(turn);
+      }
     }
   }
-  double corner_min_turn = 0.5;  ///< [rad]
-  std::vector<size_t> corners;   ///< vertices where the path turns by corner_min_turn or more
+  double corner_min_turn = 0.5;     ///< [rad]
+  std::vector<size_t> corners;      ///< vertices where the path turns by corner_min_turn or more
+  std::vector<double> corner_turn;  ///< their signed turns [rad], CCW positive
   double length() const { return cum.empty() ? 0.0 : cum.back(); }
   // Closest point to q on the segments overlapping [s_lo, s_hi]: arc length, point, tangent.
   double project(const Eigen::Vector2d& q, double s_lo, double s_hi, Eigen::Vector2d* pt,
@@ -165,6 +170,9 @@ void MpcControllerOptions::validate() const {
   if (!(std::isfinite(ground_min_speed_mps) && ground_min_speed_mps >= 0.0)) {
     fail("ground_min_speed_mps", "must be >= 0 [m/s]");
   }
+  if (!(std::isfinite(ground_max_yaw_rate_radps) && ground_max_yaw_rate_radps >= 0.0)) {
+    fail("ground_max_yaw_rate_radps", "must be >= 0 [rad/s]");
+  }
   if (!(std::isfinite(turn_decel_mps2) && turn_decel_mps2 >= 0.0)) {
     fail("turn_decel_mps2", "must be >= 0 [m/s^2]");
   }
@@ -227,9 +235,12 @@ bool MpcController::pivot_allowed() const {
 }
 
 void MpcController::observe_ground(const ControlInput& in) {
+  // The straight-driving slip: the mean of the two tracks while the vehicle drives straight (in
+  // a turn the outer track's slip is the turn's, not the ground's).
   const VehicleState& st = in.state;
   if (0.5 * (std::abs(st.v_l) + std::abs(st.v_r)) < opt_.ground_min_speed_mps) return;
-  const double i = std::clamp(std::max(st.slip_l, st.slip_r), 0.0, 1.0);
+  if (std::abs(st.wz) > opt_.ground_max_yaw_rate_radps) return;
+  const double i = std::clamp(0.5 * (st.slip_l + st.slip_r), 0.0, 1.0);
   const double a =
       opt_.ground_slip_tau_s > 0.0 ? std::min(1.0, in.dt / opt_.ground_slip_tau_s) : 1.0;
   ground_slip_ += a * (i - ground_slip_);
@@ -392,9 +403,10 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   // Beyond the path's end (a waypoint passed wide): the tangent's extension is no reference.
   path_->past_end = path_->s >= path_->length() - 1e-6 &&
                     Eigen::Vector2d(std::cos(head), std::sin(head)).dot(q0 - pt) > 0.5;
+  const double head0 = head;  // the path's heading at the vehicle
   double s_prev = path_->s;
   double s_from = path_->s;
-  double turn_ahead = 0.0;  // the largest heading change the reference asks over the horizon
+  double turn_ahead = 0.0;  // the largest heading change of the path over the horizon
   double unwrap_ref = yaw;
   const double step_max = 2.0 * h * std::max(opt_.ocp.max_speed_mps, 1.0) + 1.0;
   for (int k = 0; k < n; ++k) {
@@ -417,7 +429,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
       }
     }
     s_from = s;
-    turn_ahead = std::max(turn_ahead, std::abs(p.ref_heading[k] - yaw));
+    turn_ahead = std::max(turn_ahead, std::abs(wrap_angle(head - head0)));
     // Obstacles: the distance field linearised at the nominal position.
     if (in.map && in.map->has_distance_field()) {
       const double r = in.map->resolution();
@@ -436,16 +448,34 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
       p.obs_point[k] = q;
     }
   }
+  // The corner in play: the next one within the horizon, or the one whose leg the vehicle is
+  // on while its yaw still lags behind that leg's heading (the turn is being made).
+  double corner = 0.0;  // its signed turn [rad]; 0: none
+  double dpsi = 0.0;    // the turn still to make [rad]
+  for (size_t j = 0; j < path_->corners.size(); ++j) {
+    const size_t c = path_->corners[j];
+    const double sc = path_->cum[c], tj = path_->corner_turn[j];
+    if (sc > path_->s && sc <= s_prev) {  // ahead, within the horizon
+      corner = tj;
+      dpsi = std::max(turn_ahead, std::abs(wrap_angle(head0 + tj - yaw)));
+      break;
+    }
+    const double lag = wrap_angle(head0 - yaw);  // > 0: the yaw lags a CCW turn
+    if (sc <= path_->s && path_->s < path_->cum[c + 1] && lag * tj > 0.0) {  // on its leg
+      corner = tj;
+      dpsi = std::abs(lag);
+    }
+  }
   // Speed floor where the ground allows no pivot: the turn is made while moving, with the
   // inner track braked; both tracks' thrusts then cancel and the vehicle decelerates at about
   // the rolling resistance f_r g, so a turn by dpsi at radius R needs v^2 >= 2 f_r g R dpsi.
-  // Only for a corner (a turn ahead of corner_min_turn_rad or more), not above the recent speed
+  // Only for a corner still to turn by corner_min_turn_rad or more, not above the recent speed
   // setpoint, and not where the reference reaches the path's end.
   p.speed_floor = 0.0;
   const bool to_end = s_prev >= path_->length() - 1e-6;
-  if (opt_.ocp.w_speed_floor > 0.0 && !pivot_allowed() && !to_end &&
-      turn_ahead >= opt_.corner_min_turn_rad) {
-    const double v = std::sqrt(2.0 * opt_.turn_decel_mps2 * opt_.min_turn_radius_m * turn_ahead);
+  if (opt_.ocp.w_speed_floor > 0.0 && !pivot_allowed() && !to_end && corner != 0.0 &&
+      dpsi >= opt_.corner_min_turn_rad) {
+    const double v = std::sqrt(2.0 * opt_.turn_decel_mps2 * opt_.min_turn_radius_m * dpsi);
     p.speed_floor = std::min({v, v_recent_, opt_.ocp.max_speed_mps});
   }
   return true;
@@ -552,11 +582,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   {
     const double ct = std::abs(path_->cross_track), he = std::abs(path_->heading_error);
     const double f = off_path_ ? 0.5 : 1.0;  // hysteresis
-    // In a corner under the speed floor the yaw error to the next leg is the turn being made
-    // while moving: only the distance counts there.
-    const bool turning = params_.speed_floor > 0.0;
-    off_path_ =
-        ct > f * opt_.max_cross_track_m || (!turning && he > f * opt_.max_heading_error_rad);
+    off_path_ = ct > f * opt_.max_cross_track_m || he > f * opt_.max_heading_error_rad;
     if (off_path_) {
       have_warm_ = false;
       char buf[120];
@@ -640,6 +666,7 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("min_turn_radius_m", &o.min_turn_radius_m);
   m.get("ground_slip_tau_s", &o.ground_slip_tau_s);
   m.get("ground_min_speed_mps", &o.ground_min_speed_mps);
+  m.get("ground_max_yaw_rate_radps", &o.ground_max_yaw_rate_radps);
   m.get("turn_decel_mps2", &o.turn_decel_mps2);
   m.get("speed_floor_window_s", &o.speed_floor_window_s);
   m.get("turn_max_model_slip", &o.turn_max_model_slip);

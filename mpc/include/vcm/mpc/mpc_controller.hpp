@@ -99,13 +99,14 @@ struct MpcControllerOptions {
   double stall_handover_s = 5.0;           ///< how long the rule controller then drives [s]
   // The ground's turning limits (used when ocp.w_turn_limit > 0).
   double contact_length_m = 3.8;         ///< L, one track's ground contact length [m]
-  double ground_shear_modulus_m = 0.05;  ///< K assumed in the thrust-slip curve [m]
+  double ground_shear_modulus_m = 0.08;  ///< K assumed in the thrust-slip curve [m]
   double turn_resistance_ratio = 1.0;    ///< mu_t over the traction coefficient 2 F_max / W [-]
-  double traction_use_max = 0.95;        ///< F / F_max a track can keep up (the curve's range)
+  double traction_use_max = 1.0;         ///< F / F_max the outer track may reach in a pivot
   double pivot_rate_radps = 0.5;         ///< yaw-rate limit at standstill where a pivot is possible
   double min_turn_radius_m = 2.5;        ///< tightest turn while moving [m]
-  double ground_slip_tau_s = 2.0;        ///< low-pass time of the slip seen [s]
+  double ground_slip_tau_s = 1.0;        ///< low-pass time of the slip seen [s]
   double ground_min_speed_mps = 0.5;     ///< the slip is read only above this mean track speed
+  double ground_max_yaw_rate_radps = 0.05;  ///< ... and below this yaw rate (driving straight)
   /// Deceleration in a brake-steer turn where no pivot is possible: the rolling resistance f_r g
   /// (TERRAMECHANICS.md: f_r 0.15-0.2 in mud) [m/s^2]; sets the speed floor (w_speed_floor).
   double turn_decel_mps2 = 1.5;
@@ -175,7 +176,8 @@ class MpcController final : public control::Controller {
   Eigen::Vector2d track_model_scales() const {
     return fit_ ? fit_->scales() : Eigen::Vector2d::Ones();
   }
-  /// The ground as the turn limit sees it: the low-passed driving slip, the traction use
+  /// The ground as the turn limit sees it: the low-passed straight-driving slip (mean of the
+  /// tracks), the traction use
   /// F / F_max it means on the thrust-slip curve, and whether a pivot is allowed.
   double ground_slip() const { return ground_slip_; }
   double traction_use() const;
@@ -224,7 +226,7 @@ class MpcController final : public control::Controller {
   double stall_s_ = 0.0;       ///< how long the vehicle has not moved while driving
   double stall_until_ = -1.0;  ///< the watchdog's hand-over ends at this time
   bool off_path_ = false;
-  double ground_slip_ = 0.0;                  ///< low-passed max(slip_l, slip_r, 0) while driving
+  double ground_slip_ = 0.0;                  ///< low-passed straight-driving slip
   double v_recent_ = 0.0, v_recent_t_ = 0.0;  ///< highest recent speed setpoint, and when
   bool corner_slip_ = false;                  ///< the spinning-track limit is turn_max_model_slip
   void observe_ground(const control::ControlInput& in);

@@ -48,7 +48,10 @@
 // from the estimated slips through the Janosi-Hanamoto thrust-slip curve; a pivot is allowed
 // (turn_rate_rest = pivot_rate_radps) only where the outer track's traction reserve can
 // overcome the turning moment at radius 0, otherwise turn_rate_rest is 0 and the vehicle turns
-// only while it moves (docs/MPC.md, "Corners on soft ground").
+// only while it moves. There (OcpOptions::w_speed_floor > 0) a corner ahead or being turned sets
+// a speed floor, the speed whose momentum pays for the turn, and the spinning-track hand-over
+// waits for turn_max_model_slip until the slip is back below max_model_slip (docs/MPC.md,
+// "Corners on soft ground").
 //
 // Stall watchdog: if the MPC keeps solving but the vehicle has not moved (|V_x| below
 // stall_speed_mps for stall_time_s with a speed setpoint of at least 2 stall_speed_mps), the

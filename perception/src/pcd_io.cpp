@@ -38,6 +38,23 @@ bool parse_count(const std::string& s, uint64_t* out) {
   return true;
 }
 
+// A header line's words as PCL splits them: at spaces, tabs and carriage returns only (a form
+// feed or a vertical tab is part of a word there), runs of them as one.
+std::vector<std::string> pcl_words(const std::string& l) {
+  std::vector<std::string> out;
+  std::string w;
+  for (const char c : l) {
+    if (c == ' ' || c == '\t' || c == '\r') {
+      if (!w.empty()) out.push_back(w);
+      w.clear();
+    } else {
+      w += c;
+    }
+  }
+  if (!w.empty()) out.push_back(w);
+  return out;
+}
+
 void check_pcd(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot read the PCD file");
@@ -54,14 +71,15 @@ void check_pcd(const std::string& path) {
   while (data.empty()) {
     if (at >= file.size()) bad_pcd(path, "the header has no DATA line");
     const size_t end = file.find('\n', at);
-    std::istringstream line(file.substr(at, end == std::string::npos ? end : end - at));
+    const std::string text = file.substr(at, end == std::string::npos ? end : end - at);
     at = end == std::string::npos ? file.size() : end + 1;
-    std::string key;
-    if (line.str().empty() || (line >> key && key[0] == '#')) continue;
+    if (text.empty()) continue;
+    std::vector<std::string> values = pcl_words(text);
     // PCL ends its header at a line of blanks alone (one without DATA reads from nowhere).
-    if (key.empty()) bad_pcd(path, "a line of blanks in the header");
-    std::vector<std::string> values;
-    for (std::string v; line >> v;) values.push_back(v);
+    if (values.empty()) bad_pcd(path, "a line of blanks in the header");
+    const std::string key = values.front();
+    if (key[0] == '#') continue;
+    values.erase(values.begin());
     int k = next;
     while (k < 10 && key != kOrder[k]) ++k;
     if (k == 10) bad_pcd(path, "'" + key + "' where the header expects " + kOrder[next]);
@@ -103,9 +121,9 @@ void check_pcd(const std::string& path) {
     const std::string l = file.substr(p, end == std::string::npos ? end : end - p);
     p = end == std::string::npos ? file.size() : end + 1;
     if (l.empty()) continue;
-    std::istringstream line(l);
-    std::string first;
-    if (!(line >> first)) break;
+    const std::vector<std::string> words = pcl_words(l);
+    if (words.empty()) break;
+    const std::string& first = words.front();
     if (first[0] == '#') continue;
     for (const char* k : {"VERSION", "FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT", "WIDTH",
                           "HEIGHT", "VIEWPOINT", "POINTS", "DATA"}) {

@@ -345,14 +345,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       std::string ev = event;
       if (!reason.empty()) join_event(&ev, "end: " + reason);
       recorder->end_step(r, *autonomy, ev);
-      VehicleState truth;
-      truth.pose = tr.pose;
-      truth.vx = tr.vx;
-      truth.vy = tr.vy;
-      truth.wz = tr.wz;
-      truth.slip_l = tr.slip_l;
-      truth.slip_r = tr.slip_r;
-      recorder->write_truth(t, truth, active && score_estimate);
+      recorder->write_truth(t, truth_state(tr), active && score_estimate);
     }
     if (!reason.empty()) break;
     if (opt.progress && t >= next_progress) {

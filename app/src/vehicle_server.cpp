@@ -461,13 +461,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
     if (rec && (now >= next_row - 1e-9 || !reason.empty())) {
       std::string ev = events;
       if (!reason.empty()) join_event(&ev, "end: " + reason);
-      VehicleState truth;
-      truth.pose = tr.pose;
-      truth.vx = tr.vx;
-      truth.vy = tr.vy;
-      truth.wz = tr.wz;
-      truth.slip_l = tr.slip_l;
-      truth.slip_r = tr.slip_r;
+      const VehicleState truth = truth_state(tr);
       const bool warn = unit.state() == dbw::UnitState::kFault;
       rec->post([now, applied, truth, scored = metrics_on, roll = tr.roll, pitch = tr.pitch, ev,
                  warn, ch_applied, ch_truth, ch_tf, ch_log](drivers::Recorder::Out& o) {

@@ -118,24 +118,6 @@ JsonOut& JsonOut::value(double v) {
   return *this;
 }
 
-JsonOut& JsonOut::integer(int64_t v) {
-  before_value();
-  char buf[24];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out_->append(buf, r.ptr);
-  after_value();
-  return *this;
-}
-
-JsonOut& JsonOut::unsigned_integer(uint64_t v) {
-  before_value();
-  char buf[24];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out_->append(buf, r.ptr);
-  after_value();
-  return *this;
-}
-
 JsonOut& JsonOut::value(bool v) {
   before_value();
   out_->append(v ? "true" : "false");

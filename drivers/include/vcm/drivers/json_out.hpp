@@ -12,6 +12,7 @@
 // std::logic_error.
 #pragma once
 
+#include <charconv>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -39,17 +40,13 @@ class JsonOut {
   JsonOut& value(std::string_view s);
   JsonOut& value(const char* s) { return value(std::string_view(s)); }
   JsonOut& value(const std::string& s) { return value(std::string_view(s)); }
-  template <class I,
-            std::enable_if_t<
-                std::is_integral_v<I> && !std::is_same_v<I, bool> && std::is_signed_v<I>, int> = 0>
+  template <class I, std::enable_if_t<std::is_integral_v<I> && !std::is_same_v<I, bool>, int> = 0>
   JsonOut& value(I v) {
-    return integer(static_cast<int64_t>(v));
-  }
-  template <class I,
-            std::enable_if_t<
-                std::is_integral_v<I> && !std::is_same_v<I, bool> && !std::is_signed_v<I>, int> = 0>
-  JsonOut& value(I v) {
-    return unsigned_integer(static_cast<uint64_t>(v));
+    before_value();
+    char buf[24];
+    out_->append(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+    after_value();
+    return *this;
   }
   JsonOut& null();
   /// The bytes as one base64 string (RFC 4648, with padding).
@@ -66,8 +63,6 @@ class JsonOut {
   bool complete() const { return depth_ == 0 && wrote_top_; }
 
  private:
-  JsonOut& integer(int64_t v);
-  JsonOut& unsigned_integer(uint64_t v);
   void string(std::string_view s);
   void before_value() {
     if (depth_ == 0) {

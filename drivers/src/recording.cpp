@@ -589,35 +589,28 @@ uint64_t Recorder::bytes_written() const {
   return w_.bytes_written();
 }
 
-void Recorder::record(const EncoderReading& m) {
-  post([m, t = step_t_](Out& o) {
+template <class Msg>
+void Recorder::record_device(const Msg& m, const char* topic, const char* schema) {
+  post([m, t = step_t_, topic, schema](Out& o) {
     encode(m, &o.text);
-    o.write(o.rec_->cached_channel(kTopicEncoders, "vcm.EncoderReading"), t, m.t);
+    o.write(o.rec_->cached_channel(topic, schema), t, m.t);
   });
+}
+
+void Recorder::record(const EncoderReading& m) {
+  record_device(m, kTopicEncoders, "vcm.EncoderReading");
 }
 void Recorder::record(const ImuReading& m) {
-  post([m, t = step_t_](Out& o) {
-    encode(m, &o.text);
-    o.write(o.rec_->cached_channel(kTopicImu, "vcm.ImuReading"), t, m.t);
-  });
+  record_device(m, kTopicImu, "vcm.ImuReading");
 }
 void Recorder::record(const HealthReading& m) {
-  post([m, t = step_t_](Out& o) {
-    encode(m, &o.text);
-    o.write(o.rec_->cached_channel(kTopicHealth, "vcm.HealthReading"), t, m.t);
-  });
+  record_device(m, kTopicHealth, "vcm.HealthReading");
 }
 void Recorder::record(const GnssFix& m) {
-  post([m, t = step_t_](Out& o) {
-    encode(m, &o.text);
-    o.write(o.rec_->cached_channel(kTopicGnss, "vcm.GnssFix"), t, m.t);
-  });
+  record_device(m, kTopicGnss, "vcm.GnssFix");
 }
 void Recorder::record(const DbwFeedback& m) {
-  post([m, t = step_t_](Out& o) {
-    encode(m, &o.text);
-    o.write(o.rec_->cached_channel(kTopicDbwFeedback, "vcm.DbwFeedback"), t, m.t);
-  });
+  record_device(m, kTopicDbwFeedback, "vcm.DbwFeedback");
 }
 void Recorder::record(const StereoFrame& m) {
   if (opt_.camera_hz <= 0.0 || m.t - last_camera_t_ < 1.0 / opt_.camera_hz - 1e-9) return;

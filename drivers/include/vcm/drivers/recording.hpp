@@ -140,6 +140,9 @@ class Recorder {
 
  private:
   uint16_t channel_locked(const std::string& topic, const std::string& schema);
+  /// A device message copied into a job that encodes it on its topic (a string literal).
+  template <class Msg>
+  void record_device(const Msg& m, const char* topic, const char* schema);
   /// channel() for the device topics, looked up by the literal's address (recorder's thread).
   uint16_t cached_channel(const char* topic, const char* schema);
   void run_jobs(std::vector<Job>* jobs);

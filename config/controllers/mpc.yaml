@@ -41,6 +41,10 @@ acceptable_tolerance: 1.0e-3
 warm_start_multipliers: true   # Ipopt: warm start with the shifted multipliers
 budget_fraction: 0.5           # wall-time budget per solve, fraction of the control period
 max_failures: 3                # K: consecutive failures before the rule controller takes over
+step_max_iterations: 8         # real-time iterations: a solve stops after this many iterations
+                               #   and the next step continues from its iterate (0: off)
+usable_violation: 0.1          # a stopped iterate violating the constraints by at most this
+                               #   (m, m/s, demand) is driven; 0: never (docs/MPC.md)
 
 # -- Offset-free tracking and the stall watchdog --
 disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off

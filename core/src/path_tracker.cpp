@@ -16,6 +16,8 @@ void PathTrackerOptions::validate() const {
   const check::Fields f("PathTrackerOptions");
   f.require(check::positive(goal_tolerance_m), "goal_tolerance_m", "must be > 0");
   f.require(check::positive(search_window_m), "search_window_m", "must be > 0");
+  f.require(arrive_fraction > 0.0 && arrive_fraction <= 1.0, "arrive_fraction",
+            "must be in (0, 1]");
 }
 
 PathTracker::PathTracker(Path path, const PathTrackerOptions& options, const char* who)
@@ -96,7 +98,9 @@ PathProgress PathTracker::update(const Pose2& pose) {
   out.distance_to_goal_m = std::max(0.0, cumlen_.back() - out.s_m);
   const double dist_goal_direct = (p - path_.points.back()).norm();
   out.done = dist_goal_direct <= opt_.goal_tolerance_m &&
-             out.distance_to_goal_m <= 2.0 * opt_.goal_tolerance_m;
+             out.distance_to_goal_m <= 2.0 * opt_.goal_tolerance_m &&
+             (dist_goal_direct <= opt_.arrive_fraction * opt_.goal_tolerance_m ||
+              out.distance_to_goal_m <= 0.0);
   return out;
 }
 

@@ -48,6 +48,7 @@ class MpcTnlp : public Ipopt::TNLP {
   // Outputs.
   SolveResult result;
   int iterations = 0;
+  double last_mu = 0.0;
   bool timed_out = false;
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
@@ -226,6 +227,7 @@ class MpcTnlp : public Ipopt::TNLP {
                              Number mu, Number, Number, Number, Number, Index,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations = iter;
+    last_mu = mu;
     // Stop when the next iteration, as long as the longest so far, would overrun the budget:
     // the budget bounds the solve time, not only the start of the last iteration. (Ipopt calls
     // this before its convergence test: an iterate that may pass it is let through.)
@@ -378,8 +380,8 @@ class IpoptSolver final : public MpcSolver {
   std::string name() const override { return "ipopt"; }
 
  protected:
-  SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool warm,
-                       double budget_s) override {
+  SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool warm, double budget_s,
+                       int max_iterations) override {
     MpcTnlp& t = *tnlp_;
     t.p = &p;
     t.start = &start;
@@ -390,12 +392,15 @@ class IpoptSolver final : public MpcSolver {
     t.result = SolveResult{};
     t.iterations = 0;
     t.timed_out = false;
+    t.last_mu = 0.0;
     t.acceptable_tolerance = opt_.acceptable_tolerance;
     t.last_iterate = Clock::now();
     t.iteration_time = Clock::duration::zero();
     auto opt = app_->Options();
     opt->SetStringValue("warm_start_init_point", mult ? "yes" : "no");
-    opt->SetNumericValue("mu_init", mult ? 1e-4 : 0.1);
+    // From an unconverged iterate the barrier continues where it stopped.
+    opt->SetNumericValue("mu_init", mult ? std::max(1e-4, start.mu) : 0.1);
+    opt->SetIntegerValue("max_iter", max_iterations);
     // Ipopt 3.11 measures max_cpu_time from the application's first solve, not per call (with
     // ReOptimizeTNLP every later solve "ran out"): the wall-time budget is enforced by
     // intermediate_callback alone; max_cpu_time is only a backstop.
@@ -431,6 +436,9 @@ class IpoptSolver final : public MpcSolver {
         r.message = "Ipopt status " + std::to_string(static_cast<int>(st));
         break;
     }
+    // A converged solution's warm start starts the barrier at mu_init as before; an unconverged
+    // iterate's continues where it stopped.
+    if (!converged(r.status)) r.mu = t.last_mu;
     if (r.solution.inputs.empty()) {
       r.solution = start.primal;
       if (r.message.empty()) r.message = "no iterate returned";

@@ -106,6 +106,12 @@ void MpcControllerOptions::validate() const {
     fail("budget_fraction", "must be in (0, 20] (above 1 only for tests)");
   }
   if (max_failures < 1) fail("max_failures", "must be >= 1");
+  if (step_max_iterations < 0 || step_max_iterations > solver.max_iterations) {
+    fail("step_max_iterations", "must be in [0, max_iterations] (0: off)");
+  }
+  if (!(std::isfinite(usable_violation) && usable_violation >= 0.0 && usable_violation <= 0.1)) {
+    fail("usable_violation", "must be in [0, 0.1] (0: off)");
+  }
   if (!(std::isfinite(very_small_speed_mps) && very_small_speed_mps >= 0.0)) {
     fail("very_small_speed_mps", "must be >= 0");
   }
@@ -248,7 +254,7 @@ void MpcController::observe_ground(const ControlInput& in) {
 
 void MpcController::restart() {
   rule_->reset();
-  have_good_ = have_warm_ = false;
+  have_good_ = have_warm_ = have_cont_ = false;
   failures_ = 0;
   drive_ = Drive::kMpc;
   handover_ = Handover::kNone;
@@ -558,8 +564,11 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   }
   // Warm start: the previous solution shifted by the time since it was computed.
   WarmStart warm, guess;
-  const bool use_warm = have_warm_ && have_good_;
-  if (use_warm) warm = shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
+  const bool use_warm = have_warm_ && (have_cont_ || have_good_);
+  if (use_warm) {
+    warm = have_cont_ ? shift_solution(cont_, in.t - cont_t_, opt_.ocp.step_s)
+                      : shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
+  }
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
   params_.dist_v = dist_;
   {
@@ -592,9 +601,17 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     }
   }
   const double budget = opt_.budget_fraction * in.dt;
-  last_ = solver_->solve(params_, &guess, budget);
+  last_ = solver_->solve(params_, &guess, budget,
+                         opt_.step_max_iterations > 0 ? opt_.step_max_iterations : -1);
+  have_cont_ = false;
+  // An iterate stopped by the per-step iteration limit is driven when it is a trajectory the
+  // model can follow within its limits (a timeout stays a failure: it may not have moved from
+  // the start); the next solve continues from it.
+  const bool usable = last_.status == SolveStatus::kMaxIterations && opt_.usable_violation > 0.0 &&
+                      last_.violation <= opt_.usable_violation;
+  if (usable) ++unconverged_steps_;
 
-  if (converged(last_.status)) {
+  if (converged(last_.status) || usable) {
     // Predicted clearance along the horizon (the soft constraint's slack beyond d_safe).
     const double worst = opt_.ocp.clearance_m - last_.max_slack_m;
     failures_ = 0;
@@ -616,9 +633,16 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     return finish(last_.solution.inputs[0], dir, ControlStatus::kOk, Drive::kMpc,
                   was_rule ? "mpc: solved again, rule controller released" : "");
   }
-  // Failure: the warm start is discarded; the shifted previous solution, then the rule.
+  // Failure: the warm start is discarded (an iterate stopped by the per-step iteration limit is
+  // continued instead); the shifted previous solution, then the rule.
   ++failures_;
-  have_warm_ = false;
+  have_cont_ = opt_.step_max_iterations > 0 && last_.status == SolveStatus::kMaxIterations &&
+               std::isfinite(last_.violation);
+  if (have_cont_) {
+    cont_ = last_;
+    cont_t_ = in.t;
+  }
+  have_warm_ = have_cont_;
   const std::string what = std::string("mpc: ") + to_string(last_.status);
   const double age = in.t - good_t_;
   const double horizon_s = opt_.ocp.step_s * ocp_->horizon();
@@ -684,6 +708,8 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("warm_start_multipliers", &o.solver.warm_start_multipliers);
   m.get("budget_fraction", &o.budget_fraction);
   m.get("max_failures", &o.max_failures);
+  m.get("step_max_iterations", &o.step_max_iterations);
+  m.get("usable_violation", &o.usable_violation);
   m.get("very_small_speed_mps", &o.very_small_speed_mps);
   m.get("max_state_age_s", &o.max_state_age_s);
   m.get("min_clearance_m", &o.min_clearance_m);

@@ -162,7 +162,6 @@ class NloptSolver final : public MpcSolver {
                                      tol_r.data());
     nlopt_set_ftol_rel(opt_handle_, o.tolerance);
     nlopt_set_xtol_rel(opt_handle_, std::sqrt(o.tolerance) * 1e-2);
-    nlopt_set_maxeval(opt_handle_, 5 * o.max_iterations);
   }
   ~NloptSolver() override { nlopt_destroy(opt_handle_); }
   NloptSolver(const NloptSolver&) = delete;
@@ -170,8 +169,8 @@ class NloptSolver final : public MpcSolver {
   std::string name() const override { return "nlopt"; }
 
  protected:
-  SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool,
-                       double budget_s) override {
+  SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool, double budget_s,
+                       int max_iterations) override {
     const int n = ocp_.horizon();
     eval_.p = &p;
     eval_.evals = 0;
@@ -192,6 +191,7 @@ class NloptSolver final : public MpcSolver {
       }
     }
     nlopt_set_maxtime(opt_handle_, budget_s);
+    nlopt_set_maxeval(opt_handle_, 5 * max_iterations);
     eval_.last_eval = Clock::now();
     eval_.deadline = eval_.last_eval + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(budget_s));

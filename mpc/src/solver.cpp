@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "backends.hpp"
@@ -97,6 +98,7 @@ WarmStart shift_solution(const SolveResult& r, double shift_s, double step_s) {
   w.lambda = shift_blocks(r.lambda, Ocp::kConPerStage, sh);
   w.z_lower = shift_blocks(r.z_lower, Ocp::kBlock, sh);
   w.z_upper = shift_blocks(r.z_upper, Ocp::kBlock, sh);
+  w.mu = r.mu;
   return w;
 }
 
@@ -117,7 +119,28 @@ MpcSolver::MpcSolver(const Ocp& ocp, SolverOptions opt) : ocp_(ocp), opt_(opt) {
   opt_.validate();
 }
 
-SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, double budget_s) {
+double constraint_violation(const Ocp& ocp, const OcpParameters& p, const Trajectory& t) {
+  const int n = ocp.horizon();
+  if (static_cast<int>(t.inputs.size()) != n || static_cast<int>(t.states.size()) != n + 1 ||
+      static_cast<int>(t.slacks.size()) != n) {
+    return std::numeric_limits<double>::infinity();
+  }
+  const Eigen::VectorXd z = ocp.pack(t);
+  if (!z.allFinite()) return std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd c = ocp.constraints(z, p);
+  if (!c.allFinite()) return std::numeric_limits<double>::infinity();
+  Eigen::VectorXd lo, hi;
+  ocp.constraint_bounds(p, &lo, &hi);
+  double v = 0.0;
+  for (int i = 0; i < c.size(); ++i) v = std::max({v, lo(i) - c(i), c(i) - hi(i)});
+  for (int k = 0; k < n; ++k) {
+    v = std::max({v, -t.inputs[k].minCoeff(), t.inputs[k].maxCoeff() - 1.0, -t.slacks[k]});
+  }
+  return std::isfinite(v) ? v : std::numeric_limits<double>::infinity();
+}
+
+SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, double budget_s,
+                             int max_iterations) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   const double budget = budget_s > 0.0 ? budget_s : opt_.time_budget_s;
@@ -136,7 +159,8 @@ SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, doub
     for (auto& u : start.primal.inputs) u = u.cwiseMax(0.0).cwiseMin(1.0);
     for (auto& s : start.primal.slacks) s = std::max(s, 0.0);
     try {
-      r = do_solve(p, start, usable_warm, budget);
+      r = do_solve(p, start, usable_warm, budget,
+                   max_iterations > 0 ? max_iterations : opt_.max_iterations);
     } catch (const std::exception& e) {
       r = SolveResult{};
       r.status = SolveStatus::kNumericalError;
@@ -151,6 +175,8 @@ SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, doub
   if (!r.solution.slacks.empty()) {
     r.max_slack_m = *std::max_element(r.solution.slacks.begin(), r.solution.slacks.end());
   }
+  r.violation = r.status == SolveStatus::kInvalidInput ? std::numeric_limits<double>::infinity()
+                                                       : constraint_violation(ocp_, p, r.solution);
   return r;
 }
 

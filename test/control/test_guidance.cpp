@@ -258,9 +258,16 @@ TEST(PathGuidance, SlowsNearTheGoalAndStopsWithinTolerance) {
     }
     EXPECT_GE(out.setpoints.speed_mps, opt.min_speed_mps - 1e-12) << "x " << x;
   }
-  // Within 2 m of the final point: done, speed 0 (also slightly beyond the end or beside it).
-  for (const Pose2& p : {Pose2{98.1, 0.0, 0.0}, Pose2{99.9, 0.0, 0.0}, Pose2{101.0, 0.0, 0.0},
-                         Pose2{100.0, 1.9, 0.0}}) {
+  // Within 2 m of the final point but approaching it: not yet done, it drives on to half the
+  // tolerance, so that an estimate's error does not leave the vehicle outside it.
+  for (double x : {98.1, 98.5, 98.95}) {
+    const GuidanceOutput out = g.update(Pose2{x, 0.0, 0.0}, 1.0);
+    EXPECT_FALSE(out.done) << x;
+    EXPECT_GE(out.setpoints.speed_mps, opt.min_speed_mps - 1e-12) << x;
+  }
+  // Within 1 m, or within 2 m with the goal abeam or behind: done, speed 0.
+  for (const Pose2& p : {Pose2{99.05, 0.0, 0.0}, Pose2{99.9, 0.0, 0.0}, Pose2{101.0, 0.0, 0.0},
+                         Pose2{100.0, 1.9, 0.0}, Pose2{100.3, -1.5, 0.0}}) {
     const GuidanceOutput out = g.update(p, 1.0);
     EXPECT_TRUE(out.done) << p.x << "," << p.y;
     EXPECT_EQ(out.setpoints.speed_mps, 0.0) << p.x << "," << p.y;
@@ -279,7 +286,7 @@ TEST(PathGuidance, MinSpeedFloorsTheGoalApproachUntilDone) {
   const GuidanceOutput out = g.update(Pose2{99.7, 0.0, 0.0}, 0.5);
   EXPECT_FALSE(out.done);
   EXPECT_NEAR(out.setpoints.speed_mps, 0.8, kTol);
-  EXPECT_TRUE(g.update(Pose2{99.85, 0.0, 0.0}, 0.5).done);
+  EXPECT_TRUE(g.update(Pose2{99.95, 0.0, 0.0}, 0.5).done);
 }
 
 TEST(PathGuidance, LargePursuitAngleLimitsSpeed) {

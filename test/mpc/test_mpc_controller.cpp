@@ -47,6 +47,9 @@ MpcControllerOptions shipped(const std::string& backend) {
       load_mpc_options(std::string(VCM_SOURCE_DIR) + "/config/controllers/mpc.yaml");
   o.backend = backend;
   o.budget_fraction = 20.0;  // machine-independent unless a test sets a budget
+  // The first, cold solve runs to convergence (these tests check what a solution does); the
+  // per-step iteration limit of the shipped file has tests of its own.
+  o.step_max_iterations = 0;
   return o;
 }
 
@@ -103,6 +106,66 @@ TEST_P(MpcControllerTest, FailuresFallBackToTheShiftedSolutionThenToTheRuleContr
   EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason;
   EXPECT_FALSE(g.rule_active());
   EXPECT_EQ(g.failures(), 0);
+}
+
+TEST_P(MpcControllerTest, WithAPerStepIterationLimitTheSolveContinuesAcrossSteps) {
+  // Four iterations per step are far too few for a cold start (about 14): without the
+  // continuation every step would start cold again and never converge.
+  MpcControllerOptions o = shipped(GetParam());
+  o.step_max_iterations = 4;
+  o.usable_violation = 0.0;  // an unconverged iterate is never driven here
+  MpcController c(o);
+  const int per_iteration = GetParam() == "nlopt" ? 5 : 1;
+  int first_ok = -1;
+  for (int k = 0; k < 40 && first_ok < 0; ++k) {
+    const ControlOutput out = c.update(input(0.05 * k, 0.5, 0.0, 3.0));
+    EXPECT_LE(c.last_result().iterations, 4 * per_iteration) << k << " " << c.last_result().brief();
+    EXPECT_TRUE(out.command.valid());
+    if (out.status == ControlStatus::kOk) {
+      first_ok = k;
+      EXPECT_TRUE(converged(c.last_result().status)) << c.last_result().brief();
+    } else {
+      EXPECT_EQ(out.status, ControlStatus::kFallback) << out.reason;
+      EXPECT_EQ(c.last_result().status, SolveStatus::kMaxIterations) << c.last_result().brief();
+    }
+  }
+  EXPECT_GT(first_ok, 0) << "the first, cold solve cannot converge in four iterations";
+  EXPECT_GE(first_ok, 0) << "never converged: the stopped iterates were not continued";
+  EXPECT_EQ(c.unconverged_steps(), 0);
+}
+
+TEST_P(MpcControllerTest, AnUnconvergedIterateWithinTheViolationBoundIsDriven) {
+  // The same steps for two controllers with one iteration per step: one drives the stopped
+  // iterates that violate the constraints by at most 1e-3, the other falls back on them.
+  MpcControllerOptions o = shipped(GetParam());
+  o.step_max_iterations = 1;
+  o.usable_violation = 1e-3;
+  MpcController drives(o);
+  o.usable_violation = 0.0;
+  MpcController refuses(o);
+  int driven = 0, refused = 0;
+  for (int k = 0; k < 60; ++k) {
+    const ControlInput in = input(0.05 * k, 0.5 - 0.005 * k, 0.0, 3.0);
+    const ControlOutput a = drives.update(in);
+    const SolveResult& r = drives.last_result();
+    if (!converged(r.status) && r.violation <= 1e-3 && r.status == SolveStatus::kMaxIterations) {
+      EXPECT_EQ(a.status, ControlStatus::kOk) << k << " " << a.reason;
+      for (int j = 0; j < kNu; ++j) {
+        EXPECT_GE(r.solution.inputs[0](j), 0.0);
+        EXPECT_LE(r.solution.inputs[0](j), 1.0);
+      }
+      ++driven;
+    }
+    const ControlOutput b = refuses.update(in);
+    if (!converged(refuses.last_result().status)) {
+      EXPECT_EQ(b.status, ControlStatus::kFallback) << k << " " << b.reason;
+      ++refused;
+    }
+  }
+  EXPECT_GT(driven, 0);
+  EXPECT_EQ(drives.unconverged_steps(), driven);
+  EXPECT_GT(refused, 0);
+  EXPECT_EQ(refuses.unconverged_steps(), 0);
 }
 
 TEST_P(MpcControllerTest, ObstacleThatCannotBeClearedGivesTheSafeCommand) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "mpc_fixtures.hpp"
@@ -177,6 +178,50 @@ TEST_P(SolverConformance, WarmStartFromTheShiftedSolutionConvergesInFewerIterati
   }
   std::printf("[ %s ] cold %s\n[ %s ] warm %s\n", GetParam().c_str(), again_cold.brief().c_str(),
               GetParam().c_str(), warm.brief().c_str());
+}
+
+TEST_P(SolverConformance, TheViolationIsZeroAtASolutionAndMeasuresAGapOrABoundOtherwise) {
+  const OcpParameters p = straight_params(ocp, 0.5, 0.05, 3.0, 4.0);
+  const SolveResult r = solver->solve(p, nullptr);
+  ASSERT_TRUE(converged(r.status)) << r.brief();
+  EXPECT_LT(r.violation, 1e-5) << r.brief();
+  EXPECT_DOUBLE_EQ(r.violation, constraint_violation(ocp, p, r.solution));
+  // A shooting gap of 0.3 m at stage 5.
+  Trajectory gap = r.solution;
+  gap.states[5](0) += 0.3;
+  EXPECT_NEAR(constraint_violation(ocp, p, gap), 0.3, 1e-3);
+  // An input below its bound.
+  Trajectory low = r.solution;
+  low.inputs[7](1) = -0.2;
+  EXPECT_GE(constraint_violation(ocp, p, low), 0.2 - 1e-9);
+  Trajectory nan = r.solution;
+  nan.states[3](2) = std::nan("");
+  EXPECT_TRUE(std::isinf(constraint_violation(ocp, p, nan)));
+  Trajectory short_one = r.solution;
+  short_one.inputs.pop_back();
+  EXPECT_TRUE(std::isinf(constraint_violation(ocp, p, short_one)));
+}
+
+TEST_P(SolverConformance, APerCallIterationLimitStopsTheSolveAndItsIterateContinuesToTheSolution) {
+  const OcpParameters p = straight_params(ocp, 1.0, 0.1, 3.0, 4.0);
+  const SolveResult full = solver->solve(p, nullptr);
+  ASSERT_TRUE(converged(full.status)) << full.brief();
+  // NLopt counts evaluations: 5 per iteration of the limit.
+  const int per_iteration = GetParam() == "nlopt" ? 5 : 1;
+  const SolveResult cut = solver->solve(p, nullptr, -1.0, 2);
+  ASSERT_EQ(cut.status, SolveStatus::kMaxIterations) << cut.brief() << " / " << full.brief();
+  EXPECT_LE(cut.iterations, 2 * per_iteration) << cut.brief();
+  // The same problem continued from the stopped iterate (not shifted) reaches the solution.
+  const WarmStart w = shift_solution(cut, 0.0, ocp.options().step_s);
+  const SolveResult cont = solver->solve(p, &w);
+  ASSERT_TRUE(converged(cont.status)) << cont.brief();
+  for (int j = 0; j < kNu; ++j) {
+    EXPECT_NEAR(cont.solution.inputs[0](j), full.solution.inputs[0](j), kInputAgreement) << j;
+  }
+  EXPECT_NEAR(cont.cost, full.cost, kCostAgreement * std::abs(full.cost) + 1e-6);
+  std::printf("[ %s ] full %s\n[ %s ] cut %s, violation %.3g\n[ %s ] continued %s\n",
+              GetParam().c_str(), full.brief().c_str(), GetParam().c_str(), cut.brief().c_str(),
+              cut.violation, GetParam().c_str(), cont.brief().c_str());
 }
 
 TEST(ShiftSolution, ANegativeShiftHoldsTheFirstStageOfTheMultipliers) {

@@ -31,6 +31,10 @@ inline double cross2(const Vec2& a, const Vec2& b) {
 
 struct PathTrackerOptions {
   double goal_tolerance_m = 2.0;  ///< done within this distance of the final point [m], > 0
+  /// Arrival: within goal_tolerance_m of the final point and, in addition, within this fraction
+  /// of it or with the final point abeam or behind (the projection at the path's end). Stopping
+  /// at the tolerance's edge would leave an estimate's error outside it. In (0, 1].
+  double arrive_fraction = 0.5;
   /// Every vertex after the first must be passed within goal_tolerance_m, and the projection
   /// never searches past the segment ending at the next vertex to pass (waypoint navigation).
   bool visit_vertices = false;
@@ -49,7 +53,7 @@ struct PathProgress {
   double distance_to_goal_m = 0.0;  ///< along the path from the reference [m]
   size_t segment = 0;               ///< index of the current segment
   size_t next_vertex = 1;           ///< with visit_vertices: the next vertex to pass
-  bool done = false;                ///< within goal tolerance of the final point
+  bool done = false;                ///< arrived at the final point (arrive_fraction)
 };
 
 class PathTracker {

@@ -82,7 +82,14 @@ struct MpcControllerOptions {
   /// Time budget per solve as a fraction of the control period (solver.time_budget_s is set
   /// from it each step). Above 1 only for tests that must not depend on the machine's load.
   double budget_fraction = 0.5;
-  int max_failures = 3;                    ///< K: consecutive failures before the rule controller
+  int max_failures = 3;  ///< K: consecutive failures before the rule controller
+  /// Real-time iterations: every solve stops after this many iterations (0: it runs to
+  /// convergence or the budget), and the next step's solve continues from an unconverged
+  /// iterate (warm, the barrier where it stopped) instead of starting cold.
+  int step_max_iterations = 0;
+  /// An iterate stopped by step_max_iterations whose constraint violation
+  /// (SolveResult::violation) is at most this is driven as a solution; 0: never.
+  double usable_violation = 0.0;
   double very_small_speed_mps = 0.1;       ///< |setpoint| below: full brake, reset
   double max_state_age_s = 0.5;            ///< older estimates are stale
   double min_clearance_m = 1.0;            ///< predicted clearance below it: safe command
@@ -149,6 +156,8 @@ class MpcController final : public control::Controller {
   const SolveResult& last_result() const { return last_; }
   /// Consecutive failures so far.
   int failures() const { return failures_; }
+  /// Steps driven on an unconverged but usable iterate (usable_violation) since construction.
+  long unconverged_steps() const { return unconverged_steps_; }
   /// Who produced the last command: the solution of this step, the shifted previous solution,
   /// or the rule-based controller; and why (the condition that made it so).
   enum class Drive { kMpc, kShifted, kRule };
@@ -216,6 +225,10 @@ class MpcController final : public control::Controller {
   bool have_good_ = false;
   bool have_warm_ = false;
   int failures_ = 0;
+  long unconverged_steps_ = 0;
+  SolveResult cont_;  ///< an unconverged iterate the next solve continues from
+  double cont_t_ = 0.0;
+  bool have_cont_ = false;
   Drive drive_ = Drive::kMpc;            ///< who produced the last command
   Handover handover_ = Handover::kNone;  ///< with kRule: why
   std::string drive_reason_;

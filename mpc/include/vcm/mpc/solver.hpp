@@ -49,6 +49,8 @@ struct SolverOptions {
 struct WarmStart {
   Trajectory primal;
   std::vector<double> lambda, z_lower, z_upper;
+  /// Interior-point barrier parameter the multipliers belong to (0: a converged solution's).
+  double mu = 0.0;
 };
 
 struct SolveResult {
@@ -57,8 +59,14 @@ struct SolveResult {
   int iterations = 0;
   double solve_time_ms = 0.0;  ///< wall time of solve() [ms]
   double cost = 0.0;
-  double max_slack_m = 0.0;                      ///< largest obstacle slack [m]
-  Trajectory solution;                           ///< the last iterate (the solution when converged)
+  double max_slack_m = 0.0;  ///< largest obstacle slack [m]
+  /// Largest violation of the OCP's constraints by `solution` (shooting gaps, rate and speed
+  /// limits, input bounds, the clearance with its slack; in their own units), computed by
+  /// solve() alike for every backend: a small value says an unconverged iterate is a trajectory
+  /// the model can follow within its limits.
+  double violation = 0.0;
+  double mu = 0.0;      ///< interior-point barrier parameter at the iterate (0: not applicable)
+  Trajectory solution;  ///< the last iterate (the solution when converged)
   std::vector<double> lambda, z_lower, z_upper;  ///< multipliers (Ipopt), layout of WarmStart
   /// Short one-line report: status, iterations, time, cost.
   std::string brief() const;
@@ -73,17 +81,19 @@ class MpcSolver {
   virtual ~MpcSolver() = default;
   virtual std::string name() const = 0;
   /// Solves the OCP for `p` from `warm` (null: cold start, a rollout of u_prev). budget_s > 0
-  /// overrides options().time_budget_s for this call. Never throws on bad parameters: returns
-  /// kInvalidInput.
-  SolveResult solve(const OcpParameters& p, const WarmStart* warm, double budget_s = -1.0);
+  /// overrides options().time_budget_s and max_iterations > 0 options().max_iterations for this
+  /// call. Never throws on bad parameters: returns kInvalidInput.
+  SolveResult solve(const OcpParameters& p, const WarmStart* warm, double budget_s = -1.0,
+                    int max_iterations = -1);
   const Ocp& ocp() const { return ocp_; }
   const SolverOptions& options() const { return opt_; }
 
  protected:
   MpcSolver(const Ocp& ocp, SolverOptions opt);
-  /// The backend: solve before `deadline_s` of wall time has elapsed (budget in seconds).
+  /// The backend: solve before `budget_s` of wall time has elapsed, in at most
+  /// `max_iterations` iterations (NLopt: 5 evaluations per iteration).
   virtual SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool warm,
-                               double budget_s) = 0;
+                               double budget_s, int max_iterations) = 0;
   const Ocp& ocp_;
   SolverOptions opt_;
 };
@@ -96,5 +106,9 @@ std::unique_ptr<MpcSolver> make_solver(const std::string& name, const Ocp& ocp,
 
 /// The cold-start guess: u_k = u_prev, states by rollout, slacks from the violation.
 WarmStart cold_start(const Ocp& ocp, const OcpParameters& p);
+
+/// The largest violation of the OCP's constraints and bounds by `t` (SolveResult::violation);
+/// infinity for a trajectory of the wrong size or with non-finite values.
+double constraint_violation(const Ocp& ocp, const OcpParameters& p, const Trajectory& t);
 
 }  // namespace vcm::mpc

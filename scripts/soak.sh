@@ -9,8 +9,12 @@ cd "$(dirname "$0")/.."
 build="${1:-build}"
 out="${2:-docs/soak}"
 mkdir -p "$out"
+# The plot is made whatever the test says (a failed run is the one to look at); the exit code is
+# the test's.
+rc=0
 VCM_SOAK_S="${SOAK_S:-1800}" VCM_SOAK_OUT="$out" "$build/test/test_wire" \
-  --gtest_filter='WireTest.SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly'
+  --gtest_filter='WireTest.SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly' || rc=$?
+[ -f "$out/soak.csv" ] || exit "$rc"
 py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3  # Debian's, with matplotlib
 "$py" - "$out" <<'PY'
 import csv, sys
@@ -37,3 +41,4 @@ fig.tight_layout()
 fig.savefig(f"{out}/soak.png", dpi=90)
 print(f"{out}/soak.png")
 PY
+exit "$rc"

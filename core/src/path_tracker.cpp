@@ -100,7 +100,7 @@ PathProgress PathTracker::update(const Pose2& pose) {
   out.done = dist_goal_direct <= opt_.goal_tolerance_m &&
              out.distance_to_goal_m <= 2.0 * opt_.goal_tolerance_m &&
              (dist_goal_direct <= opt_.arrive_fraction * opt_.goal_tolerance_m ||
-              out.distance_to_goal_m <= 0.0);
+              out.distance_to_goal_m <= 1e-6);
   return out;
 }
 

@@ -99,6 +99,11 @@ void SlipEkfOptions::validate() const {
   non_negative("free_track_speed_mps", free_track_speed_mps);
   require(check::nonnegative(free_track_ratio) && free_track_ratio < 1.0, "free_track_ratio",
           "in [0, 1)", free_track_ratio);
+  require(check::finite(free_track_slide_slip) && std::abs(free_track_slide_slip) <= 1.0,
+          "free_track_slide_slip", "in [-1, 1]", free_track_slide_slip);
+  require(check::finite(free_track_grip_slip) && free_track_grip_slip >= free_track_slide_slip &&
+              free_track_grip_slip <= 1.0,
+          "free_track_grip_slip", "in [free_track_slide_slip, 1]", free_track_grip_slip);
   require(check::finite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
           "gate_probability", "in (0.5, 1)", gate_probability);
   require(gate_force_after >= 1, "gate_force_after", ">= 1", gate_force_after);
@@ -188,6 +193,18 @@ int SlipEkf::free_track(const EkfInput& u) const {
   if (ar >= vf && al < std::max(vf, opt_.free_track_ratio * ar)) return 0;
   if (al >= vf && ar < std::max(vf, opt_.free_track_ratio * al)) return 1;
   return -1;
+}
+
+int SlipEkf::free_track(const EkfState& s, const EkfInput& u) const {
+  const int rule = free_track(u);
+  if (rule < 0) return rule;
+  const double v = rule == 0 ? u.v_l : u.v_r;
+  if (std::abs(v) < opt_.free_track_speed_mps) return rule;
+  double sl, sr;
+  track_slips(s, u, &sl, &sr);
+  const double slip = rule == 0 ? sl : sr;
+  const double limit = s.free == rule ? opt_.free_track_grip_slip : opt_.free_track_slide_slip;
+  return slip < limit || limit >= 1.0 ? rule : -1;
 }
 
 void SlipEkf::effective_slips(const StateVec& x, int free, const EkfInput& u, double* slip_l,

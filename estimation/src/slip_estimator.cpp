@@ -370,7 +370,8 @@ void SlipEstimator::process(Core& c, size_t i) const {
     // bounding its slip difference).
     const int proposal = ekf_.free_track(u);
     if (c.ekf.t - c.last_choice_t > opt_.free_track_choice_horizon_s) {
-      if (proposal != c.ekf.free) ekf_.set_free_track(c.ekf, u, proposal);
+      const int free = ekf_.free_track(c.ekf, u);
+      if (free != c.ekf.free) ekf_.set_free_track(c.ekf, u, free);
       reseed(c, u);
     } else if (proposal != c.rule_free && proposal != c.ekf.free) {
       for (EkfState& a : c.alt) {

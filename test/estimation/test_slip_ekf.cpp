@@ -321,6 +321,58 @@ TEST(SlipEkf, ATrackThatStopsBeingFreeRestartsItsSlipFromItsPatchSpeed) {
   EXPECT_EQ(t.free, -1);
 }
 
+TEST(SlipEkf, WithoutGnssATrackTheRatioProposesIsFreeOnlyWhileItSlides) {
+  SlipEkfOptions o;
+  o.project_on_slope = false;
+  o.slip_turn_rise = 0.0;  // the states are the slips
+  const SlipEkf f(o);
+  EkfState none = moving_state(f);
+  none.x[kSlipL] = 0.02;
+  none.x[kSlipR] = 0.05;
+  EkfInput u = moving_input();
+  u.v_l = 2.0;  // half the right track's speed: the ratio rule proposes the left
+  u.v_r = 4.0;
+  const double b = o.track_gauge_m, bias = none.x[kGyroBias];
+  // The gyro rate at which the left patch moves at V_L (1 - slip), the right track at its slip.
+  auto gyro_for = [&](double slip_l) {
+    return (u.v_r * (1.0 - 0.05) - u.v_l * (1.0 - slip_l)) / b + bias;
+  };
+  ASSERT_EQ(f.free_track(u), 0);
+  // A braked inner track that grips (its slip near 0): not free.
+  u.gyro = gyro_for(0.02);
+  EXPECT_EQ(f.free_track(none, u), -1);
+  // One that slides (its patch 60 % faster than its belt), free once its slip shows it.
+  EkfState slid = none;
+  slid.x[kSlipL] = -0.5;
+  u.gyro = gyro_for(-0.6);
+  EXPECT_EQ(f.free_track(slid, u), 0);
+  EkfState left = none;
+  f.set_free_track(left, u, 0);
+  double il = 0.0, ir = 0.0;
+  f.track_slips(left, u, &il, &ir);
+  ASSERT_NEAR(il, -0.6, 1e-9);  // its patch speed's slip
+  EXPECT_EQ(f.free_track(left, u), 0);
+  // Between the two bounds the choice stays as it is.
+  u.gyro = gyro_for(-0.25);
+  EXPECT_EQ(f.free_track(left, u), 0);
+  EkfState between = none;
+  between.x[kSlipL] = -0.25;
+  EXPECT_EQ(f.free_track(between, u), -1);
+  // It grips again: no longer free.
+  u.gyro = gyro_for(-0.1);
+  EXPECT_EQ(f.free_track(left, u), -1);
+  // A track below free_track_speed_mps is free whatever its slip.
+  u.v_l = 0.3;
+  EXPECT_EQ(f.free_track(none, u), 0);
+  // Both bounds at 1: the ratio alone.
+  SlipEkfOptions r = o;
+  r.free_track_slide_slip = r.free_track_grip_slip = 1.0;
+  const SlipEkf g(r);
+  u.v_l = 2.0;
+  u.gyro = gyro_for(0.02);
+  EXPECT_EQ(g.free_track(none, u), 0);
+}
+
 TEST(SlipEkf, TheVelocityLikelihoodPrefersTheChoiceThatExplainsTheFix) {
   SlipEkfOptions o;
   o.project_on_slope = false;
@@ -525,6 +577,14 @@ TEST(SlipEkfOptions, ValidateNamesTheBadField) {
   EXPECT_NE(message([](SlipEkfOptions& o) {
               o.slip_turn_rise_min_slip = 0.0;
             }).find("slip_turn_rise_min_slip"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) {
+              o.free_track_grip_slip = o.free_track_slide_slip - 0.1;
+            }).find("free_track_grip_slip"),
+            std::string::npos);
+  EXPECT_NE(message([](SlipEkfOptions& o) {
+              o.free_track_slide_slip = -1.5;
+            }).find("free_track_slide_slip"),
             std::string::npos);
   EXPECT_EQ(message([](SlipEkfOptions&) {}), "");
   SlipEkfOptions bad;

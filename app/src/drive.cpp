@@ -222,6 +222,9 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["step_ms_p50"] = s.step_ms_p50;
   j["step_ms_p99"] = s.step_ms_p99;
   j["step_ms_max"] = s.step_ms_max;
+  j["loop_period_ms_max_t_s"] = s.period_ms_max_t;
+  j["step_ms_max_t_s"] = s.step_ms_max_t;
+  j["percentile_steps"] = s.percentile_steps;
   j["deadline_misses"] = s.deadline_misses;
   j["fallbacks"] = s.fallbacks;
   j["switches"] = s.switches ? nlohmann::ordered_json(*s.switches) : nullptr;
@@ -477,8 +480,13 @@ DriveSummary run_drive(const DriveOptions& opt) {
           due += static_cast<double>(missed) * period;
         }
         due += period;
-        if (prev_step >= 0.0 && periods.size() < periods.capacity()) {
-          periods.push_back(1e3 * (t - prev_step));
+        if (prev_step >= 0.0) {
+          const double ms = 1e3 * (t - prev_step);
+          if (periods.size() < periods.capacity()) periods.push_back(ms);
+          if (ms > sum.period_ms_max) {
+            sum.period_ms_max = ms;
+            sum.period_ms_max_t = prev_step;
+          }
         }
         prev_step = t;
 
@@ -652,7 +660,12 @@ DriveSummary run_drive(const DriveOptions& opt) {
         if (vcm_thread_allocations && allocs.size() < allocs.capacity()) {
           allocs.push_back(static_cast<double>(vcm_thread_allocations() - a0));
         }
-        if (step_ms.size() < step_ms.capacity()) step_ms.push_back(1e3 * (t_end - t));
+        const double took_ms = 1e3 * (t_end - t);
+        if (step_ms.size() < step_ms.capacity()) step_ms.push_back(took_ms);
+        if (took_ms > sum.step_ms_max) {
+          sum.step_ms_max = took_ms;
+          sum.step_ms_max_t = t;
+        }
         if (t_end > due) ++sum.deadline_misses;  // ran past the next step's time
         ++sum.steps;
         if (r.controller_ran && r.control.status == control::ControlStatus::kFallback) {
@@ -842,10 +855,9 @@ DriveSummary run_drive(const DriveOptions& opt) {
       std::sort(periods.begin(), periods.end());
       sum.period_ms_p50 = pct(periods, 50);
       sum.period_ms_p99 = pct(periods, 99);
-      sum.period_ms_max = periods.empty() ? 0.0 : periods.back();
       sum.step_ms_p50 = pct(step_ms, 50);
       sum.step_ms_p99 = pct(step_ms, 99);
-      sum.step_ms_max = step_ms.empty() ? 0.0 : *std::max_element(step_ms.begin(), step_ms.end());
+      sum.percentile_steps = static_cast<long>(step_ms.size());
       if (!ocu_ms.empty()) {
         sum.ocu_ms_p50 = pct(ocu_ms, 50);
         sum.ocu_ms_max = *std::max_element(ocu_ms.begin(), ocu_ms.end());

@@ -204,6 +204,10 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
                         {"steps", ds["steps"]},
                         {"deadline_misses", ds["deadline_misses"]},
                         {"loop_period_ms_p99", ds["loop_period_ms_p99"]},
+                        {"loop_period_ms_max", ds["loop_period_ms_max"]},
+                        {"loop_period_ms_max_t_s", ds["loop_period_ms_max_t_s"]},
+                        {"step_ms_max", ds["step_ms_max"]},
+                        {"step_ms_max_t_s", ds["step_ms_max_t_s"]},
                         {"exit_reason", ds["exit_reason"]}}
              .dump(2)
       << "\n";

@@ -82,6 +82,15 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
   EXPECT_TRUE(ds["failsafes"].empty()) << ds["failsafes"].dump();
   // The loop period is measured (its figures are in docs/BENCHMARKS.md, not asserted here).
   EXPECT_GT(ds["loop_period_ms_p50"].get<double>(), 0.0);
+  // The longest period and step are over every step, with the time they began.
+  EXPECT_GE(ds["loop_period_ms_max"].get<double>(), ds["loop_period_ms_p99"].get<double>());
+  EXPECT_GE(ds["step_ms_max"].get<double>(), ds["step_ms_p99"].get<double>());
+  const double run_s = ds["steps"].get<double>() * ds["control_period_s"].get<double>();
+  for (const char* k : {"loop_period_ms_max_t_s", "step_ms_max_t_s"}) {
+    EXPECT_GT(ds[k].get<double>(), 0.0) << k;
+    EXPECT_LT(ds[k].get<double>(), run_s + 30.0) << k;  // within the run (and its set-up)
+  }
+  EXPECT_EQ(ds["percentile_steps"], ds["steps"]);  // a short run: all of them
   // The module's log has its own view only: no truth columns.
   const Csv log = read_csv(dir_ / "drv/log.csv");
   ASSERT_FALSE(log.rows.empty());

@@ -69,15 +69,18 @@ struct DriveSummary {
   std::string exit_reason;
   bool mission_done = false;
   long steps = 0;
-  double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0;
-  double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0;
+  /// The loop's period (between step starts) and a step's own time [ms]: p50 and p99 over the
+  /// first percentile_steps steps, the maximum over all of them and when it began [s since
+  /// start, the clock of mode_changes]. A long period with short steps is time the control
+  /// thread was not run or its poll did not return; a long step is the module's own.
+  double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0, period_ms_max_t = 0.0;
+  double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0, step_ms_max_t = 0.0;
+  long percentile_steps = 0;
   /// Heap allocations in one control step (null where the executable does not count them).
   std::optional<double> allocations_per_step_p50, allocations_per_step_max;
-  long deadline_misses = 0;
+  long deadline_misses = 0;  ///< steps that ran past the next one's time, and periods skipped
   long fallbacks = 0;  ///< steps the controller drove on its fallback (the MPC's rule controller)
-  std::optional<int>
-      switches;  ///< --controller auto: the selector's switches
-                 ///< ///< steps that ran past the next one's time, and periods skipped
+  std::optional<int> switches;  ///< --controller auto: the selector's switches
   std::vector<ModeChange> mode_changes;
   std::vector<ModeChange> failsafes;  ///< entries into HOLD or MANUAL that nobody asked for
   /// The health monitor: time derated [s], stops for a temperature past its limit, its changes

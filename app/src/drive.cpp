@@ -225,6 +225,7 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["loop_period_ms_max_t_s"] = s.period_ms_max_t;
   j["step_ms_max_t_s"] = s.step_ms_max_t;
   j["percentile_steps"] = s.percentile_steps;
+  j["clock_origin_s"] = s.clock_origin_s;
   j["deadline_misses"] = s.deadline_misses;
   j["fallbacks"] = s.fallbacks;
   j["switches"] = s.switches ? nlohmann::ordered_json(*s.switches) : nullptr;
@@ -307,6 +308,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
          "ref_x,ref_y,cross_track,heading_err,speed_sp,ctrl_ms,mode,dbw_state,step_ms,event\n";
 
   const auto t0 = SteadyClock::now();
+  const double clock_origin_s = std::chrono::duration<double>(t0.time_since_epoch()).count();
   auto clock = [t0] { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
   Outbox out(log, opt.say);
   auto say = [&](const std::string& s) { out.say(s); };
@@ -396,6 +398,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
   }
 
   DriveSummary sum;
+  sum.clock_origin_s = clock_origin_s;
   std::exception_ptr failure;
   // The computer's own temperature, read once a second by a thread of its own (a file read has
   // no place on the control thread), where Linux shows it.

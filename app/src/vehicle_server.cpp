@@ -85,6 +85,9 @@ std::string vehicle_summary_json(const VehicleSummary& v) {
   j["resyncs"] = v.resyncs;
   j["stream_dropped"] = v.stream_dropped;
   j["nmea_dropped"] = v.nmea_dropped;
+  j["loop_gap_ms_max"] = v.loop_gap_ms_max;
+  j["loop_gap_max_t_s"] = v.loop_gap_max_t_s;
+  j["clock_origin_s"] = v.clock_origin_s;
   // The health monitor runs in the module (vcm drive: drive.json), not in this process.
   j["derating_s"] = nullptr;
   j["health_stops"] = nullptr;
@@ -245,10 +248,17 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
   std::deque<Pending> pending;
   long bad_datagrams_waiting = 0;
   const auto wall0 = Clock::now();
+  vs.clock_origin_s = std::chrono::duration<double>(wall0.time_since_epoch()).count();
+  double prev_wall_t = 0.0;
   for (long k = 0;; ++k) {
     const double t = simulator.now();
     // 1. Frames that came in: to the unit, at the step of their arrival.
     const double wall_t = std::chrono::duration<double>(Clock::now() - wall0).count();
+    if (1e3 * (wall_t - prev_wall_t) > vs.loop_gap_ms_max) {
+      vs.loop_gap_ms_max = 1e3 * (wall_t - prev_wall_t);
+      vs.loop_gap_max_t_s = prev_wall_t;
+    }
+    prev_wall_t = wall_t;
     for (int i = 0; i < 1024; ++i) {
       dbw::CanFrame f;
       double age = 0.0;

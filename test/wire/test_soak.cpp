@@ -208,6 +208,10 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
                         {"loop_period_ms_max_t_s", ds["loop_period_ms_max_t_s"]},
                         {"step_ms_max", ds["step_ms_max"]},
                         {"step_ms_max_t_s", ds["step_ms_max_t_s"]},
+                        {"drive_clock_origin_s", ds["clock_origin_s"]},
+                        {"vehicle_loop_gap_ms_max", vs["loop_gap_ms_max"]},
+                        {"vehicle_loop_gap_max_t_s", vs["loop_gap_max_t_s"]},
+                        {"vehicle_clock_origin_s", vs["clock_origin_s"]},
                         {"exit_reason", ds["exit_reason"]}}
              .dump(2)
       << "\n";

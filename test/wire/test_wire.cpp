@@ -91,6 +91,9 @@ TEST_F(WireTest, ShortMissionCompletesOverTheWire) {
     EXPECT_LT(ds[k].get<double>(), run_s + 30.0) << k;  // within the run (and its set-up)
   }
   EXPECT_EQ(ds["percentile_steps"], ds["steps"]);  // a short run: all of them
+  // Both processes' times on one clock: their origins seconds apart, not an epoch apart.
+  EXPECT_NEAR(ds["clock_origin_s"].get<double>(), vs["clock_origin_s"].get<double>(), 60.0);
+  EXPECT_GT(vs["loop_gap_ms_max"].get<double>(), 0.0);
   // The module's log has its own view only: no truth columns.
   const Csv log = read_csv(dir_ / "drv/log.csv");
   ASSERT_FALSE(log.rows.empty());

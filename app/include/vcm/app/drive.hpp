@@ -76,6 +76,9 @@ struct DriveSummary {
   double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0, period_ms_max_t = 0.0;
   double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0, step_ms_max_t = 0.0;
   long percentile_steps = 0;
+  /// The steady clock (CLOCK_MONOTONIC, one for the whole machine) at t = 0 [s]: the times of
+  /// this run and of `vcm vehicle`'s summary on one axis.
+  double clock_origin_s = 0.0;
   /// Heap allocations in one control step (null where the executable does not count them).
   std::optional<double> allocations_per_step_p50, allocations_per_step_max;
   long deadline_misses = 0;  ///< steps that ran past the next one's time, and periods skipped

@@ -68,6 +68,10 @@ struct VehicleSummary {
   long resyncs = 0;         ///< command sequences the unit took up again after a burst of losses
   long stream_dropped = 0;  ///< sensor records a slow client could not take
   long nmea_dropped = 0;    ///< NMEA epochs likewise
+  /// The longest wall time between two loop steps [ms] and when it began [s of wall time since
+  /// the loop started, the steady clock's clock_origin_s then]: a stall of this process or of
+  /// the machine (vcm drive's drive.json has the same on the same clock).
+  double loop_gap_ms_max = 0.0, loop_gap_max_t_s = 0.0, clock_origin_s = 0.0;
   /// The hottest each simulated temperature got [deg C] (HealthSensor order; NaN: not simulated).
   std::array<double, kHealthSensorCount> temp_max_c{};
 };

@@ -59,7 +59,6 @@ constexpr Key<SlipEkfOptions> kFilterKeys[] = {
     {"free_track_speed_mps", &SlipEkfOptions::free_track_speed_mps},
     {"free_track_ratio", &SlipEkfOptions::free_track_ratio},
     {"free_track_slide_slip", &SlipEkfOptions::free_track_slide_slip},
-    {"free_track_grip_slip", &SlipEkfOptions::free_track_grip_slip},
     {"gate_probability", &SlipEkfOptions::gate_probability},
     {"initial_yaw_sigma_rad", &SlipEkfOptions::initial_yaw_sigma_rad},
     {"course_yaw_sigma_rad", &SlipEkfOptions::course_yaw_sigma_rad},

@@ -101,9 +101,6 @@ void SlipEkfOptions::validate() const {
           "in [0, 1)", free_track_ratio);
   require(check::finite(free_track_slide_slip) && std::abs(free_track_slide_slip) <= 1.0,
           "free_track_slide_slip", "in [-1, 1]", free_track_slide_slip);
-  require(check::finite(free_track_grip_slip) && free_track_grip_slip >= free_track_slide_slip &&
-              free_track_grip_slip <= 1.0,
-          "free_track_grip_slip", "in [free_track_slide_slip, 1]", free_track_grip_slip);
   require(check::finite(gate_probability) && gate_probability > 0.5 && gate_probability < 1.0,
           "gate_probability", "in (0.5, 1)", gate_probability);
   require(gate_force_after >= 1, "gate_force_after", ">= 1", gate_force_after);
@@ -199,12 +196,11 @@ int SlipEkf::free_track(const EkfState& s, const EkfInput& u) const {
   const int rule = free_track(u);
   if (rule < 0) return rule;
   const double v = rule == 0 ? u.v_l : u.v_r;
-  if (std::abs(v) < opt_.free_track_speed_mps) return rule;
+  if (s.free == rule || std::abs(v) < opt_.free_track_speed_mps) return rule;
   double sl, sr;
   track_slips(s, u, &sl, &sr);
   const double slip = rule == 0 ? sl : sr;
-  const double limit = s.free == rule ? opt_.free_track_grip_slip : opt_.free_track_slide_slip;
-  return slip < limit || limit >= 1.0 ? rule : -1;
+  return slip < opt_.free_track_slide_slip || opt_.free_track_slide_slip >= 1.0 ? rule : -1;
 }
 
 void SlipEkf::effective_slips(const StateVec& x, int free, const EkfInput& u, double* slip_l,

@@ -321,7 +321,7 @@ TEST(SlipEkf, ATrackThatStopsBeingFreeRestartsItsSlipFromItsPatchSpeed) {
   EXPECT_EQ(t.free, -1);
 }
 
-TEST(SlipEkf, WithoutGnssATrackTheRatioProposesIsFreeOnlyWhileItSlides) {
+TEST(SlipEkf, WithoutGnssATrackTheRatioProposesBecomesFreeOnlyIfItSlides) {
   SlipEkfOptions o;
   o.project_on_slope = false;
   o.slip_turn_rise = 0.0;  // the states are the slips
@@ -341,32 +341,31 @@ TEST(SlipEkf, WithoutGnssATrackTheRatioProposesIsFreeOnlyWhileItSlides) {
   // A braked inner track that grips (its slip near 0): not free.
   u.gyro = gyro_for(0.02);
   EXPECT_EQ(f.free_track(none, u), -1);
-  // One that slides (its patch 60 % faster than its belt), free once its slip shows it.
+  EkfState gripping = none;
+  gripping.x[kSlipL] = -0.25;  // nor at a slip above free_track_slide_slip
+  EXPECT_EQ(f.free_track(gripping, u), -1);
+  // One that slides (its patch 60 % faster than its belt) becomes free.
   EkfState slid = none;
-  slid.x[kSlipL] = -0.5;
+  slid.x[kSlipL] = -0.6;
   u.gyro = gyro_for(-0.6);
   EXPECT_EQ(f.free_track(slid, u), 0);
+  // A free track stays free while the ratio proposes it, whatever its patch speed says.
   EkfState left = none;
   f.set_free_track(left, u, 0);
+  u.gyro = gyro_for(0.02);
   double il = 0.0, ir = 0.0;
   f.track_slips(left, u, &il, &ir);
-  ASSERT_NEAR(il, -0.6, 1e-9);  // its patch speed's slip
+  ASSERT_NEAR(il, 0.02, 1e-9);
   EXPECT_EQ(f.free_track(left, u), 0);
-  // Between the two bounds the choice stays as it is.
-  u.gyro = gyro_for(-0.25);
-  EXPECT_EQ(f.free_track(left, u), 0);
-  EkfState between = none;
-  between.x[kSlipL] = -0.25;
-  EXPECT_EQ(f.free_track(between, u), -1);
-  // It grips again: no longer free.
-  u.gyro = gyro_for(-0.1);
+  // ... and not once the ratio does not.
+  u.v_l = 3.5;
   EXPECT_EQ(f.free_track(left, u), -1);
   // A track below free_track_speed_mps is free whatever its slip.
   u.v_l = 0.3;
   EXPECT_EQ(f.free_track(none, u), 0);
-  // Both bounds at 1: the ratio alone.
+  // free_track_slide_slip 1: the ratio alone.
   SlipEkfOptions r = o;
-  r.free_track_slide_slip = r.free_track_grip_slip = 1.0;
+  r.free_track_slide_slip = 1.0;
   const SlipEkf g(r);
   u.v_l = 2.0;
   u.gyro = gyro_for(0.02);
@@ -577,10 +576,6 @@ TEST(SlipEkfOptions, ValidateNamesTheBadField) {
   EXPECT_NE(message([](SlipEkfOptions& o) {
               o.slip_turn_rise_min_slip = 0.0;
             }).find("slip_turn_rise_min_slip"),
-            std::string::npos);
-  EXPECT_NE(message([](SlipEkfOptions& o) {
-              o.free_track_grip_slip = o.free_track_slide_slip - 0.1;
-            }).find("free_track_grip_slip"),
             std::string::npos);
   EXPECT_NE(message([](SlipEkfOptions& o) {
               o.free_track_slide_slip = -1.5;

@@ -184,13 +184,13 @@ struct SlipEkfOptions {
   /// ... or slower than this fraction of the other track's speed (a tight turn, where the
   /// inner track's V(1 - i) is small and its slip poorly observed). 0: absolute only.
   double free_track_ratio = 0.7;
-  /// Without GNSS (free_track(s, u)) a track the ratio proposes is free only while it slides:
-  /// its slip (its patch speed's while free) below free_track_slide_slip to become free, and
-  /// until it rises above free_track_grip_slip. A braked inner track that grips (slip near 0
-  /// in a tight turn on soft soil) is then not cut loose from the yaw-rate constraint, which
-  /// is what bounds the slips in an outage. 1 (both): the ratio alone [-].
+  /// Without GNSS (free_track(s, u)) a track the ratio proposes becomes free only if it
+  /// slides: its slip below this. A braked inner track that grips (slip near 0 in a tight turn
+  /// on soft soil) then keeps the yaw-rate constraint, which is what bounds the slips in an
+  /// outage. A track already free stays free while the ratio proposes it (its held slip would
+  /// restart from a patch speed that is poorly known while the track is slow). 1: the ratio
+  /// alone [-].
   double free_track_slide_slip = -0.3;
-  double free_track_grip_slip = -0.2;  ///< [-], >= free_track_slide_slip
   /// true: predict() keeps s.free as it is and the caller chooses the free track
   /// (set_free_track; SlipEstimator picks it by the GNSS velocity); false: predict() applies
   /// the speed rule above.
@@ -322,8 +322,9 @@ class SlipEkf {
   /// The speed rule's free track (free_track_speed_mps): -1 none, 0 left, 1 right.
   int free_track(const EkfInput& u) const;
   /// The speed rule checked against the slips of s (for dead reckoning, where no GNSS
-  /// velocity arbitrates): a track the ratio proposes is free only while it slides
-  /// (free_track_slide_slip, free_track_grip_slip); one slower than free_track_speed_mps is.
+  /// velocity arbitrates): a track the ratio proposes becomes free only if it slides
+  /// (free_track_slide_slip) and stays free while proposed; one slower than
+  /// free_track_speed_mps is free.
   int free_track(const EkfState& s, const EkfInput& u) const;
 
   /// Makes `free` (-1 none, 0 left, 1 right; none in noslip) the free track of s. A track that

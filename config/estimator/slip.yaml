@@ -70,7 +70,7 @@ attitude_max_rad: 1.2
 slip_hold_speed_mps: 0.1          # a track's slip is held below this track speed
 free_track_speed_mps: 0.5         # a track slower than this while the other is faster is free
 free_track_ratio: 0.7             # ... or slower than this fraction of the other's speed; 0: absolute only
-free_track_slide_slip: -0.3       # without GNSS a track the ratio proposes becomes free only if its slip is below this; 1: the ratio alone
+free_track_slide_slip: 1.0        # without GNSS a ratio-proposed track becomes free only if its slip is below this; 1: the ratio alone
 free_track_by_gnss: true          # the GNSS velocity picks the free track (the rule above: false)
 
 # -- Gating

@@ -325,6 +325,7 @@ TEST(SlipEkf, WithoutGnssATrackTheRatioProposesBecomesFreeOnlyIfItSlides) {
   SlipEkfOptions o;
   o.project_on_slope = false;
   o.slip_turn_rise = 0.0;  // the states are the slips
+  o.free_track_slide_slip = -0.3;
   const SlipEkf f(o);
   EkfState none = moving_state(f);
   none.x[kSlipL] = 0.02;
@@ -363,7 +364,7 @@ TEST(SlipEkf, WithoutGnssATrackTheRatioProposesBecomesFreeOnlyIfItSlides) {
   // A track below free_track_speed_mps is free whatever its slip.
   u.v_l = 0.3;
   EXPECT_EQ(f.free_track(none, u), 0);
-  // free_track_slide_slip 1: the ratio alone.
+  // free_track_slide_slip 1 (the default): the ratio alone.
   SlipEkfOptions r = o;
   r.free_track_slide_slip = 1.0;
   const SlipEkf g(r);

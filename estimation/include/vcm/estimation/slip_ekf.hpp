@@ -185,12 +185,12 @@ struct SlipEkfOptions {
   /// inner track's V(1 - i) is small and its slip poorly observed). 0: absolute only.
   double free_track_ratio = 0.7;
   /// Without GNSS (free_track(s, u)) a track the ratio proposes becomes free only if it
-  /// slides: its slip below this. A braked inner track that grips (slip near 0 in a tight turn
-  /// on soft soil) then keeps the yaw-rate constraint, which is what bounds the slips in an
-  /// outage. A track already free stays free while the ratio proposes it (its held slip would
-  /// restart from a patch speed that is poorly known while the track is slow). 1: the ratio
-  /// alone [-].
-  double free_track_slide_slip = -0.3;
+  /// slides: its slip below this (e.g. -0.3). A braked inner track that grips then keeps the
+  /// yaw-rate constraint. A track already free stays free while the ratio proposes it (its
+  /// held slip would restart from a patch speed that is poorly known while the track is slow).
+  /// 1: the ratio alone, as shipped (docs/ESTIMATOR.md, "Dead reckoning through a tight turn":
+  /// -0.3 was worse on held-out generated ground) [-].
+  double free_track_slide_slip = 1.0;
   /// true: predict() keeps s.free as it is and the caller chooses the free track
   /// (set_free_track; SlipEstimator picks it by the GNSS velocity); false: predict() applies
   /// the speed rule above.

@@ -315,32 +315,29 @@ void encode(const DbwFeedback& m, std::string* out) {
       .end_object();
 }
 
+template <class M>
+std::string encoded(const M& m) {
+  std::string s;
+  encode(m, &s);
+  return s;
+}
+
 }  // namespace
 
 std::string to_json(const EncoderReading& m) {
-  std::string s;
-  encode(m, &s);
-  return s;
+  return encoded(m);
 }
 std::string to_json(const ImuReading& m) {
-  std::string s;
-  encode(m, &s);
-  return s;
+  return encoded(m);
 }
 std::string to_json(const HealthReading& m) {
-  std::string s;
-  encode(m, &s);
-  return s;
+  return encoded(m);
 }
 std::string to_json(const GnssFix& m) {
-  std::string s;
-  encode(m, &s);
-  return s;
+  return encoded(m);
 }
 std::string to_json(const DbwFeedback& m) {
-  std::string s;
-  encode(m, &s);
-  return s;
+  return encoded(m);
 }
 
 EncoderReading encoder_reading_from_json(const std::string& text) {

@@ -53,20 +53,30 @@ long open_fds(pid_t pid) {
 
 // A loop of radius 30 m (12 waypoints a lap, about 190 m), enough laps for the soak at 4 m/s.
 std::string looping_mission(double seconds) {
-  const int laps = static_cast<int>(std::ceil(seconds * 4.0 / 188.0)) + 2;
+  // A figure eight of two 25 m circles that touch at (60, 50), the left one counter-clockwise,
+  // the right one clockwise, so that each brake works half the time: on one circle the inner
+  // brake reached 389 deg C in 30 minutes and the health monitor derated the speed to a fifth.
+  const double lap_m = 2.0 * 2.0 * M_PI * 25.0;
+  const int laps = static_cast<int>(std::ceil(seconds * 4.0 / lap_m)) + 2;
   std::string wps;
+  auto add = [&wps](double x, double y) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "%s[%.2f, %.2f]", wps.empty() ? "" : ", ", x, y);
+    wps += buf;
+  };
   for (int lap = 0; lap < laps; ++lap) {
     for (int k = 1; k <= 12; ++k) {
       const double a = 2.0 * M_PI * k / 12.0;
-      char buf[48];
-      std::snprintf(buf, sizeof buf, "%s[%.2f, %.2f]", wps.empty() ? "" : ", ",
-                    60.0 + 30.0 * std::cos(a - M_PI / 2), 50.0 + 30.0 * std::sin(a - M_PI / 2));
-      wps += buf;
+      add(35.0 + 25.0 * std::cos(a), 50.0 + 25.0 * std::sin(a));
+    }
+    for (int k = 1; k <= 12; ++k) {
+      const double a = M_PI - 2.0 * M_PI * k / 12.0;
+      add(85.0 + 25.0 * std::cos(a), 50.0 + 25.0 * std::sin(a));
     }
   }
   return "name: soak_loop\nseed: 5\nduration_s: " + std::to_string(seconds + 120.0) +
          "\nworld:\n  size_m: [120, 100]\n  terrain: {default: gravel, regions: []}\n"
-         "  hills: []\n  obstacles: []\nstart: {x: 60, y: 20, yaw_deg: 0}\n"
+         "  hills: []\n  obstacles: []\nstart: {x: 60, y: 50, yaw_deg: 90}\n"
          "mission:\n  behavior: waypoints\n  waypoints: [" +
          wps + "]\n  speed_mps: 4.0\n  goal_tolerance_m: 3.0\n";
 }
@@ -187,6 +197,13 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
   // A late step is the machine's, not the faults': at most one in a thousand.
   const double steps = ds["steps"].get<double>();
   EXPECT_LE(ds["deadline_misses"].get<double>(), 1e-3 * steps) << ds.dump(2);
+  // Both processes' own summaries beside it (the test's folder is removed).
+  if (out != dir_) {
+    std::filesystem::copy_file(dir_ / "drv/drive.json", out / "drive.json",
+                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy_file(dir_ / "veh/summary.json", out / "vehicle_summary.json",
+                               std::filesystem::copy_options::overwrite_existing);
+  }
   std::ofstream(out / "soak_summary.json")
       << nlohmann::json{{"soak_s", soak_s},
                         {"injected", injected},

@@ -1,6 +1,7 @@
 // `vcm vehicle` and `vcm drive` as two processes on loopback: a short mission, and the faults of
 // the module's side that must never leave the vehicle driving.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 
@@ -383,6 +384,42 @@ TEST_F(WireTest, VehicleGoneTheModuleHoldsAndExitsWhenTold) {
       << ds["failsafes"][0]["reason"];
   EXPECT_NE(drv.err().find("no report from the drive-by-wire unit"), std::string::npos)
       << drv.err();
+}
+
+TEST_F(WireTest, AStoppedProcessIsItsOwnLongestGapOnTheSharedClock) {
+  write("m.yaml", kLong);
+  Child veh = vehicle("m.yaml");
+  Child drv = drive("m.yaml");
+  ASSERT_TRUE(at_speed(dir_ / "veh/vehicle.csv", 3.0, 25.0)) << drv.err();
+  auto mono = [] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  };
+  // The module stands 0.4 s (the unit's watchdog trips and the module holds), then the vehicle.
+  const double drv_stop = mono();
+  drv.signal(SIGSTOP);
+  usleep(400000);
+  drv.signal(SIGCONT);
+  usleep(1500000);
+  const double veh_stop = mono();
+  veh.signal(SIGSTOP);
+  usleep(400000);
+  veh.signal(SIGCONT);
+  usleep(1000000);
+  drv.signal(SIGTERM);
+  ASSERT_EQ(drv.wait(10.0), 0) << drv.err();
+  veh.signal(SIGTERM);
+  ASSERT_EQ(veh.wait(10.0), 0) << veh.err();
+  const nlohmann::json ds = read_json(dir_ / "drv/drive.json");
+  const nlohmann::json vs = read_json(dir_ / "veh/summary.json");
+  // Each process's longest gap is its own stop, at the time it was stopped on the one clock.
+  EXPECT_GE(ds["loop_period_ms_max"].get<double>(), 390.0) << ds.dump(2);
+  EXPECT_NEAR(ds["clock_origin_s"].get<double>() + ds["loop_period_ms_max_t_s"].get<double>(),
+              drv_stop, 0.1);
+  EXPECT_GE(vs["loop_gap_ms_max"].get<double>(), 390.0) << vs.dump(2);
+  EXPECT_NEAR(vs["clock_origin_s"].get<double>() + vs["loop_gap_max_t_s"].get<double>(), veh_stop,
+              0.1);
+  EXPECT_GE(vs["watchdog_trips"].get<int>(), 1);  // the module's stop, as the unit saw it
 }
 
 TEST_F(WireTest, DriverOverrideMidMissionHandsBackToManual) {

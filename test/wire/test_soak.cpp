@@ -53,10 +53,15 @@ long open_fds(pid_t pid) {
 
 // A loop of radius 30 m (12 waypoints a lap, about 190 m), enough laps for the soak at 4 m/s.
 std::string looping_mission(double seconds) {
-  // A figure eight of two 25 m circles that touch at (60, 50), the left one counter-clockwise,
-  // the right one clockwise, so that each brake works half the time: on one circle the inner
-  // brake reached 389 deg C in 30 minutes and the health monitor derated the speed to a fifth.
-  const double lap_m = 2.0 * 2.0 * M_PI * 25.0;
+  // A stadium: 400 m straights and 30 m half circles, counter-clockwise. The brakes heat in the
+  // turns (the inner one brakes) and cool on the straights. In turns alone they do not: on one
+  // 30 m circle the inner brake reached 389 deg C in 30 minutes, on a figure eight of 25 m
+  // circles both passed 340 deg C in 10, and the health monitor derated the speed (from 250 deg
+  // C), as it must. One lap of 150 m straights took the inner brake from 35 to 166 deg C; with
+  // 400 m straights (a lap every 250 s, the plant's brake 23 kJ/K and 85 W/K at 4 m/s) it
+  // should settle near 180 deg C (not yet measured over 30 minutes).
+  const double straight = 400.0, r = 30.0;
+  const double lap_m = 2.0 * straight + 2.0 * M_PI * r;
   const int laps = static_cast<int>(std::ceil(seconds * 4.0 / lap_m)) + 2;
   std::string wps;
   auto add = [&wps](double x, double y) {
@@ -64,19 +69,22 @@ std::string looping_mission(double seconds) {
     std::snprintf(buf, sizeof buf, "%s[%.2f, %.2f]", wps.empty() ? "" : ", ", x, y);
     wps += buf;
   };
+  const double x0 = 45.0, x1 = x0 + straight, yc = 50.0;
   for (int lap = 0; lap < laps; ++lap) {
-    for (int k = 1; k <= 12; ++k) {
-      const double a = 2.0 * M_PI * k / 12.0;
-      add(35.0 + 25.0 * std::cos(a), 50.0 + 25.0 * std::sin(a));
+    for (int k = 1; k <= 6; ++k) add(x0 + straight * k / 6.0, yc - r);
+    for (int k = 1; k <= 6; ++k) {
+      const double a = -M_PI / 2 + M_PI * k / 6.0;
+      add(x1 + r * std::cos(a), yc + r * std::sin(a));
     }
-    for (int k = 1; k <= 12; ++k) {
-      const double a = M_PI - 2.0 * M_PI * k / 12.0;
-      add(85.0 + 25.0 * std::cos(a), 50.0 + 25.0 * std::sin(a));
+    for (int k = 1; k <= 6; ++k) add(x1 - straight * k / 6.0, yc + r);
+    for (int k = 1; k <= 6; ++k) {
+      const double a = M_PI / 2 + M_PI * k / 6.0;
+      add(x0 + r * std::cos(a), yc + r * std::sin(a));
     }
   }
   return "name: soak_loop\nseed: 5\nduration_s: " + std::to_string(seconds + 120.0) +
-         "\nworld:\n  size_m: [120, 100]\n  terrain: {default: gravel, regions: []}\n"
-         "  hills: []\n  obstacles: []\nstart: {x: 60, y: 50, yaw_deg: 90}\n"
+         "\nworld:\n  size_m: [500, 100]\n  terrain: {default: gravel, regions: []}\n"
+         "  hills: []\n  obstacles: []\nstart: {x: 45, y: 20, yaw_deg: 0}\n"
          "mission:\n  behavior: waypoints\n  waypoints: [" +
          wps + "]\n  speed_mps: 4.0\n  goal_tolerance_m: 3.0\n";
 }

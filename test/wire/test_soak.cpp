@@ -59,7 +59,7 @@ std::string looping_mission(double seconds) {
   // circles both passed 340 deg C in 10, and the health monitor derated the speed (from 250 deg
   // C), as it must. One lap of 150 m straights took the inner brake from 35 to 166 deg C; with
   // 400 m straights (a lap every 250 s, the plant's brake 23 kJ/K and 85 W/K at 4 m/s) it
-  // should settle near 180 deg C (not yet measured over 30 minutes).
+  // should settle at 150-180 deg C (not yet measured over 30 minutes).
   const double straight = 400.0, r = 30.0;
   const double lap_m = 2.0 * straight + 2.0 * M_PI * r;
   const int laps = static_cast<int>(std::ceil(seconds * 4.0 / lap_m)) + 2;

@@ -194,13 +194,12 @@ int SlipEkf::free_track(const EkfInput& u) const {
 
 int SlipEkf::free_track(const EkfState& s, const EkfInput& u) const {
   const int rule = free_track(u);
-  if (rule < 0) return rule;
+  if (rule < 0 || opt_.free_track_slide_slip >= 1.0) return rule;  // 1: the ratio alone
   const double v = rule == 0 ? u.v_l : u.v_r;
   if (s.free == rule || std::abs(v) < opt_.free_track_speed_mps) return rule;
   double sl, sr;
   track_slips(s, u, &sl, &sr);
-  const double slip = rule == 0 ? sl : sr;
-  return slip < opt_.free_track_slide_slip || opt_.free_track_slide_slip >= 1.0 ? rule : -1;
+  return (rule == 0 ? sl : sr) < opt_.free_track_slide_slip ? rule : -1;
 }
 
 void SlipEkf::effective_slips(const StateVec& x, int free, const EkfInput& u, double* slip_l,

@@ -8,7 +8,8 @@ set(VCM_AUTONOMY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/autonomy.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/vehicle.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/mission_file.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/src/drive.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/src/recording.cpp)
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/recording.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/src/stall_log.cpp)
 vcm_module(autonomy SOURCES ${VCM_AUTONOMY_SOURCES}
            PUBLIC_DEPS vcm_core vcm_drivers vcm_estimation vcm_control vcm_mpc vcm_planning
                        vcm_perception

@@ -1,5 +1,7 @@
 #include "vcm/app/drive.hpp"
 
+#include "stall_log_json.hpp"
+
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -226,6 +228,7 @@ std::string drive_summary_json(const DriveSummary& s, const DriveOptions& o) {
   j["step_ms_max_t_s"] = s.step_ms_max_t;
   j["percentile_steps"] = s.percentile_steps;
   j["clock_origin_s"] = s.clock_origin_s;
+  put_stalls(s.stalls, &j);
   j["deadline_misses"] = s.deadline_misses;
   j["fallbacks"] = s.fallbacks;
   j["switches"] = s.switches ? nlohmann::ordered_json(*s.switches) : nullptr;
@@ -425,6 +428,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
       sum.realtime = opt.realtime ? make_realtime() : "not asked (--no-realtime)";
       say("vcm drive: control thread " + sum.realtime);
       const double period = 1.0 / opt.control_rate_hz;
+      sum.stalls = StallLog(1.5e3 * period);
       std::vector<int> fdv;
       std::vector<pollfd> fds;
       fdv.reserve(4);
@@ -490,6 +494,7 @@ DriveSummary run_drive(const DriveOptions& opt) {
             sum.period_ms_max = ms;
             sum.period_ms_max_t = prev_step;
           }
+          sum.stalls.note(prev_step, ms);
         }
         prev_step = t;
 

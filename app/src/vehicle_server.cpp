@@ -1,5 +1,7 @@
 #include "vcm/app/vehicle_server.hpp"
 
+#include "stall_log_json.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -88,6 +90,7 @@ std::string vehicle_summary_json(const VehicleSummary& v) {
   j["loop_gap_ms_max"] = v.loop_gap_ms_max;
   j["loop_gap_max_t_s"] = v.loop_gap_max_t_s;
   j["clock_origin_s"] = v.clock_origin_s;
+  put_stalls(v.stalls, &j);
   // The health monitor runs in the module (vcm drive: drive.json), not in this process.
   j["derating_s"] = nullptr;
   j["health_stops"] = nullptr;
@@ -258,6 +261,7 @@ VehicleSummary run_vehicle(const Scenario& sc, const VehicleServerOptions& opt) 
       vs.loop_gap_ms_max = 1e3 * (wall_t - prev_wall_t);
       vs.loop_gap_max_t_s = prev_wall_t;
     }
+    vs.stalls.note(prev_wall_t, 1e3 * (wall_t - prev_wall_t));
     prev_wall_t = wall_t;
     for (int i = 0; i < 1024; ++i) {
       dbw::CanFrame f;

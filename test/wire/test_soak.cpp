@@ -212,6 +212,36 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
     std::filesystem::copy_file(dir_ / "veh/summary.json", out / "vehicle_summary.json",
                                std::filesystem::copy_options::overwrite_existing);
   }
+  // Each hold, with the stalls of either process in the second before it (on the shared clock,
+  // as the module's time), and the stalls of the whole machine: a gap in each process ending at
+  // the same instant.
+  const double d0 = ds["clock_origin_s"].get<double>(), v0 = vs["clock_origin_s"].get<double>();
+  auto before = [](const nlohmann::json& gaps, double shift, double t) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& g : gaps) {
+      const double gt = g["t_s"].get<double>() + shift;
+      if (gt > t - 1.0 && gt <= t) a.push_back({{"t_s", gt}, {"ms", g["ms"]}});
+    }
+    return a;
+  };
+  nlohmann::json holds = nlohmann::json::array();
+  for (const auto& f : ds["failsafes"]) {
+    const double t = f["t"].get<double>();
+    holds.push_back({{"t_s", t},
+                     {"reason", f["reason"]},
+                     {"drive_gaps_before", before(ds["long_gaps"], 0.0, t)},
+                     {"vehicle_gaps_before", before(vs["long_gaps"], v0 - d0, t)}});
+  }
+  nlohmann::json machine = nlohmann::json::array();
+  for (const auto& g : ds["long_gaps"]) {
+    const double end = g["t_s"].get<double>() + 1e-3 * g["ms"].get<double>();
+    for (const auto& h : vs["long_gaps"]) {
+      const double hend = h["t_s"].get<double>() + v0 - d0 + 1e-3 * h["ms"].get<double>();
+      if (std::abs(end - hend) < 0.005) {
+        machine.push_back({{"end_t_s", end}, {"drive_ms", g["ms"]}, {"vehicle_ms", h["ms"]}});
+      }
+    }
+  }
   std::ofstream(out / "soak_summary.json")
       << nlohmann::json{{"soak_s", soak_s},
                         {"injected", injected},
@@ -237,6 +267,10 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
                         {"vehicle_loop_gap_ms_max", vs["loop_gap_ms_max"]},
                         {"vehicle_loop_gap_max_t_s", vs["loop_gap_max_t_s"]},
                         {"vehicle_clock_origin_s", vs["clock_origin_s"]},
+                        {"drive_long_gaps_total", ds["long_gaps_total"]},
+                        {"vehicle_long_gaps_total", vs["long_gaps_total"]},
+                        {"machine_stalls", machine},
+                        {"holds", holds},
                         {"exit_reason", ds["exit_reason"]}}
              .dump(2)
       << "\n";

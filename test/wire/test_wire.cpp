@@ -420,6 +420,23 @@ TEST_F(WireTest, AStoppedProcessIsItsOwnLongestGapOnTheSharedClock) {
   EXPECT_NEAR(vs["clock_origin_s"].get<double>() + vs["loop_gap_max_t_s"].get<double>(), veh_stop,
               0.1);
   EXPECT_GE(vs["watchdog_trips"].get<int>(), 1);  // the module's stop, as the unit saw it
+  // Every long gap is kept: each process's list holds its own stop and not the other's.
+  auto gaps_near = [](const nlohmann::json& s, double when, double min_ms) {
+    int n = 0;
+    for (const auto& g : s["long_gaps"]) {
+      const double t = s["clock_origin_s"].get<double>() + g["t_s"].get<double>();
+      if (std::abs(t - when) < 0.1 && g["ms"].get<double>() >= min_ms) ++n;
+    }
+    return n;
+  };
+  EXPECT_EQ(gaps_near(ds, drv_stop, 390.0), 1) << ds["long_gaps"].dump();
+  EXPECT_EQ(gaps_near(ds, veh_stop, 100.0), 0) << ds["long_gaps"].dump();
+  EXPECT_EQ(gaps_near(vs, veh_stop, 390.0), 1) << vs["long_gaps"].dump();
+  EXPECT_EQ(gaps_near(vs, drv_stop, 100.0), 0) << vs["long_gaps"].dump();
+  EXPECT_EQ(ds["long_gaps_total"].get<long>(), static_cast<long>(ds["long_gaps"].size()));
+  EXPECT_DOUBLE_EQ(ds["long_gap_threshold_ms"].get<double>(),
+                   1.5 * 1e3 * ds["control_period_s"].get<double>());
+  EXPECT_DOUBLE_EQ(vs["long_gap_threshold_ms"].get<double>(), 20.0);
 }
 
 TEST_F(WireTest, DriverOverrideMidMissionHandsBackToManual) {

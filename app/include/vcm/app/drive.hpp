@@ -21,6 +21,7 @@
 
 #include "vcm/app/autonomy.hpp"
 #include "vcm/app/recording.hpp"
+#include "vcm/app/stall_log.hpp"
 #include "vcm/drivers/payload_wire.hpp"
 #include "vcm/drivers/wire_devices.hpp"
 
@@ -76,6 +77,9 @@ struct DriveSummary {
   double period_ms_p50 = 0.0, period_ms_p99 = 0.0, period_ms_max = 0.0, period_ms_max_t = 0.0;
   double step_ms_p50 = 0.0, step_ms_p99 = 0.0, step_ms_max = 0.0, step_ms_max_t = 0.0;
   long percentile_steps = 0;
+  /// Every loop period longer than 1.5 control periods, with when it began (drive.json:
+  /// long_gaps).
+  StallLog stalls{75.0};
   /// The steady clock (CLOCK_MONOTONIC, one for the whole machine) at t = 0 [s]: the times of
   /// this run and of `vcm vehicle`'s summary on one axis.
   double clock_origin_s = 0.0;

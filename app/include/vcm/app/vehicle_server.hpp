@@ -28,6 +28,7 @@
 #include "vcm/app/metrics.hpp"
 #include "vcm/app/recording.hpp"
 #include "vcm/app/scenario.hpp"
+#include "vcm/app/stall_log.hpp"
 #include "vcm/drivers/dbw_unit.hpp"
 #include "vcm/drivers/net.hpp"
 #include "vcm/drivers/nmea_writer.hpp"
@@ -72,6 +73,9 @@ struct VehicleSummary {
   /// the loop started, the steady clock's clock_origin_s then]: a stall of this process or of
   /// the machine (vcm drive's drive.json has the same on the same clock).
   double loop_gap_ms_max = 0.0, loop_gap_max_t_s = 0.0, clock_origin_s = 0.0;
+  /// Every gap between loop steps longer than 20 ms, with when it began (summary.json:
+  /// long_gaps).
+  StallLog stalls{20.0};
   /// The hottest each simulated temperature got [deg C] (HealthSensor order; NaN: not simulated).
   std::array<double, kHealthSensorCount> temp_max_c{};
 };

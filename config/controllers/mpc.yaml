@@ -45,6 +45,8 @@ step_max_iterations: 8         # real-time iterations: a solve stops after this 
                                #   and the next step continues from its iterate (0: off)
 usable_violation: 0.1          # a stopped iterate violating the constraints by at most this
                                #   (m, m/s, demand) is driven; 0: never (docs/MPC.md)
+solve_ahead: false             # solve the next step's OCP on a thread of its own while this
+                               #   step's command drives (docs/MPC.md, "Solving ahead")
 
 # -- Offset-free tracking and the stall watchdog --
 disturbance_tau_s: 1.0         # observer of the track-speed model's disturbance d_V [s]; 0: off

@@ -6,6 +6,13 @@
 #include <limits>
 #include <stdexcept>
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/core/yaml_config.hpp"
@@ -92,6 +99,94 @@ struct MpcController::PathCache {
     }
     return best_s;
   }
+};
+
+// One solve at a time on a thread of its own, started by the first launch (so it inherits the
+// control thread's scheduling, then steps one priority below a real-time one). The job's
+// parameters and guess are copied in, the result swapped out: no allocation once the sizes
+// have settled.
+class MpcController::Ahead {
+ public:
+  struct Job {
+    double t = 0.0;           ///< the control step it is for [s]
+    uint64_t generation = 0;  ///< the controller's restarts when it was launched
+    int dir = 1;
+    uint64_t revision = 0;  ///< ControlInput::path_revision
+    OcpParameters params;
+    WarmStart guess;
+    double budget_s = 0.0;
+    int max_iterations = -1;
+    SolveResult result;
+  };
+
+  explicit Ahead(MpcSolver* solver) : solver_(solver) {}
+  ~Ahead() {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+  /// A job is in flight or done and not yet taken.
+  bool pending() const { return pending_; }
+
+  /// Waits for the job in flight (its own time budget bounds the wait) and hands it over; the
+  /// caller reads it until the next launch().
+  Job& take() {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_.wait(lk, [&] { return !busy_; });
+    pending_ = false;
+    return job_;
+  }
+
+  /// Fills the job (launch's caller) and starts it: waits for a job still in flight first.
+  Job& prepare() {
+    take();
+    return job_;
+  }
+  void start() {
+    if (!thread_.joinable()) thread_ = std::thread([this] { run(); });
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      busy_ = true;
+      pending_ = true;
+    }
+    cv_.notify_all();
+  }
+
+ private:
+  void run() {
+    // Below the control thread, so that its step preempts a solve on the same core.
+    int policy = 0;
+    sched_param sp{};
+    if (pthread_getschedparam(pthread_self(), &policy, &sp) == 0 &&
+        (policy == SCHED_FIFO || policy == SCHED_RR) &&
+        sp.sched_priority > sched_get_priority_min(policy)) {
+      --sp.sched_priority;
+      pthread_setschedparam(pthread_self(), policy, &sp);
+    }
+    std::unique_lock<std::mutex> lk(m_);
+    for (;;) {
+      cv_.wait(lk, [&] { return busy_ || quit_; });
+      if (quit_) return;
+      lk.unlock();
+      job_.result = solver_->solve(job_.params, &job_.guess, job_.budget_s, job_.max_iterations);
+      lk.lock();
+      busy_ = false;
+      cv_.notify_all();
+    }
+  }
+
+  MpcSolver* solver_;
+  std::thread thread_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool busy_ = false;  ///< the thread is solving job_ (guarded by m_)
+  bool quit_ = false;
+  bool pending_ = false;  ///< control thread only
+  Job job_;
 };
 
 void MpcControllerOptions::validate() const {
@@ -198,6 +293,7 @@ MpcController::MpcController(MpcControllerOptions options)
       opt_(std::move(options)) {
   ocp_ = std::make_unique<Ocp>(opt_.ocp, opt_.track_model);
   solver_ = make_solver(opt_.backend, *ocp_, opt_.solver);
+  if (opt_.solve_ahead) ahead_ = std::make_unique<Ahead>(solver_.get());
   control::RuleControllerOptions ro = opt_.rule;
   if (!ro.throttle_table) ro.throttle_table = opt_.throttle_table;
   if (!ro.brake_table) ro.brake_table = opt_.brake_table;
@@ -253,6 +349,7 @@ void MpcController::observe_ground(const ControlInput& in) {
 }
 
 void MpcController::restart() {
+  ++generation_;  // a solve in flight is for a step that will not come
   rule_->reset();
   have_good_ = have_warm_ = have_cont_ = false;
   failures_ = 0;
@@ -570,17 +667,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
                       : shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
   }
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
-  params_.dist_v = dist_;
-  {
-    const double sg = s.position_sigma_m, s0 = opt_.dead_reckoning_sigma_m;
-    params_.cross_track_scale =
-        sg > s0 ? std::max(opt_.dead_reckoning_min_scale, (s0 / sg) * (s0 / sg)) : 1.0;
-  }
-  const Eigen::Vector2d sc = track_model_scales();
-  params_.k_d_scale = sc(0);
-  params_.c_d_scale = sc(1);
-  params_.turn_rate_rest = pivot_allowed() ? opt_.pivot_rate_radps : 0.0;
-  params_.turn_curvature = 1.0 / opt_.min_turn_radius_m;
+  complete_parameters(s);
   if (path_->past_end) {
     have_warm_ = false;
     return run_rule(in, dir, Handover::kPastEnd,
@@ -601,8 +688,74 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
     }
   }
   const double budget = opt_.budget_fraction * in.dt;
-  last_ = solver_->solve(params_, &guess, budget,
-                         opt_.step_max_iterations > 0 ? opt_.step_max_iterations : -1);
+  const int max_it = opt_.step_max_iterations > 0 ? opt_.step_max_iterations : -1;
+  bool taken = false;
+  if (ahead_ && ahead_->pending()) {
+    Ahead::Job& j = ahead_->take();
+    if (j.generation == generation_ && j.dir == dir && j.revision == in.path_revision &&
+        std::abs(j.t - in.t) <= 0.25 * in.dt) {
+      std::swap(last_, j.result);
+      taken = true;
+      ++ahead_steps_;
+    }
+  }
+  if (!taken) last_ = solver_->solve(params_, &guess, budget, max_it);
+  ControlOutput out = use_result(in, dir, gear);
+  // The next step's solve, while this command drives (not after a hand-over or a safe stop).
+  if (ahead_ &&
+      (drive_ == Drive::kShifted || (drive_ == Drive::kMpc && out.status == ControlStatus::kOk))) {
+    launch_ahead(in, dir, budget, max_it);
+  }
+  return out;
+}
+
+void MpcController::complete_parameters(const VehicleState& s) {
+  params_.dist_v = dist_;
+  const double sg = s.position_sigma_m, s0 = opt_.dead_reckoning_sigma_m;
+  params_.cross_track_scale =
+      sg > s0 ? std::max(opt_.dead_reckoning_min_scale, (s0 / sg) * (s0 / sg)) : 1.0;
+  const Eigen::Vector2d sc = track_model_scales();
+  params_.k_d_scale = sc(0);
+  params_.c_d_scale = sc(1);
+  params_.turn_rate_rest = pivot_allowed() ? opt_.pivot_rate_radps : 0.0;
+  params_.turn_curvature = 1.0 / opt_.min_turn_radius_m;
+}
+
+void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_s,
+                                 int max_iterations) {
+  // The state one control period ahead under the command just decided (explicit Euler, as the
+  // OCP's model: a step of dt is the fraction dt / h of the model's step).
+  ControlInput nx = in;
+  nx.t = in.t + in.dt;
+  const StateVec s0 = params_.s0;
+  const StateVec s1 = s0 + (in.dt / opt_.ocp.step_s) * (ocp_->step(s0, u_applied_, params_) - s0);
+  VehicleState& st = nx.state;
+  st.t = in.state.t + in.dt;
+  st.pose.x = s1(0);
+  st.pose.y = s1(1);
+  st.pose.yaw = dir > 0 ? wrap_angle(s1(2)) : wrap_angle(s1(2) - kPi);
+  st.v_l = dir > 0 ? s1(3) : -s1(4);
+  st.v_r = dir > 0 ? s1(4) : -s1(3);
+  WarmStart warm;
+  const bool use_warm = have_warm_ && (have_cont_ || have_good_);
+  if (use_warm) {
+    warm = have_cont_ ? shift_solution(cont_, nx.t - cont_t_, opt_.ocp.step_s)
+                      : shift_solution(good_, nx.t - good_t_, opt_.ocp.step_s);
+  }
+  Ahead::Job& j = ahead_->prepare();
+  build_parameters(nx, dir, use_warm ? &warm : nullptr, &j.guess);
+  complete_parameters(st);
+  j.t = nx.t;
+  j.generation = generation_;
+  j.dir = dir;
+  j.revision = in.path_revision;
+  j.params = params_;
+  j.budget_s = budget_s;
+  j.max_iterations = max_iterations;
+  ahead_->start();
+}
+
+ControlOutput MpcController::use_result(const ControlInput& in, int dir, Gear gear) {
   have_cont_ = false;
   // An iterate stopped by the per-step iteration limit is driven when it is a trajectory the
   // model can follow within its limits (a timeout stays a failure: it may not have moved from
@@ -710,6 +863,7 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("max_failures", &o.max_failures);
   m.get("step_max_iterations", &o.step_max_iterations);
   m.get("usable_violation", &o.usable_violation);
+  m.get("solve_ahead", &o.solve_ahead);
   m.get("very_small_speed_mps", &o.very_small_speed_mps);
   m.get("max_state_age_s", &o.max_state_age_s);
   m.get("min_clearance_m", &o.min_clearance_m);

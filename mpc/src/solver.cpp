@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
 #include "backends.hpp"
@@ -139,6 +140,13 @@ double constraint_violation(const Ocp& ocp, const OcpParameters& p, const Trajec
   return std::isfinite(v) ? v : std::numeric_limits<double>::infinity();
 }
 
+namespace {
+std::mutex& solve_mutex() {
+  static std::mutex m;
+  return m;
+}
+}  // namespace
+
 SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, double budget_s,
                              int max_iterations) {
   using Clock = std::chrono::steady_clock;
@@ -159,6 +167,9 @@ SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, doub
     for (auto& u : start.primal.inputs) u = u.cwiseMax(0.0).cwiseMin(1.0);
     for (auto& s : start.primal.slacks) s = std::max(s, 0.0);
     try {
+      // One backend run at a time in a process: MUMPS (Ipopt's linear solver) keeps global
+      // state and is not thread-safe. A wait here counts against the budget.
+      std::lock_guard<std::mutex> one_at_a_time(solve_mutex());
       r = do_solve(p, start, usable_warm, budget,
                    max_iterations > 0 ? max_iterations : opt_.max_iterations);
     } catch (const std::exception& e) {

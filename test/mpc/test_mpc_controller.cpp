@@ -168,6 +168,87 @@ TEST_P(MpcControllerTest, AnUnconvergedIterateWithinTheViolationBoundIsDriven) {
   EXPECT_EQ(refuses.unconverged_steps(), 0);
 }
 
+// The OCP's own model as the plant, one control period per step, from 1 m left of the path.
+struct ModelLoop {
+  Ocp model{OcpOptions{}, TrackModel{}};
+  OcpParameters p;
+  StateVec s;
+  ModelLoop() {
+    p.resize(model.horizon());
+    s << 0.0, 1.0, 0.0, 3.0, 3.0;
+  }
+  ControlInput input_at(double t) const {
+    ControlInput in = input(t, s(1), s(2), 0.5 * (s(3) + s(4)));
+    in.state.pose.x = s(0);
+    in.state.v_l = s(3);
+    in.state.v_r = s(4);
+    return in;
+  }
+  void advance(const InputVec& u, double dt) {
+    s = s + (dt / model.options().step_s) * (model.step(s, u, p) - s);
+  }
+};
+
+TEST_P(MpcControllerTest, SolvingAheadTakesTheSolutionLaunchedByTheStepBefore) {
+  MpcControllerOptions o = shipped(GetParam());
+  o.solve_ahead = true;
+  MpcController ahead(o);
+  o.solve_ahead = false;
+  MpcController now(o);
+  ModelLoop loop;
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const ControlInput in = loop.input_at(0.05 * k);
+    const ControlOutput a = ahead.update(in);
+    const ControlOutput b = now.update(in);
+    ASSERT_EQ(a.status, ControlStatus::kOk) << k << " " << a.reason;
+    ASSERT_EQ(b.status, ControlStatus::kOk) << k << " " << b.reason;
+    EXPECT_EQ(ahead.ahead_steps(), k) << "the first step solves; every later one takes";
+    // The launched solve starts from the state one period ahead: 3 m/s east, 0.15 m.
+    if (k == 0) {
+      EXPECT_NEAR(ahead.last_parameters().s0(0), in.state.pose.x + 0.05 * in.state.vx, 0.01);
+    }
+    worst = std::max(worst, (ahead.last_demands() - now.last_demands()).cwiseAbs().maxCoeff());
+    loop.advance(ahead.last_demands(), 0.05);
+  }
+  // The model is the plant, so the predicted state is the state: the same commands as solving
+  // in the step, to the solver's tolerance.
+  EXPECT_LT(worst, 0.005);  // without the prediction: 0.06
+  EXPECT_LT(std::abs(loop.s(1)), 0.1) << "brought back to the path";
+}
+
+TEST_P(MpcControllerTest, ASolveAheadIsNotTakenAfterARestartOrForAnotherPath) {
+  MpcControllerOptions o = shipped(GetParam());
+  o.solve_ahead = true;
+  MpcController c(o);
+  ModelLoop loop;
+  ASSERT_EQ(c.update(loop.input_at(0.0)).status, ControlStatus::kOk);
+  c.restart();
+  ASSERT_EQ(c.update(loop.input_at(0.05)).status, ControlStatus::kOk);
+  EXPECT_EQ(c.ahead_steps(), 0) << "launched before the restart";
+  ControlInput in = loop.input_at(0.10);
+  in.path_revision = 1;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  EXPECT_EQ(c.ahead_steps(), 0) << "launched for another path";
+  in = loop.input_at(0.20);  // a step missed: launched for 0.15 s
+  in.path_revision = 1;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  EXPECT_EQ(c.ahead_steps(), 0) << "launched for another time";
+  in = loop.input_at(0.25);
+  in.path_revision = 1;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  EXPECT_EQ(c.ahead_steps(), 1);
+  // A hand-over launches nothing: the step after it solves.
+  in = loop.input_at(0.30);
+  in.path_revision = 1;
+  in.state.slip_l = 0.9;  // spinning: the rule controller
+  EXPECT_EQ(c.update(in).status, ControlStatus::kFallback);
+  in = loop.input_at(0.35);
+  in.path_revision = 1;
+  ASSERT_EQ(c.update(in).status, ControlStatus::kOk);
+  EXPECT_EQ(c.ahead_steps(), 1);
+}
+
 TEST_P(MpcControllerTest, ObstacleThatCannotBeClearedGivesTheSafeCommand) {
   MpcController c(shipped(GetParam()));
   // A wall across the path 3 m ahead, the vehicle at speed: the clearance cannot be kept.

@@ -53,6 +53,16 @@
 // waits for turn_max_model_slip until the slip is back below max_model_slip (docs/MPC.md,
 // "Corners on soft ground").
 //
+// Solving ahead (solve_ahead): the step that drives on the MPC's solution also launches the
+// next step's solve on a thread of its own, from the state predicted one control period ahead
+// under the command just sent (the OCP's model, explicit Euler), and the next step takes that
+// solution instead of solving: the control step does not wait for the solver unless a solve
+// overran the period. The solve's wall-time budget is the same fraction of the period. A solve
+// is taken only by the step it was made for (same time, path revision and direction, no
+// restart since); otherwise, and after a hand-over, the step solves as before. The thread
+// runs one priority below the control thread where that is a real-time one. In a simulation
+// (faster than real time) the next step waits for the solve, so the run stays deterministic.
+//
 // Stall watchdog: if the MPC keeps solving but the vehicle has not moved (|V_x| below
 // stall_speed_mps for stall_time_s with a speed setpoint of at least 2 stall_speed_mps), the
 // rule-based controller drives for stall_handover_s (kFallback, "mpc: stalled ...").
@@ -90,6 +100,9 @@ struct MpcControllerOptions {
   /// An iterate stopped by step_max_iterations whose constraint violation
   /// (SolveResult::violation) is at most this is driven as a solution; 0: never.
   double usable_violation = 0.0;
+  /// Solve the next step's OCP on a thread of its own while the vehicle drives (see the file
+  /// comment).
+  bool solve_ahead = false;
   double very_small_speed_mps = 0.1;       ///< |setpoint| below: full brake, reset
   double max_state_age_s = 0.5;            ///< older estimates are stale
   double min_clearance_m = 1.0;            ///< predicted clearance below it: safe command
@@ -158,6 +171,8 @@ class MpcController final : public control::Controller {
   int failures() const { return failures_; }
   /// Steps driven on an unconverged but usable iterate (usable_violation) since construction.
   long unconverged_steps() const { return unconverged_steps_; }
+  /// Steps that took a solution solved ahead (solve_ahead) since construction.
+  long ahead_steps() const { return ahead_steps_; }
   /// Who produced the last command: the solution of this step, the shifted previous solution,
   /// or the rule-based controller; and why (the condition that made it so).
   enum class Drive { kMpc, kShifted, kRule };
@@ -199,6 +214,7 @@ class MpcController final : public control::Controller {
 
  private:
   struct PathCache;
+  class Ahead;
   control::ControlOutput finish(const InputVec& u, int dir, control::ControlStatus st, Drive drive,
                                 std::string reason);
   bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
@@ -212,10 +228,20 @@ class MpcController final : public control::Controller {
   void observe_disturbance(const control::ControlInput& in, int dir);
   control::ControlOutput run_rule(const control::ControlInput& in, int dir, Handover why,
                                   std::string reason);
+  /// The parameters build_parameters() leaves to the caller (disturbance, dead-reckoning
+  /// discount, fitted scales, turn limits).
+  void complete_parameters(const VehicleState& s);
+  /// What the step does with last_: drive it, the safe command, or a fallback.
+  control::ControlOutput use_result(const control::ControlInput& in, int dir, Gear gear);
+  /// Launches the solve for the next step (solve_ahead).
+  void launch_ahead(const control::ControlInput& in, int dir, double budget_s, int max_iterations);
 
   MpcControllerOptions opt_;
   std::unique_ptr<Ocp> ocp_;
   std::unique_ptr<MpcSolver> solver_;
+  std::unique_ptr<Ahead> ahead_;  ///< after solver_: destroyed (joined) first
+  uint64_t generation_ = 0;       ///< counts restarts: a solve launched before one is not taken
+  long ahead_steps_ = 0;
   std::unique_ptr<control::RuleController> rule_;
   std::unique_ptr<PathCache> path_;
   OcpParameters params_;

@@ -1,8 +1,9 @@
 // Solver backends of the MPC behind one interface (the Drake pattern): MpcSolver::solve() is
 // non-virtual; it checks the parameters, merges the per-call time budget into the options, times
-// the run and calls the backend's do_solve(). Backends ("ipopt": multiple shooting, exact sparse
-// Jacobian and Hessian; "nlopt": single shooting with SLSQP) live in mpc/src/*.cpp; no Ipopt or
-// NLopt header is visible here.
+// the run and calls the backend's do_solve(), one at a time in a process (MUMPS is not
+// thread-safe; a solve waiting for another counts the wait against its budget). Backends ("ipopt":
+// multiple shooting, exact sparse Jacobian and Hessian; "nlopt": single shooting with SLSQP) live
+// in mpc/src/*.cpp; no Ipopt or NLopt header is visible here.
 //
 // Expected outcomes (no convergence, timeout, bad numbers) are statuses in SolveResult;
 // make_solver() throws std::invalid_argument on an unknown backend or bad options and

@@ -111,7 +111,8 @@ class MpcController::Ahead {
     double t = 0.0;           ///< the control step it is for [s]
     uint64_t generation = 0;  ///< the controller's restarts when it was launched
     int dir = 1;
-    uint64_t revision = 0;  ///< ControlInput::path_revision
+    const Path* path = nullptr;  ///< ControlInput::path (compared, never read)
+    uint64_t revision = 0;       ///< ControlInput::path_revision
     OcpParameters params;
     WarmStart guess;
     double budget_s = 0.0;
@@ -692,8 +693,8 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   bool taken = false;
   if (ahead_ && ahead_->pending()) {
     Ahead::Job& j = ahead_->take();
-    if (j.generation == generation_ && j.dir == dir && j.revision == in.path_revision &&
-        std::abs(j.t - in.t) <= 0.25 * in.dt) {
+    if (j.generation == generation_ && j.dir == dir && j.path == in.path &&
+        j.revision == in.path_revision && std::abs(j.t - in.t) <= 0.25 * in.dt) {
       std::swap(last_, j.result);
       taken = true;
       ++ahead_steps_;
@@ -748,6 +749,7 @@ void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_
   j.t = nx.t;
   j.generation = generation_;
   j.dir = dir;
+  j.path = in.path;
   j.revision = in.path_revision;
   j.params = params_;
   j.budget_s = budget_s;

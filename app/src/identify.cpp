@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <iterator>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -103,6 +105,8 @@ void IdentifyOptions::validate() const {
   f.require(brake_test_speed_mps > 0.5, "brake_test_speed_mps", "must be > 0.5 m/s");
   f.require(max_settle_s >= 10.0, "max_settle_s", "must be >= 10 s");
   f.require(physics_dt_s > 0.0 && physics_dt_s <= 0.01, "physics_dt_s", "must be in (0, 0.01]");
+  f.require(std::isfinite(speed_noise_mps) && speed_noise_mps >= 0.0, "speed_noise_mps",
+            "must be >= 0 m/s");
 }
 
 IdentifyResult identify_calibration(const IdentifyOptions& o) {
@@ -267,6 +271,161 @@ TrackModelFit identify_track_model(const IdentifyResult& tab, const IdentifyOpti
   }
   m.rms_pred_1s_mps = std::sqrt(se / std::max<long>(cnt, 1));
   return m;
+}
+
+namespace {
+// sign(x) (1 - (1 - exp(-|x|)) / |x|), continuous at 0 (slope 1/2).
+double janosi_hanamoto(double x) {
+  const double a = std::abs(x);
+  const double f = a < 1e-6 ? 0.5 * a : 1.0 + std::expm1(-a) / a;
+  return std::copysign(f, x);
+}
+}  // namespace
+
+double ThrustSlipFit::traction(double slip) const {
+  return mu * janosi_hanamoto(slip * contact_length_m / shear_modulus_m);
+}
+
+ThrustSlipFit fit_thrust_slip(const std::vector<double>& vg, const std::vector<double>& vl,
+                              const std::vector<double>& vr, const std::vector<double>& acc,
+                              double contact_length_m, double min_speed_mps) {
+  if (vl.size() != vg.size() || vr.size() != vg.size() || acc.size() != vg.size()) {
+    throw std::invalid_argument("fit_thrust_slip: the four series must have the same size");
+  }
+  if (!(contact_length_m > 0.0)) throw std::invalid_argument("fit_thrust_slip: L must be > 0");
+  constexpr double kG = 9.81;
+  std::vector<double> slip, y;
+  for (size_t k = 0; k < vg.size(); ++k) {
+    const double v = 0.5 * (vl[k] + vr[k]);
+    if (!(std::abs(vg[k]) >= min_speed_mps) || !std::isfinite(v) || !std::isfinite(acc[k])) {
+      continue;
+    }
+    const double i = (v - vg[k]) / std::max(std::abs(v), std::abs(vg[k]));
+    if (std::abs(i) > 0.95) continue;
+    slip.push_back(i);
+    y.push_back(acc[k] / kG);
+  }
+  ThrustSlipFit f;
+  f.contact_length_m = contact_length_m;
+  f.samples = static_cast<long>(slip.size());
+  if (slip.size() < 50) throw std::runtime_error("fit_thrust_slip: fewer than 50 usable samples");
+  f.slip_min = *std::min_element(slip.begin(), slip.end());
+  f.slip_max = *std::max_element(slip.begin(), slip.end());
+  if (f.slip_max - f.slip_min < 0.005) {
+    throw std::runtime_error("fit_thrust_slip: the slips span less than 0.005: no excitation");
+  }
+  // For a given K the model is linear in (mu, f_r).
+  auto solve = [&](double k, double* mu, double* fr) {
+    double s11 = 0, s12 = 0, s22 = 0, b1 = 0, b2 = 0;
+    for (size_t j = 0; j < slip.size(); ++j) {
+      const double h = janosi_hanamoto(slip[j] * contact_length_m / k);
+      s11 += h * h;
+      s12 -= h;
+      s22 += 1.0;
+      b1 += h * y[j];
+      b2 -= y[j];
+    }
+    const double det = s11 * s22 - s12 * s12;
+    if (!(std::abs(det) > 1e-12 * s11 * s22)) return std::numeric_limits<double>::infinity();
+    *mu = (s22 * b1 - s12 * b2) / det;
+    *fr = (s11 * b2 - s12 * b1) / det;
+    double r2 = 0.0;
+    for (size_t j = 0; j < slip.size(); ++j) {
+      const double e = *mu * janosi_hanamoto(slip[j] * contact_length_m / k) - *fr - y[j];
+      r2 += e * e;
+    }
+    return r2;
+  };
+  double best = std::numeric_limits<double>::infinity(), best_lk = 0.0;
+  const double lo = std::log(1e-3), hi = std::log(0.5);
+  constexpr int kGrid = 60;
+  for (int g = 0; g <= kGrid; ++g) {
+    const double lk = lo + (hi - lo) * g / kGrid;
+    double mu = 0, fr = 0;
+    const double r2 = solve(std::exp(lk), &mu, &fr);
+    if (r2 < best) {
+      best = r2;
+      best_lk = lk;
+    }
+  }
+  // Golden-section refinement in log K around the best grid point.
+  double a = std::max(lo, best_lk - (hi - lo) / kGrid),
+         b = std::min(hi, best_lk + (hi - lo) / kGrid);
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  double mu = 0, fr = 0;
+  for (int it = 0; it < 40; ++it) {
+    const double c = b - phi * (b - a), d = a + phi * (b - a);
+    if (solve(std::exp(c), &mu, &fr) < solve(std::exp(d), &mu, &fr)) {
+      b = d;
+    } else {
+      a = c;
+    }
+  }
+  f.shear_modulus_m = std::exp(0.5 * (a + b));
+  const double r2 = solve(f.shear_modulus_m, &mu, &fr);
+  f.mu = mu;
+  f.rolling_coeff = fr;
+  f.rms_mps2 = kG * std::sqrt(r2 / static_cast<double>(slip.size()));
+  return f;
+}
+
+ThrustSlipFit identify_thrust_slip(const IdentifyOptions& o) {
+  o.validate();
+  Bench b(o);
+  const sim::VehicleParams& vp = sim::vehicle_preset(o.vehicle);
+  b.plant.reset({10.0, 100.0, 0.0}, Gear::kForward);
+  // (throttle, brake of both tracks, seconds): accelerations from low speed at several
+  // throttles (the high slips), coasting, and brake applications (the negative ones).
+  struct Hold {
+    double throttle, brake, s;
+  };
+  const Hold seq[] = {{1.0, 0.0, 12.0}, {0.0, 0.0, 3.0}, {0.0, 0.4, 2.0},  {0.5, 0.0, 6.0},
+                      {0.0, 0.8, 1.2},  {1.0, 0.0, 8.0}, {0.3, 0.0, 5.0},  {0.0, 0.25, 2.5},
+                      {0.8, 0.0, 6.0},  {0.0, 1.0, 1.0}, {0.0, 0.0, 2.0},  {1.0, 0.0, 8.0},
+                      {0.0, 0.6, 1.5},  {0.7, 0.0, 6.0}, {0.0, 0.15, 4.0}, {1.0, 0.0, 4.0}};
+  constexpr double kSample = 0.05;
+  const int per_sample = static_cast<int>(std::lround(kSample / o.physics_dt_s));
+  std::vector<double> vg, vl, vr, cmd;
+  for (size_t h = 0; h < std::size(seq); ++h) {
+    b.plant.command({seq[h].throttle, seq[h].brake, seq[h].brake, Gear::kForward});
+    const int n = static_cast<int>(std::lround(seq[h].s / kSample));
+    for (int k = 0; k < n; ++k) {
+      const sim::PlantState& s = b.plant.state();
+      vg.push_back(s.vx);
+      vl.push_back(s.v_l);
+      vr.push_back(s.v_r);
+      cmd.push_back(static_cast<double>(h));
+      for (int i = 0; i < per_sample; ++i) b.plant.step(o.physics_dt_s);
+    }
+  }
+  // The measurements: the speeds with their noise (xorshift64 and Box-Muller: deterministic).
+  uint64_t rng = 0x2545F4914F6CDD1Dull;
+  auto uniform = [&rng]() {
+    rng ^= rng << 13;
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return (static_cast<double>(rng >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+  };
+  auto noise = [&]() {
+    return o.speed_noise_mps * std::sqrt(-2.0 * std::log(uniform())) *
+           std::cos(2.0 * 3.14159265358979323846 * uniform());
+  };
+  for (size_t k = 0; k < vg.size(); ++k) {
+    vg[k] += noise();
+    vl[k] += noise();
+    vr[k] += noise();
+  }
+  // The acceleration by central differences over one sample, within a hold.
+  constexpr int kHalf = 1;
+  std::vector<double> g, l, r, a;
+  for (size_t k = kHalf; k + kHalf < vg.size(); ++k) {
+    if (cmd[k - kHalf] != cmd[k + kHalf]) continue;
+    g.push_back(vg[k]);
+    l.push_back(vl[k]);
+    r.push_back(vr[k]);
+    a.push_back((vg[k + 1] - vg[k - 1]) / (2.0 * kSample));
+  }
+  return fit_thrust_slip(g, l, r, a, vp.contact_length_m);
 }
 
 std::string calibration_yaml(const IdentifyResult& r, const IdentifyOptions& o) {

@@ -23,6 +23,9 @@ struct IdentifyOptions {
   double brake_test_speed_mps = 10.0;   ///< speed from which the brakes are applied
   double max_settle_s = 200.0;          ///< longest wait for a steady speed
   double physics_dt_s = 0.001;
+  /// identify_thrust_slip: white noise added to the measured ground and track speeds [m/s, 1
+  /// sigma] (GNSS velocity about 0.05, encoders less), from a fixed seed.
+  double speed_noise_mps = 0.0;
   /// Throws std::invalid_argument naming the bad field (or an unknown vehicle or soil).
   void validate() const;
 };
@@ -65,6 +68,40 @@ IdentifyResult identify_calibration(const IdentifyOptions& options);
 /// options.soil, sampled at 50 ms; least-squares fit of the model of TrackModelFit to central
 /// differences. Throws std::runtime_error if the fit is degenerate.
 TrackModelFit identify_track_model(const IdentifyResult& tables, const IdentifyOptions& options);
+
+/// The thrust-slip curve of the ground, from what the vehicle measures in straight driving:
+/// ground speed V_g (GNSS velocity on the vehicle), track speeds (encoders), and the
+/// acceleration dV_g/dt. Model (both tracks at the mean slip i, TERRAMECHANICS.md):
+///   dV_g/dt / g = mu JH(i L / K) - f_r,   JH(x) = sign(x) (1 - (1 - exp(-|x|)) / |x|)
+/// with mu the traction coefficient (saturation thrust of both tracks over the weight), K the
+/// shear deformation modulus [m], f_r the rolling resistance coefficient, L the contact length.
+/// The slip is the plant's: (V - V_g) / max(|V|, |V_g|), negative when braking.
+struct ThrustSlipFit {
+  double mu = 0.0;                        ///< traction coefficient [-]
+  double shear_modulus_m = 0.0;           ///< K [m]
+  double rolling_coeff = 0.0;             ///< f_r [-]
+  double contact_length_m = 0.0;          ///< L used [m]
+  double slip_min = 0.0, slip_max = 0.0;  ///< the slips the manoeuvre covered (the fit's range)
+  long samples = 0;
+  double rms_mps2 = 0.0;  ///< rms residual of the acceleration [m/s^2]
+  /// The model's traction coefficient mu JH(i L / K) at slip i (without f_r) [-].
+  double traction(double slip) const;
+};
+
+/// Fits ThrustSlipFit to samples (V_g, V_L, V_R [m/s], a [m/s^2]) of straight driving: for each K
+/// on a log grid over [1 mm, 0.5 m], then refined, (mu, f_r) by linear least squares; the K of
+/// the smallest residual. Samples below min_speed_mps of ground speed or with a slip beyond
+/// 0.95 are left out. Throws std::invalid_argument on inputs of different sizes and
+/// std::runtime_error when fewer than 50 samples remain or the slips span less than 0.005.
+ThrustSlipFit fit_thrust_slip(const std::vector<double>& v_ground, const std::vector<double>& v_l,
+                              const std::vector<double>& v_r, const std::vector<double>& accel,
+                              double contact_length_m, double min_speed_mps = 1.0);
+
+/// The excitation manoeuvre on flat ground of options.soil (throttle from rest, coasting, brake
+/// applications of both tracks, at several levels; about 80 s), sampled at 50 ms, the
+/// acceleration from differences over 0.5 s within a hold, then fit_thrust_slip. Throws as
+/// fit_thrust_slip.
+ThrustSlipFit identify_thrust_slip(const IdentifyOptions& options);
 
 /// The calibration file (as read by control::load_calibration), with the raw sweeps and the
 /// `track_model:` section (read by the MPC).

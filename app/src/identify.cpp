@@ -428,6 +428,30 @@ ThrustSlipFit identify_thrust_slip(const IdentifyOptions& o) {
   return fit_thrust_slip(g, l, r, a, vp.contact_length_m);
 }
 
+std::string thrust_slip_yaml(const ThrustSlipFit& f, const IdentifyOptions& o) {
+  char buf[640];
+  std::snprintf(buf, sizeof buf,
+                "# Thrust-slip curve of %s on flat %s, written by\n"
+                "#   vcm identify --thrust-slip --vehicle %s --soil %s\n"
+                "# from an excitation manoeuvre on the simulator (docs/MPC.md): in straight\n"
+                "# driving dV/dt / g = mu JH(i L / K) - f_r.\n"
+                "thrust_slip:\n"
+                "  vehicle: %s\n"
+                "  soil: %s\n"
+                "  speed_noise_mps: %.4g\n"
+                "  mu: %.6g\n"
+                "  shear_modulus_m: %.6g\n"
+                "  rolling_coeff: %.6g\n"
+                "  contact_length_m: %.6g\n"
+                "  slip_range: [%.4f, %.4f]\n"
+                "  samples: %ld\n"
+                "  rms_mps2: %.4g\n",
+                o.vehicle.c_str(), o.soil.c_str(), o.vehicle.c_str(), o.soil.c_str(),
+                o.vehicle.c_str(), o.soil.c_str(), o.speed_noise_mps, f.mu, f.shear_modulus_m,
+                f.rolling_coeff, f.contact_length_m, f.slip_min, f.slip_max, f.samples, f.rms_mps2);
+  return buf;
+}
+
 std::string calibration_yaml(const IdentifyResult& r, const IdentifyOptions& o) {
   std::ostringstream os;
   os << "# Calibration tables of " << o.vehicle << " on flat " << o.soil << ", written by\n"

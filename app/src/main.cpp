@@ -145,13 +145,15 @@ int run_merge(const std::vector<std::string>& dirs, const std::string& out, bool
   return kExitOk;
 }
 
-int run_identify(const vcm::app::IdentifyOptions& o, const std::string& out) {
+int run_identify(const vcm::app::IdentifyOptions& o, const std::string& out, bool thrust_slip) {
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {
     throw vcm::ConfigError(e.what());
   }
-  const std::string yaml = vcm::app::calibration_yaml(vcm::app::identify_calibration(o), o);
+  const std::string yaml = thrust_slip
+                               ? vcm::app::thrust_slip_yaml(vcm::app::identify_thrust_slip(o), o)
+                               : vcm::app::calibration_yaml(vcm::app::identify_calibration(o), o);
   if (out.empty()) {
     std::cout << yaml;
     return kExitOk;
@@ -232,6 +234,11 @@ int main(int argc, char** argv) {
   identify->add_option("--soil", id_opt.soil, "Soil of the flat test ground")
       ->capture_default_str();
   identify->add_option("--out", id_out, "Calibration YAML to write (default: stdout)");
+  bool id_thrust_slip = false;
+  identify->add_flag("--thrust-slip", id_thrust_slip,
+                     "The soil's thrust-slip curve instead of the calibration (docs/MPC.md)");
+  identify->add_option("--speed-noise", id_opt.speed_noise_mps,
+                       "With --thrust-slip: noise on the measured speeds [m/s, 1 sigma]");
 
   vcm::app::TrialOptions trial_opt;
   std::string controllers_csv, seeds = "1", shard = "1/1";
@@ -382,7 +389,7 @@ int main(int argc, char** argv) {
       if (seed_opt->count() > 0) opt.seed = seed;
       return run_sim(scenario_file, opt, quiet);
     }
-    if (identify->parsed()) return run_identify(id_opt, id_out);
+    if (identify->parsed()) return run_identify(id_opt, id_out, id_thrust_slip);
     if (replay->parsed()) {
       if (rp_est->count() > 0) rp_opt.estimator = rp_estimator;
       if (rp_ctrl->count() > 0) rp_opt.controller = rp_controller;

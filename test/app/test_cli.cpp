@@ -168,3 +168,21 @@ TEST_F(Cli, HelpExitsZero) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, IdentifyThrustSlipWritesTheSoilsCurve) {
+  const Result r = run("identify --thrust-slip --soil mud --out ts.yaml");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string y = slurp(dir_ / "ts.yaml");
+  EXPECT_NE(y.find("thrust_slip:"), std::string::npos) << y;
+  EXPECT_NE(y.find("soil: mud"), std::string::npos) << y;
+  const size_t at = y.find("\n  mu: ");
+  ASSERT_NE(at, std::string::npos) << y;
+  EXPECT_NEAR(std::stod(y.substr(at + 7)), 0.29, 0.005) << y;  // the plant's mud
+  const Result bad = run("identify --thrust-slip --speed-noise -1");
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("speed_noise_mps"), std::string::npos) << bad.err;
+}
+
+}  // namespace

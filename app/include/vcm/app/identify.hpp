@@ -103,6 +103,10 @@ ThrustSlipFit fit_thrust_slip(const std::vector<double>& v_ground, const std::ve
 /// fit_thrust_slip.
 ThrustSlipFit identify_thrust_slip(const IdentifyOptions& options);
 
+/// `vcm identify --thrust-slip`'s output: the fit as a YAML document (`thrust_slip:` with the
+/// soil, the parameters, the slips covered, the samples and the residual).
+std::string thrust_slip_yaml(const ThrustSlipFit& fit, const IdentifyOptions& options);
+
 /// The calibration file (as read by control::load_calibration), with the raw sweeps and the
 /// `track_model:` section (read by the MPC).
 std::string calibration_yaml(const IdentifyResult& result, const IdentifyOptions& options);

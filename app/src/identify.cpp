@@ -348,6 +348,7 @@ ThrustSlipFit fit_thrust_slip(const std::vector<double>& vg, const std::vector<d
       best_lk = lk;
     }
   }
+  if (!std::isfinite(best)) throw std::runtime_error("fit_thrust_slip: degenerate at every K");
   // Golden-section refinement in log K around the best grid point.
   double a = std::max(lo, best_lk - (hi - lo) / kGrid),
          b = std::min(hi, best_lk + (hi - lo) / kGrid);
@@ -407,8 +408,9 @@ ThrustSlipFit identify_thrust_slip(const IdentifyOptions& o) {
     return (static_cast<double>(rng >> 11) + 0.5) * (1.0 / 9007199254740992.0);
   };
   auto noise = [&]() {
-    return o.speed_noise_mps * std::sqrt(-2.0 * std::log(uniform())) *
-           std::cos(2.0 * 3.14159265358979323846 * uniform());
+    const double u1 = uniform(), u2 = uniform();
+    return o.speed_noise_mps * std::sqrt(-2.0 * std::log(u1)) *
+           std::cos(2.0 * 3.14159265358979323846 * u2);
   };
   for (size_t k = 0; k < vg.size(); ++k) {
     vg[k] += noise();
@@ -423,7 +425,7 @@ ThrustSlipFit identify_thrust_slip(const IdentifyOptions& o) {
     g.push_back(vg[k]);
     l.push_back(vl[k]);
     r.push_back(vr[k]);
-    a.push_back((vg[k + 1] - vg[k - 1]) / (2.0 * kSample));
+    a.push_back((vg[k + kHalf] - vg[k - kHalf]) / (2.0 * kHalf * kSample));
   }
   return fit_thrust_slip(g, l, r, a, vp.contact_length_m);
 }

@@ -11,6 +11,7 @@
 
 #include <condition_variable>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include "vcm/core/error.hpp"
@@ -111,8 +112,9 @@ class MpcController::Ahead {
     double t = 0.0;           ///< the control step it is for [s]
     uint64_t generation = 0;  ///< the controller's restarts when it was launched
     int dir = 1;
-    const Path* path = nullptr;  ///< ControlInput::path (compared, never read)
-    uint64_t revision = 0;       ///< ControlInput::path_revision
+    const Path* path = nullptr;    ///< ControlInput::path (compared, never read)
+    const GridMap* map = nullptr;  ///< ControlInput::map (compared, never read)
+    uint64_t revision = 0;         ///< ControlInput::path_revision
     OcpParameters params;
     WarmStart guess;
     double budget_s = 0.0;
@@ -147,26 +149,39 @@ class MpcController::Ahead {
     take();
     return job_;
   }
-  void start() {
-    if (!thread_.joinable()) thread_ = std::thread([this] { run(); });
+  /// False when the thread cannot be started (the caller then solves in the step).
+  bool start() {
+    if (!thread_.joinable()) {
+      try {
+        thread_ = std::thread([this] { run(); });
+      } catch (const std::system_error&) {
+        return false;
+      }
+    }
     {
       std::lock_guard<std::mutex> lk(m_);
       busy_ = true;
       pending_ = true;
     }
     cv_.notify_all();
+    return true;
   }
 
  private:
   void run() {
-    // Below the control thread, so that its step preempts a solve on the same core.
+    // Below the control thread, so that its step preempts a solve on the same core (at the
+    // lowest real-time priority: a normal thread).
     int policy = 0;
     sched_param sp{};
     if (pthread_getschedparam(pthread_self(), &policy, &sp) == 0 &&
-        (policy == SCHED_FIFO || policy == SCHED_RR) &&
-        sp.sched_priority > sched_get_priority_min(policy)) {
-      --sp.sched_priority;
-      pthread_setschedparam(pthread_self(), policy, &sp);
+        (policy == SCHED_FIFO || policy == SCHED_RR)) {
+      if (sp.sched_priority > sched_get_priority_min(policy)) {
+        --sp.sched_priority;
+        pthread_setschedparam(pthread_self(), policy, &sp);
+      } else {
+        sp.sched_priority = 0;
+        pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+      }
     }
     std::unique_lock<std::mutex> lk(m_);
     for (;;) {
@@ -693,8 +708,9 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   bool taken = false;
   if (ahead_ && ahead_->pending()) {
     Ahead::Job& j = ahead_->take();
+    // The map: the same object (its obstacles as one period before, like the state).
     if (j.generation == generation_ && j.dir == dir && j.path == in.path &&
-        j.revision == in.path_revision && std::abs(j.t - in.t) <= 0.25 * in.dt) {
+        j.revision == in.path_revision && j.map == in.map && std::abs(j.t - in.t) <= 0.25 * in.dt) {
       std::swap(last_, j.result);
       taken = true;
       ++ahead_steps_;
@@ -750,11 +766,12 @@ void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_
   j.generation = generation_;
   j.dir = dir;
   j.path = in.path;
+  j.map = in.map;
   j.revision = in.path_revision;
   j.params = params_;
   j.budget_s = budget_s;
   j.max_iterations = max_iterations;
-  ahead_->start();
+  if (!ahead_->start()) ahead_.reset();  // no thread: every step solves itself
 }
 
 ControlOutput MpcController::use_result(const ControlInput& in, int dir, Gear gear) {

@@ -170,8 +170,14 @@ SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, doub
       // One backend run at a time in a process: MUMPS (Ipopt's linear solver) keeps global
       // state and is not thread-safe. A wait here counts against the budget.
       std::lock_guard<std::mutex> one_at_a_time(solve_mutex());
-      r = do_solve(p, start, usable_warm, budget,
-                   max_iterations > 0 ? max_iterations : opt_.max_iterations);
+      const double left = budget - std::chrono::duration<double>(Clock::now() - t0).count();
+      if (left > 0.0) {
+        r = do_solve(p, start, usable_warm, left,
+                     max_iterations > 0 ? max_iterations : opt_.max_iterations);
+      } else {
+        r.status = SolveStatus::kTimeout;
+        r.message = "the budget went waiting for another solve";
+      }
     } catch (const std::exception& e) {
       r = SolveResult{};
       r.status = SolveStatus::kNumericalError;

@@ -165,6 +165,7 @@ struct SoilCase {
   std::string soil;
   double noise_mps;
   double tol_traction, tol_fr;
+  double rms_min, rms_max;  ///< the acceleration residual: the noise is in the data, or not
 };
 
 class ThrustSlipOnSoil : public ::testing::TestWithParam<SoilCase> {};
@@ -187,12 +188,14 @@ TEST_P(ThrustSlipOnSoil, TheManoeuvreIdentifiesThePlantsCurve) {
       f.slip_min, f.slip_max, f.samples, f.rms_mps2, worst);
   EXPECT_LT(worst, GetParam().tol_traction);
   EXPECT_NEAR(f.rolling_coeff, p.fr, GetParam().tol_fr);
+  EXPECT_GE(f.rms_mps2, GetParam().rms_min);
+  EXPECT_LE(f.rms_mps2, GetParam().rms_max);
 }
 
 INSTANTIATE_TEST_SUITE_P(Soils, ThrustSlipOnSoil,
-                         ::testing::Values(SoilCase{"mud", 0.0, 0.005, 0.005},
-                                           SoilCase{"sandy_loam", 0.0, 0.005, 0.005},
-                                           SoilCase{"mud", 0.05, 0.03, 0.01}));
+                         ::testing::Values(SoilCase{"mud", 0.0, 0.005, 0.005, 0.0, 0.1},
+                                           SoilCase{"sandy_loam", 0.0, 0.005, 0.005, 0.0, 0.1},
+                                           SoilCase{"mud", 0.05, 0.03, 0.01, 0.3, 2.0}));
 
 }  // namespace
 }  // namespace vcm::app

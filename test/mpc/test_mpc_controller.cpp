@@ -217,6 +217,42 @@ TEST_P(MpcControllerTest, SolvingAheadTakesTheSolutionLaunchedByTheStepBefore) {
   EXPECT_LT(std::abs(loop.s(1)), 0.1) << "brought back to the path";
 }
 
+TEST_P(MpcControllerTest, SolvingAheadPredictsReversingInTheTravelFrame) {
+  // Facing west, reversing east along the path from 1 m left of it. The OCP's model runs in the
+  // travel frame (the vehicle turned by pi, its tracks swapped), and so does this plant; the
+  // estimate given to the controllers is the world frame's.
+  MpcControllerOptions o = shipped(GetParam());
+  o.solve_ahead = true;
+  MpcController ahead(o);
+  o.solve_ahead = false;
+  MpcController now(o);
+  ModelLoop loop;  // travel frame: eastbound at 3 m/s
+  auto world = [&](double t) {
+    const StateVec& st = loop.s;
+    ControlInput in = input(t, st(1), wrap_angle(st(2) + kPi), -0.5 * (st(3) + st(4)));
+    in.state.pose.x = st(0);
+    in.state.v_l = -st(4);
+    in.state.v_r = -st(3);
+    in.setpoints.speed_mps = -2.0;
+    in.engaged_gear = Gear::kReverse;
+    return in;
+  };
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const ControlInput in = world(0.05 * k);
+    const ControlOutput a = ahead.update(in);
+    const ControlOutput b = now.update(in);
+    ASSERT_EQ(a.status, ControlStatus::kOk) << k << " " << a.reason;
+    ASSERT_EQ(b.status, ControlStatus::kOk) << k << " " << b.reason;
+    EXPECT_EQ(a.command.gear, Gear::kReverse);
+    worst = std::max(worst, (ahead.last_demands() - now.last_demands()).cwiseAbs().maxCoeff());
+    loop.advance(ahead.last_demands(), 0.05);
+  }
+  EXPECT_EQ(ahead.ahead_steps(), 99);
+  EXPECT_LT(worst, 0.005);
+  EXPECT_LT(std::abs(loop.s(1)), 0.1) << "brought back to the path";
+}
+
 TEST_P(MpcControllerTest, ASolveAheadIsNotTakenAfterARestartOrForAnotherPath) {
   MpcControllerOptions o = shipped(GetParam());
   o.solve_ahead = true;

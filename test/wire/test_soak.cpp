@@ -214,13 +214,16 @@ TEST_F(WireTest, SoakOnALoopWithLinkFaultsLeaksNothingAndEndsCleanly) {
   }
   // Each hold, with the stalls of either process in the second before it (on the shared clock,
   // as the module's time), and the stalls of the whole machine: a gap in each process ending at
-  // the same instant.
+  // the same instant. (A stall of the machine shorter than the module's threshold shows in the
+  // vehicle's list only.)
   const double d0 = ds["clock_origin_s"].get<double>(), v0 = vs["clock_origin_s"].get<double>();
   auto before = [](const nlohmann::json& gaps, double shift, double t) {
     nlohmann::json a = nlohmann::json::array();
     for (const auto& g : gaps) {
       const double gt = g["t_s"].get<double>() + shift;
-      if (gt > t - 1.0 && gt <= t) a.push_back({{"t_s", gt}, {"ms", g["ms"]}});
+      if (gt <= t && gt + 1e-3 * g["ms"].get<double>() > t - 1.0) {
+        a.push_back({{"t_s", gt}, {"ms", g["ms"]}});
+      }
     }
     return a;
   };

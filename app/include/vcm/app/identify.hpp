@@ -99,8 +99,8 @@ ThrustSlipFit fit_thrust_slip(const std::vector<double>& v_ground, const std::ve
 
 /// The excitation manoeuvre on flat ground of options.soil (throttle from rest, coasting, brake
 /// applications of both tracks, at several levels; about 80 s), sampled at 50 ms, the
-/// acceleration from differences over 0.5 s within a hold, then fit_thrust_slip. Throws as
-/// fit_thrust_slip.
+/// acceleration from central differences over 0.1 s within a hold, then fit_thrust_slip.
+/// Throws as fit_thrust_slip.
 ThrustSlipFit identify_thrust_slip(const IdentifyOptions& options);
 
 /// `vcm identify --thrust-slip`'s output: the fit as a YAML document (`thrust_slip:` with the

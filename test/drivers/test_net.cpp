@@ -280,7 +280,19 @@ TEST(NetUdp, ReceiveAgeIsTheKernelsReceiveTime) {
   EXPECT_GE(age, 0.0);
   EXPECT_LT(age, 0.05);
 
-  ASSERT_TRUE(p.module->send(frame(0x062, 8, 2)));
+  // The kernel switches its receive timestamps on by deferred work after the first socket asks
+  // for them; a frame that arrives before that is stamped when it is read. Probe until a frame
+  // read 20 ms after it arrived shows it (at most 1 s), then measure.
+  bool stamped = false;
+  for (int i = 0; i < 50 && !stamped; ++i) {
+    ASSERT_TRUE(p.module->send(frame(0x062, 8, 2)));
+    ASSERT_TRUE(readable(p.unit->fd(), 1.0));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_EQ(p.unit->receive(&f, &age), RecvStatus::kFrame);
+    stamped = age >= 0.015;
+  }
+  ASSERT_TRUE(stamped) << "no kernel receive timestamps within 1 s";
+  ASSERT_TRUE(p.module->send(frame(0x062, 8, 3)));
   ASSERT_TRUE(readable(p.unit->fd(), 1.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   age = -1.0;

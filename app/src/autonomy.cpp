@@ -428,10 +428,11 @@ const StepRecord& Autonomy::step(double t) {
     in.progress = nav.follow_path ? &nav.progress : nullptr;
     in.map = obstacles_.map.get();
     in.setpoints = g.setpoints;
-    if (hs.speed_factor < 1.0) {
-      // Derated: the setpoint below the derated limit by the governor's margin.
-      const double cap =
-          std::max(0.0, kSemiAutonomousSpeedLimit * hs.speed_factor - opt_.governor_margin_mps);
+    {
+      // The setpoint below the (derated) limit by the governor's margin: a controller asked
+      // for more would be cut by the governor at every step, throttle full and off in turn.
+      const double cap = std::max(
+          0.0, kSemiAutonomousSpeedLimit * hs.speed_factor - 1.5 * opt_.governor_margin_mps);
       in.setpoints.speed_mps = std::clamp(in.setpoints.speed_mps, -cap, cap);
       g.setpoints.speed_mps = in.setpoints.speed_mps;
     }

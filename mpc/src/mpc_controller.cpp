@@ -677,11 +677,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   }
   // Warm start: the previous solution shifted by the time since it was computed.
   WarmStart warm, guess;
-  const bool use_warm = have_warm_ && (have_cont_ || have_good_);
-  if (use_warm) {
-    warm = have_cont_ ? shift_solution(cont_, in.t - cont_t_, opt_.ocp.step_s)
-                      : shift_solution(good_, in.t - good_t_, opt_.ocp.step_s);
-  }
+  const bool use_warm = warm_start_at(in.t, &warm);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
   complete_parameters(s);
   if (path_->past_end) {
@@ -738,6 +734,13 @@ void MpcController::complete_parameters(const VehicleState& s) {
   params_.turn_curvature = 1.0 / opt_.min_turn_radius_m;
 }
 
+bool MpcController::warm_start_at(double t, WarmStart* w) const {
+  if (!have_warm_ || !(have_cont_ || have_good_)) return false;
+  *w = have_cont_ ? shift_solution(cont_, t - cont_t_, opt_.ocp.step_s)
+                  : shift_solution(good_, t - good_t_, opt_.ocp.step_s);
+  return true;
+}
+
 void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_s,
                                  int max_iterations) {
   // The state one control period ahead under the command just decided (explicit Euler, as the
@@ -754,11 +757,7 @@ void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_
   st.v_l = dir > 0 ? s1(3) : -s1(4);
   st.v_r = dir > 0 ? s1(4) : -s1(3);
   WarmStart warm;
-  const bool use_warm = have_warm_ && (have_cont_ || have_good_);
-  if (use_warm) {
-    warm = have_cont_ ? shift_solution(cont_, nx.t - cont_t_, opt_.ocp.step_s)
-                      : shift_solution(good_, nx.t - good_t_, opt_.ocp.step_s);
-  }
+  const bool use_warm = warm_start_at(nx.t, &warm);
   Ahead::Job& j = ahead_->prepare();
   build_parameters(nx, dir, use_warm ? &warm : nullptr, &j.guess);
   complete_parameters(st);

@@ -103,13 +103,25 @@ TEST_P(AutonomyDrives, AStraightMissionDrivesForwardToTheGoal) {
 INSTANTIATE_TEST_SUITE_P(Controllers, AutonomyDrives, ::testing::Values("pid", "rule"));
 
 TEST(Autonomy, AutoIsCappedAtTheSemiAutonomousSpeedLimit) {
-  Mission m = straight_east(120.0);
-  m.speed_mps = 15.0;  // 54 km/h asked
+  Mission m = straight_east(145.0);  // the map's end: 150 m
+  m.speed_mps = 15.0;                // 54 km/h asked
   Rig rig(m);
+  const double cap = kSemiAutonomousSpeedLimit - 1.5 * AutonomyOptions().governor_margin_mps;
   double top = 0.0;
-  rig.run(40.0, [&](const StepRecord& r) { top = std::max(top, r.guidance.setpoints.speed_mps); });
-  EXPECT_LE(top, kSemiAutonomousSpeedLimit + 1e-12);
-  EXPECT_GT(top, kSemiAutonomousSpeedLimit - 0.5);
+  long governed = 0, cruising = 0;
+  rig.run(24.0, [&](const StepRecord& r) {
+    top = std::max(top, r.guidance.setpoints.speed_mps);
+    if (r.t > 12.0) {
+      ++cruising;
+      governed += r.governed;
+    }
+  });
+  // The setpoint half a governor margin below the throttle cut, so that the controller holds
+  // the speed and the governor does not cut it step after step.
+  EXPECT_NEAR(top, cap, 1e-9);
+  EXPECT_GT(rig.car.vx(), cap - 0.3);
+  EXPECT_GT(cruising, 200);
+  EXPECT_LE(governed, cruising / 20) << "governed " << governed << " of " << cruising;
 }
 
 TEST(Autonomy, AStaleGnssStreamHoldsWithItsReasonAndResumesWhenItReturns) {

@@ -233,6 +233,9 @@ class MpcController final : public control::Controller {
   void complete_parameters(const VehicleState& s);
   /// What the step does with last_: drive it, the safe command, or a fallback.
   control::ControlOutput use_result(const control::ControlInput& in, int dir, Gear gear);
+  /// The warm start for a solve at time t [s]: the iterate to continue, else the last converged
+  /// solution, shifted to t; false (w untouched) when there is none.
+  bool warm_start_at(double t, WarmStart* w) const;
   /// Launches the solve for the next step (solve_ahead).
   void launch_ahead(const control::ControlInput& in, int dir, double budget_s, int max_iterations);
 

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <thread>
+#include <vector>
 
 #include "mpc_fixtures.hpp"
 
@@ -89,6 +91,42 @@ TEST_P(SolverConformance, BackendsAgree) {
     }
     EXPECT_NEAR(a.cost, b.cost, kCostAgreement * std::abs(b.cost))
         << a.brief() << " / " << b.brief();
+  }
+}
+
+TEST_P(SolverConformance, SolversOnSeveralThreadsGiveTheSolutionsOfOneAlone) {
+  // Two controllers' solvers in one process (an A/B rig, a solve ahead): Ipopt's MUMPS is not
+  // reentrant, so solve() runs one backend at a time; each still gets its own solution.
+  const OcpParameters pa = straight_params(ocp, 0.5, 0.05, 3.0, 4.0);
+  const OcpParameters pb = straight_params(ocp, -1.0, -0.1, 2.5, 3.5);
+  const SolveResult ra = solver->solve(pa, nullptr), rb = solver->solve(pb, nullptr);
+  ASSERT_TRUE(converged(ra.status)) << ra.brief();
+  ASSERT_TRUE(converged(rb.status)) << rb.brief();
+  SolverOptions so;
+  so.time_budget_s = 10.0;  // waiting for the other threads' solves counts against it
+  so.max_iterations = 200;
+  constexpr int kThreads = 3, kSolves = 4;
+  std::vector<std::unique_ptr<MpcSolver>> solvers;
+  for (int i = 0; i < kThreads; ++i) solvers.push_back(make_solver(GetParam(), ocp, so));
+  std::vector<std::vector<SolveResult>> out(kThreads);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kThreads; ++i) {
+    threads.emplace_back([&, i] {
+      for (int k = 0; k < kSolves; ++k)
+        out[i].push_back(solvers[i]->solve(k % 2 ? pb : pa, nullptr));
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int i = 0; i < kThreads; ++i) {
+    for (int k = 0; k < kSolves; ++k) {
+      const SolveResult& r = out[i][k];
+      const SolveResult& ref = k % 2 ? rb : ra;
+      ASSERT_TRUE(converged(r.status)) << i << " " << k << " " << r.brief();
+      EXPECT_EQ(r.iterations, ref.iterations) << i << " " << k;
+      for (int j = 0; j < kNu; ++j) {
+        EXPECT_NEAR(r.solution.inputs[0](j), ref.solution.inputs[0](j), 1e-9) << i << " " << k;
+      }
+    }
   }
 }
 

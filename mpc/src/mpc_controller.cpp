@@ -425,8 +425,21 @@ void MpcController::observe_disturbance(const ControlInput& in, int dir) {
 
 ControlOutput MpcController::run_rule(const ControlInput& in, int dir, Handover why,
                                       std::string reason) {
-  // A hand-over starts the rule controller afresh (no integrator from an earlier one).
-  if (drive_ != Drive::kRule) rule_->reset();
+  // A hand-over is bumpless: the rule controller takes over from the last command sent (its
+  // integrators preset from it), as when the selector switches controllers; but not from the
+  // throttle that spun a track, which it starts afresh from.
+  if (drive_ != Drive::kRule && why == Handover::kSpinningTrack) {
+    rule_->reset();
+  } else if (drive_ != Drive::kRule) {
+    double bl = u_applied_(1), br = u_applied_(2);
+    if (dir < 0) std::swap(bl, br);
+    DbwCommand applied;
+    applied.throttle = (*opt_.throttle_table)(u_applied_(0));
+    applied.brake_l = (*opt_.brake_table)(bl);
+    applied.brake_r = (*opt_.brake_table)(br);
+    applied.gear = dir > 0 ? Gear::kForward : Gear::kReverse;
+    rule_->take_over(in, applied);
+  }
   drive_ = Drive::kRule;
   handover_ = why;
   drive_reason_ = reason;

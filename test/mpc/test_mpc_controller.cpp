@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "vcm/control/rule_controller.hpp"
 #include "vcm/core/error.hpp"
 #include "vcm/core/units.hpp"
 #include "vcm/mpc/mpc_controller.hpp"
@@ -383,6 +384,30 @@ TEST_P(MpcControllerTest, FarOffThePathTheRuleControllerBringsItBackWithHysteres
   // Turned 90 degrees away on the path.
   out = c.update(input(0.15, 0.0, kPi / 2, 3.0));
   EXPECT_NE(out.reason.find("off the path (0.0 m, 90 deg)"), std::string::npos) << out.reason;
+}
+
+TEST_P(MpcControllerTest, TheHandOverToTheRuleControllerContinuesTheLastCommand) {
+  const MpcControllerOptions o = shipped(GetParam());
+  MpcController c(o);
+  ControlOutput out;
+  double t = 0.0;
+  for (int k = 0; k < 20; ++k, t += 0.05) {
+    out = c.update(input(t, 0.0, 0.0, 3.0));
+    ASSERT_EQ(out.status, ControlStatus::kOk) << out.reason;
+  }
+  const double mpc_throttle = out.command.throttle;
+  // Off the path: the rule controller drives, its integrator preset from the command sent.
+  const ControlInput off = input(t, 4.0, 0.0, 3.0);
+  out = c.update(off);
+  ASSERT_EQ(out.status, ControlStatus::kFallback);
+  ASSERT_NE(out.reason.find("off the path"), std::string::npos) << out.reason;
+  EXPECT_NEAR(out.command.throttle, mpc_throttle, 0.02);
+  // A rule controller started afresh would not continue it (a test that can tell the two).
+  control::RuleControllerOptions ro = o.rule;
+  ro.throttle_table = o.throttle_table;
+  ro.brake_table = o.brake_table;
+  control::RuleController fresh(ro);
+  EXPECT_GT(std::abs(fresh.update(off).command.throttle - mpc_throttle), 0.05);
 }
 
 TEST_P(MpcControllerTest, ASpinningTrackHandsOverToTheRuleController) {

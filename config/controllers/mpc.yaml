@@ -59,6 +59,13 @@ adapt_prior_weight: 0.05       #   weight of the identified values [(m/s^2)^2 s]
 adapt_kd_scale_max: 12.0       #   k_d scaled within [1, max] ...
 adapt_cd_scale_min: 0.2        #   ... c_d within [min, 1/min]
 adapt_min_speed_mps: 1.0       #   samples below this mean track speed are skipped
+turn_slip_model: true          # the slip difference of a turn, i_R - i_L = delta + kappa D / V_s,
+turn_slip_tau_s: 10.0          #   fitted online to the estimator's slips (forgetting time [s]),
+turn_slip_prior_gain: 0.3      #   kappa without turns [-]
+turn_slip_prior_weight: 0.02   #   the prior's weight [s]
+turn_slip_gain_max: 0.8        #   kappa's upper bound [-]
+turn_slip_max_ratio: 0.5       #   samples with |D / V_s| above it (spinning) are skipped
+turn_slip_min_speed_mps: 1.0   #   samples below this mean track speed are skipped
 max_model_slip: 0.4            # a track slipping more (spinning on mud): the rule controller drives
 max_cross_track_m: 3.0         # off the path beyond it (or beyond the yaw error below): the rule
 max_heading_error_deg: 30.0    #   controller drives until both are back below half

@@ -240,6 +240,7 @@ void MpcControllerOptions::validate() const {
     fail("disturbance_tau_s", "must be >= 0 (0: no observer)");
   }
   adapt.validate();
+  turn_slip.validate();
   if (!(std::isfinite(dead_reckoning_sigma_m) && dead_reckoning_sigma_m > 0.0)) {
     fail("dead_reckoning_sigma_m", "must be > 0 [m]");
   }
@@ -321,6 +322,7 @@ MpcController::MpcController(MpcControllerOptions options)
     const TrackModel& m = opt_.track_model;
     fit_ = std::make_unique<TrackModelAdapter>(opt_.adapt, m.k_d, m.c_d, m.v_eps);
   }
+  if (opt_.turn_slip_model) turn_fit_ = std::make_unique<TurnSlipFit>(opt_.turn_slip);
 }
 
 MpcController::~MpcController() = default;
@@ -329,6 +331,7 @@ void MpcController::reset() {
   restart();
   dist_ = 0.0;
   if (fit_) fit_->reset();
+  if (turn_fit_) turn_fit_->reset();
   stall_until_ = -1.0;
   ground_slip_ = 0.0;
   v_recent_ = 0.0;
@@ -418,6 +421,10 @@ void MpcController::observe_disturbance(const ControlInput& in, int dir) {
   if (fit_ && have_prev_ && dt <= 0.5) {
     fit_->add(s_prev_(4) - s_prev_(3), v_then, u_applied_(1) - u_applied_(2), s(4) - s(3), dt);
   }
+  if (turn_fit_) {
+    turn_fit_->add(dir > 0 ? st.slip_l : st.slip_r, dir > 0 ? st.slip_r : st.slip_l, s(3), s(4),
+                   in.dt);
+  }
   s_prev_ = s;
   t_prev_ = in.t;
   have_prev_ = true;
@@ -431,14 +438,7 @@ ControlOutput MpcController::run_rule(const ControlInput& in, int dir, Handover 
   if (drive_ != Drive::kRule && why == Handover::kSpinningTrack) {
     rule_->reset();
   } else if (drive_ != Drive::kRule) {
-    double bl = u_applied_(1), br = u_applied_(2);
-    if (dir < 0) std::swap(bl, br);
-    DbwCommand applied;
-    applied.throttle = (*opt_.throttle_table)(u_applied_(0));
-    applied.brake_l = (*opt_.brake_table)(bl);
-    applied.brake_r = (*opt_.brake_table)(br);
-    applied.gear = dir > 0 ? Gear::kForward : Gear::kReverse;
-    rule_->take_over(in, applied);
+    rule_->take_over(in, command_of(u_applied_, dir));
   }
   drive_ = Drive::kRule;
   handover_ = why;
@@ -463,13 +463,19 @@ ControlOutput MpcController::finish(const InputVec& u, int dir, ControlStatus st
   ControlOutput out;
   out.status = st;
   out.reason = std::move(reason);
-  double bl = u_applied_(1), br = u_applied_(2);
-  if (dir < 0) std::swap(bl, br);  // the travel frame is the vehicle turned by pi
-  out.command.throttle = (*opt_.throttle_table)(u_applied_(0));
-  out.command.brake_l = (*opt_.brake_table)(bl);
-  out.command.brake_r = (*opt_.brake_table)(br);
-  out.command.gear = dir > 0 ? Gear::kForward : Gear::kReverse;
+  out.command = command_of(u_applied_, dir);
   return out;
+}
+
+DbwCommand MpcController::command_of(const InputVec& u, int dir) const {
+  double bl = u(1), br = u(2);
+  if (dir < 0) std::swap(bl, br);  // the travel frame is the vehicle turned by pi
+  DbwCommand c;
+  c.throttle = (*opt_.throttle_table)(u(0));
+  c.brake_l = (*opt_.brake_table)(bl);
+  c.brake_r = (*opt_.brake_table)(br);
+  c.gear = dir > 0 ? Gear::kForward : Gear::kReverse;
+  return c;
 }
 
 bool MpcController::build_parameters(const ControlInput& in, int dir, const WarmStart* warm,
@@ -488,6 +494,19 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   p.slip_l = dir > 0 ? sl : sr;
   p.slip_r = dir > 0 ? sr : sl;
   p.slip_s = ss;
+  p.yaw_slip_gain = 0.0;
+  if (turn_fit_) {
+    // The turn's part of the slip difference, kappa r, goes with the planned track speeds; the
+    // rest (delta) is held. At s0 the model's yaw rate is the held slips' (file comment of ocp.hpp).
+    const double vl = p.s0(3), vr = p.s0(4), v = 0.5 * (vl + vr);
+    const double kappa = turn_fit_->gain();
+    const double di = p.slip_r - p.slip_l - kappa * turn_fit_->ratio(vl, vr);
+    const double im = 0.5 * (p.slip_l + p.slip_r);
+    p.slip_l = std::clamp(im - 0.5 * di, opt_.slip_min, opt_.slip_max);
+    p.slip_r = std::clamp(im + 0.5 * di, opt_.slip_min, opt_.slip_max);
+    const double g = kappa * std::max(v, 0.0) / std::hypot(v, opt_.turn_slip.v_soft_mps);
+    p.yaw_slip_gain = std::min(g, 0.8 * std::min(1.0 - p.slip_l, 1.0 - p.slip_r));
+  }
   p.roll = std::clamp(st.roll, -0.7, 0.7);
   p.pitch = std::clamp(st.pitch, -0.7, 0.7);
   p.u_prev = u_applied_;
@@ -910,6 +929,13 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("adapt_kd_scale_max", &o.adapt.kd_scale_max);
   m.get("adapt_cd_scale_min", &o.adapt.cd_scale_min);
   m.get("adapt_min_speed_mps", &o.adapt.min_speed_mps);
+  m.get("turn_slip_model", &o.turn_slip_model);
+  m.get("turn_slip_tau_s", &o.turn_slip.tau_s);
+  m.get("turn_slip_prior_gain", &o.turn_slip.prior_gain);
+  m.get("turn_slip_prior_weight", &o.turn_slip.prior_weight);
+  m.get("turn_slip_gain_max", &o.turn_slip.gain_max);
+  m.get("turn_slip_max_ratio", &o.turn_slip.max_ratio);
+  m.get("turn_slip_min_speed_mps", &o.turn_slip.min_speed_mps);
   m.get("max_model_slip", &o.max_model_slip);
   m.get("max_cross_track_m", &o.max_cross_track_m);
   if (YAML::Node n = m.take("max_heading_error_deg"); n.IsDefined()) {

@@ -108,6 +108,10 @@ std::string OcpParameters::check(int n) const {
     if (!std::isfinite(v)) return "slips, attitude, disturbance or speed reference not finite";
   }
   if (!(slip_l < 0.95 && slip_r < 0.95)) return "track slip >= 0.95";
+  if (!(std::isfinite(yaw_slip_gain) && yaw_slip_gain >= 0.0 &&
+        yaw_slip_gain < std::min(1.0 - slip_l, 1.0 - slip_r))) {
+    return "yaw_slip_gain must be >= 0 and below min(1 - slip_l, 1 - slip_r)";
+  }
   if (!(cross_track_scale >= 0.0 && cross_track_scale <= 1.0)) {
     return "cross_track_scale not in [0, 1]";
   }
@@ -174,7 +178,8 @@ double Ocp::forward_speed(const StateVec& s, const OcpParameters& p) const {
 
 double Ocp::yaw_rate(const StateVec& s, const OcpParameters& p) const {
   const double c = std::cos(p.roll) / std::cos(p.pitch);
-  return c * ((1.0 - p.slip_r) * s(4) - (1.0 - p.slip_l) * s(3)) / opt_.track_gauge_m;
+  const double g = p.yaw_slip_gain;
+  return c * ((1.0 - p.slip_r - g) * s(4) - (1.0 - p.slip_l - g) * s(3)) / opt_.track_gauge_m;
 }
 
 double Ocp::speed_limit(int k, const OcpParameters& p) const {
@@ -209,7 +214,8 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
   StateVec out;
   out(0) = s(0) + h * vx * cx;
   out(1) = s(1) + h * vx * cy;
-  out(2) = s(2) + h * c * (ar * s(4) - al * s(3)) / gb;
+  const double yl = al - p.yaw_slip_gain, yr = ar - p.yaw_slip_gain;  // yaw coefficients
+  out(2) = s(2) + h * c * (yr * s(4) - yl * s(3)) / gb;
   out(3) = s(3) + h * (fv - 0.5 * fd);
   out(4) = s(4) + h * (fv + 0.5 * fd);
   if (a) {
@@ -220,8 +226,8 @@ StateVec Ocp::step(const StateVec& s, const InputVec& u, const OcpParameters& p,
     (*a)(1, 2) += h * vx * cx;
     (*a)(1, 3) += h * 0.5 * al * cy;
     (*a)(1, 4) += h * 0.5 * ar * cy;
-    (*a)(2, 3) += -h * c * al / gb;
-    (*a)(2, 4) += h * c * ar / gb;
+    (*a)(2, 3) += -h * c * yl / gb;
+    (*a)(2, 4) += h * c * yr / gb;
     // d fv/d V_L = d fv/d V_R = 0.5 dfv/dV; d fd/d V_L = 0.5 dfd/dV - (-c_d) ...
     const double dfv_dv = -m.c1 - (m.c0 + m.k_b * bm) * dsg;
     const double dfd_dv = kd * db * dsg;
@@ -322,7 +328,8 @@ double Ocp::state_cost(int k, const StateVec& s, const OcpParameters& p, StateVe
   double ft = 0.0;
   if (opt_.w_turn_limit > 0.0) {
     const double c = std::cos(p.roll) / std::cos(p.pitch), gb = opt_.track_gauge_m;
-    const double wl = -c * (1.0 - p.slip_l) / gb, wr = c * (1.0 - p.slip_r) / gb;  // d psi_dot
+    const double gy = p.yaw_slip_gain;
+    const double wl = -c * (1.0 - p.slip_l - gy) / gb, wr = c * (1.0 - p.slip_r - gy) / gb;
     for (double sign : {1.0, -1.0}) {
       const double ql = sign * wl - p.turn_curvature * al, qr = sign * wr - p.turn_curvature * ar;
       const double ex = ql * s(3) + qr * s(4) - p.turn_rate_rest;

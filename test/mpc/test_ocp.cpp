@@ -35,6 +35,7 @@ class OcpTest : public ::testing::Test {
     p.k_d_scale = 3.5;  // adapted track model: the derivatives must carry the scales
     p.c_d_scale = 0.6;
     p.cross_track_scale = 0.7;  // and a discounted cross-track weight
+    p.yaw_slip_gain = 0.3;      // and the turn's own slip difference
     testing::add_disc_obstacle(&p, 6.0, 2.0, 1.0);
     p.corner_on[6] = 1.0;  // a corner vertex beside stage 6's reference
     p.corner_point[6] = p.ref_point[6] + Eigen::Vector2d(0.3, 0.5);
@@ -227,6 +228,33 @@ TEST_F(OcpTest, ConstraintsAreZeroOnARollout) {
   for (int k = 0; k < ocp.horizon(); ++k) {
     EXPECT_LT(c.segment<kNx>(Ocp::kConPerStage * k).norm(), 1e-12) << k;
   }
+}
+
+TEST_F(OcpTest, TheTurnsSlipDifferenceGoesWithTheTrackSpeedDifference) {
+  // Slips i_L = 0.06, i_R = 0.04 held; with g the yaw rate is c ((a_R - g) V_R - (a_L - g) V_L)/b:
+  // each m/s of V_R - V_L turns the vehicle by (1 - g) of the held-slip model's gain, and equal
+  // track speeds give the held slips' turn alone.
+  OcpParameters q = p;
+  const double c = std::cos(q.roll) / std::cos(q.pitch), b = 2.5;
+  StateVec s;
+  s << 0, 0, 0, 3.0, 3.5;
+  q.yaw_slip_gain = 0.0;
+  const double w0 = ocp.yaw_rate(s, q);
+  EXPECT_NEAR(w0, c * (0.96 * 3.5 - 0.94 * 3.0) / b, 1e-12);
+  q.yaw_slip_gain = 0.25;
+  EXPECT_NEAR(ocp.yaw_rate(s, q), c * (0.71 * 3.5 - 0.69 * 3.0) / b, 1e-12);
+  EXPECT_NEAR(ocp.yaw_rate(s, q), w0 - c * 0.25 * 0.5 / b, 1e-12);
+  StateVec eq = s;
+  eq(4) = eq(3);
+  EXPECT_NEAR(ocp.yaw_rate(eq, q), c * 0.02 * 3.0 / b, 1e-12);  // independent of g
+  // The dynamics integrate the same yaw rate; the forward speed does not depend on g.
+  EXPECT_NEAR(ocp.step(s, InputVec(0.3, 0, 0), q)(2), ocp.options().step_s * ocp.yaw_rate(s, q),
+              1e-12);
+  EXPECT_EQ(ocp.forward_speed(s, q), ocp.forward_speed(s, p));
+  q.yaw_slip_gain = 0.94;  // would reverse the left track's yaw coefficient
+  EXPECT_NE(q.check(ocp.horizon()).find("yaw_slip_gain"), std::string::npos);
+  q.yaw_slip_gain = -0.1;
+  EXPECT_NE(q.check(ocp.horizon()).find("yaw_slip_gain"), std::string::npos);
 }
 
 TEST_F(OcpTest, ModelTurnsCounterClockwiseWhenBrakingTheLeftTrack) {

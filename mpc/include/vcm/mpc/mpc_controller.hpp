@@ -27,6 +27,13 @@
 // one braked track lets the other spin up: D responds several times faster than identified, and
 // with the identified model the MPC steers with full brakes and oscillates.
 //
+// The slip difference of a turn (turn_slip_model): the outer track slips more, the more so the
+// larger the track-speed difference. TurnSlipFit fits i_R - i_L = delta + kappa D / V_s to the
+// estimated slips online; the OCP holds delta and lets kappa's part go with the planned track
+// speeds (OcpParameters::yaw_slip_gain). Holding the whole slip difference made a plan that
+// straightens the tracks predict the turn's slips still on (a phantom turn), and overrated
+// the yaw that a track-speed difference buys on soft ground.
+//
 // Dead reckoning (the estimate's position 1-sigma above dead_reckoning_sigma_m, e.g. in a GNSS
 // outage): the cross-track weights are scaled by (sigma_0 / sigma)^2, not below
 // dead_reckoning_min_scale. The cross-track error is then known only to sigma, and chasing it
@@ -81,6 +88,7 @@
 #include "vcm/mpc/ocp.hpp"
 #include "vcm/mpc/solver.hpp"
 #include "vcm/mpc/track_model_adapter.hpp"
+#include "vcm/mpc/turn_slip_fit.hpp"
 
 namespace vcm::mpc {
 
@@ -113,6 +121,10 @@ struct MpcControllerOptions {
   double dead_reckoning_min_scale = 0.5;   ///< the cross-track weights' smallest scale
   bool adapt_track_model = true;           ///< fit k_d, c_d online (TrackModelAdapter)
   TrackModelAdapterOptions adapt;          ///< the fit's options
+  /// Model the slip difference a turn makes (TurnSlipFit, the OCP's yaw_slip_gain) instead of
+  /// holding the estimated slips over the horizon.
+  bool turn_slip_model = true;
+  TurnSlipFitOptions turn_slip;  ///< its fit's options
   double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)
   double max_model_slip = 0.4;             ///< a track slipping more: rule controller
   double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
@@ -203,6 +215,8 @@ class MpcController final : public control::Controller {
   Eigen::Vector2d track_model_scales() const {
     return fit_ ? fit_->scales() : Eigen::Vector2d::Ones();
   }
+  /// The fitted slip difference per r = D / V_s of a turn (TurnSlipFit's kappa; 0 when off).
+  double turn_slip_gain() const { return turn_fit_ ? turn_fit_->gain() : 0.0; }
   /// The ground as the turn limit sees it: the low-passed straight-driving slip (mean of the
   /// tracks), the traction use
   /// F / F_max it means on the thrust-slip curve, and whether a pivot is allowed.
@@ -217,6 +231,8 @@ class MpcController final : public control::Controller {
   class Ahead;
   control::ControlOutput finish(const InputVec& u, int dir, control::ControlStatus st, Drive drive,
                                 std::string reason);
+  /// The drive-by-wire command of demands u in the travel frame of direction dir (+1, -1).
+  DbwCommand command_of(const InputVec& u, int dir) const;
   bool build_parameters(const control::ControlInput& in, int dir, const WarmStart* warm,
                         WarmStart* guess);
   control::ControlOutput do_update(const control::ControlInput& in) override;
@@ -265,6 +281,7 @@ class MpcController final : public control::Controller {
   InputVec u_applied_ = InputVec::Zero();   ///< demands of the last command (in the travel frame)
   double dist_ = 0.0;                       ///< d_V
   std::unique_ptr<TrackModelAdapter> fit_;  ///< null when adapt_track_model is off
+  std::unique_ptr<TurnSlipFit> turn_fit_;   ///< null when turn_slip_model is off
   StateVec s_prev_ = StateVec::Zero();      ///< travel-frame state of the last step
   double t_prev_ = 0.0;
   bool have_prev_ = false;

@@ -10,11 +10,17 @@
 //   slip-aware kinematics (core/kinematic_model.hpp, REP-103 sign of the yaw rate)
 //     V_x = (a_L V_L + a_R V_R)/2,  a = 1 - i,  V_y = i_s V_x
 //     x_dot = V_x (cos psi - i_s sin psi),  y_dot = V_x (sin psi + i_s cos psi)
-//     psi_dot = c (a_R V_R - a_L V_L)/b,  c = cos(roll)/cos(pitch)
+//     psi_dot = c ((a_R - g) V_R - (a_L - g) V_L)/b,  c = cos(roll)/cos(pitch)
+//   where g (yaw_slip_gain) is the slip difference a turn itself makes: i_R - i_L = delta +
+//   kappa D / V_s (the outer track delivers the turn's thrust, so it slips more), so that
+//   a_R V_R - a_L V_L = (1 - i_m) D - (delta + kappa D / V_s) V; the OCP holds delta (in a_L, a_R)
+//   and g = kappa V / V_s at the initial state, so that a plan that straightens the tracks also
+//   takes back the turn's slip difference.
 //   track-speed model (TrackModel, identified by `vcm identify`), V = (V_L+V_R)/2, D = V_R - V_L
 //     V_dot = k_u u_t - c1 V - (c0 + k_b (b_l + b_r)/2) tanh(V/v_eps) + d_V
 //     D_dot = k_d (b_l - b_r) tanh(V/v_eps) - c_d D
-// The slips i_L, i_R, i_s, the attitude (roll, pitch) and the disturbance d_V (what the
+// The slips i_L, i_R (less the turn's part, g), i_s, the attitude (roll, pitch) and the
+// disturbance d_V (what the
 // identified model misses on this soil and slope: offset-free MPC, estimated by the controller)
 // are parameters: current values, held over the horizon.
 //
@@ -116,6 +122,9 @@ struct OcpParameters {
   StateVec s0 = StateVec::Zero();
   InputVec u_prev = InputVec::Zero();  ///< previous demands (the rate limits start from them)
   double slip_l = 0.0, slip_r = 0.0, slip_s = 0.0;
+  /// g of the file comment: the yaw gain a track-speed difference loses to the slip difference
+  /// it makes [-]. Finite, >= 0 and below min(1 - slip_l, 1 - slip_r) (0: slips held as given).
+  double yaw_slip_gain = 0.0;
   double roll = 0.0, pitch = 0.0;  ///< [rad]
   double dist_v = 0.0;             ///< d_V [m/s^2], additive on V_dot
   double v_ref = 0.0;              ///< [m/s] along body x
@@ -206,7 +215,7 @@ class Ocp {
                                     double cd_scale = 1.0) const;
   /// Body forward speed V_x = (a_L V_L + a_R V_R)/2 of a state.
   double forward_speed(const StateVec& s, const OcpParameters& p) const;
-  /// The model's yaw rate psi_dot = c (a_R V_R - a_L V_L)/b of a state [rad/s].
+  /// The model's yaw rate psi_dot = c ((a_R - g) V_R - (a_L - g) V_L)/b of a state [rad/s].
   double yaw_rate(const StateVec& s, const OcpParameters& p) const;
   /// Speed limit of state k+1 (k = 0..N-1).
   double speed_limit(int k, const OcpParameters& p) const;

@@ -66,7 +66,7 @@ turn_slip_prior_weight: 0.02   #   the prior's weight [s]
 turn_slip_gain_max: 0.8        #   kappa's upper bound [-]
 turn_slip_max_ratio: 0.5       #   samples with |D / V_s| above it (spinning) are skipped
 turn_slip_min_speed_mps: 1.0   #   samples below this mean track speed are skipped
-max_model_slip: 0.4            # a track slipping more (spinning on mud): the rule controller drives
+max_model_slip: 0.8            # a track slipping more (spinning on mud): the rule controller drives
 max_cross_track_m: 3.0         # off the path beyond it (or beyond the yaw error below): the rule
 max_heading_error_deg: 30.0    #   controller drives until both are back below half
 stall_speed_mps: 0.2           # |V_x| below it while driving counts as not moving

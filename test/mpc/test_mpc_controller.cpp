@@ -170,6 +170,7 @@ TEST_P(MpcControllerTest, AnUnconvergedIterateWithinTheViolationBoundIsDriven) {
 }
 
 // The OCP's own model as the plant, one control period per step, from 1 m left of the path.
+// Its slips are held, so the controllers under test hold them too (turn_slip_model off).
 struct ModelLoop {
   Ocp model{OcpOptions{}, TrackModel{}};
   OcpParameters p;
@@ -192,6 +193,7 @@ struct ModelLoop {
 
 TEST_P(MpcControllerTest, SolvingAheadTakesTheSolutionLaunchedByTheStepBefore) {
   MpcControllerOptions o = shipped(GetParam());
+  o.turn_slip_model = false;  // the plant holds its slips
   o.solve_ahead = true;
   MpcController ahead(o);
   o.solve_ahead = false;
@@ -223,6 +225,7 @@ TEST_P(MpcControllerTest, SolvingAheadPredictsReversingInTheTravelFrame) {
   // travel frame (the vehicle turned by pi, its tracks swapped), and so does this plant; the
   // estimate given to the controllers is the world frame's.
   MpcControllerOptions o = shipped(GetParam());
+  o.turn_slip_model = false;  // the plant holds its slips
   o.solve_ahead = true;
   MpcController ahead(o);
   o.solve_ahead = false;
@@ -411,12 +414,14 @@ TEST_P(MpcControllerTest, TheHandOverToTheRuleControllerContinuesTheLastCommand)
 }
 
 TEST_P(MpcControllerTest, ASpinningTrackHandsOverToTheRuleController) {
-  MpcController c(shipped(GetParam()));  // max_model_slip 0.4
+  const MpcControllerOptions o = shipped(GetParam());
+  ASSERT_EQ(o.max_model_slip, 0.8);
+  MpcController c(o);
   ControlInput in = input(0.0, 0.0, 0.0, 3.0);
-  in.state.slip_r = 0.6;
+  in.state.slip_r = 0.85;
   ControlOutput out = c.update(in);
   EXPECT_EQ(out.status, ControlStatus::kFallback);
-  EXPECT_NE(out.reason.find("track slip 0.60 beyond the model's range"), std::string::npos)
+  EXPECT_NE(out.reason.find("track slip 0.85 beyond the model's range"), std::string::npos)
       << out.reason;
   in.t = in.state.t = 0.05;
   in.state.slip_r = 0.3;
@@ -577,6 +582,53 @@ TEST_P(MpcControllerTest, AdaptsTheTrackModelToTheMeasuredDifferenceResponse) {
   EXPECT_DOUBLE_EQ(fixed.last_parameters().k_d_scale, 1.0);
 }
 
+TEST_P(MpcControllerTest, TheTurnsSlipDifferenceIsFittedAndGoesWithThePlannedTrackSpeeds) {
+  const MpcControllerOptions o = shipped(GetParam());
+  ASSERT_TRUE(o.turn_slip_model);
+  MpcController c(o);
+  EXPECT_DOUBLE_EQ(c.turn_slip_gain(), o.turn_slip.prior_gain);
+  // A weave at 3 m/s whose slips follow i_R - i_L = 0.01 + 0.5 r: the controller's fit is a
+  // TurnSlipFit's on the same samples (its own tests check the fit).
+  TurnSlipFit reference(o.turn_slip);
+  ControlInput in;
+  for (int i = 0; i < 200; ++i) {
+    const double d = 0.9 * std::sin(2.0 * kPi * i * 0.05 / 4.0);
+    in = input(0.05 * i, 0.2, 0.0, 3.0);
+    in.state.v_l = 3.0 - 0.5 * d;
+    in.state.v_r = 3.0 + 0.5 * d;
+    const double di = 0.01 + 0.5 * reference.ratio(in.state.v_l, in.state.v_r);
+    in.state.slip_l = 0.05 - 0.5 * di;
+    in.state.slip_r = 0.05 + 0.5 * di;
+    c.update(in);
+    reference.add(in.state.slip_l, in.state.slip_r, in.state.v_l, in.state.v_r, in.dt);
+  }
+  EXPECT_NEAR(c.turn_slip_gain(), reference.gain(), 1e-12);
+  EXPECT_NEAR(c.turn_slip_gain(), 0.5, 0.02);  // 10 s of weaving against the prior's pull
+  // The OCP holds what is not the turn's and gets kappa V / V_s; its yaw rate at the present
+  // state is the estimated slips' (the last step's).
+  const OcpParameters& p = c.last_parameters();
+  const double kappa = c.turn_slip_gain(), r = reference.ratio(in.state.v_l, in.state.v_r);
+  EXPECT_NEAR(p.slip_r - p.slip_l, in.state.slip_r - in.state.slip_l - kappa * r, 1e-12);
+  EXPECT_NEAR(p.slip_r + p.slip_l, in.state.slip_r + in.state.slip_l, 1e-12);
+  EXPECT_NEAR(p.yaw_slip_gain, kappa * 3.0 / std::hypot(3.0, o.turn_slip.v_soft_mps), 1e-12);
+  const Ocp ocp(o.ocp, o.track_model);
+  OcpParameters held = p;
+  held.slip_l = in.state.slip_l;
+  held.slip_r = in.state.slip_r;
+  held.yaw_slip_gain = 0.0;
+  EXPECT_NEAR(ocp.yaw_rate(p.s0, p), ocp.yaw_rate(p.s0, held), 1e-12);
+  // Off: the slips are held as estimated.
+  MpcControllerOptions off = o;
+  off.turn_slip_model = false;
+  MpcController fixed(off);
+  fixed.update(in);
+  EXPECT_EQ(fixed.turn_slip_gain(), 0.0);
+  EXPECT_EQ(fixed.last_parameters().yaw_slip_gain, 0.0);
+  EXPECT_DOUBLE_EQ(fixed.last_parameters().slip_r, in.state.slip_r);
+  c.reset();  // forgets the ground
+  EXPECT_DOUBLE_EQ(c.turn_slip_gain(), o.turn_slip.prior_gain);
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
 
@@ -631,7 +683,7 @@ TEST_P(MpcControllerTest, OnFirmGroundAPivotIsAllowedAndThereIsNoFloor) {
 }
 
 TEST_P(MpcControllerTest, InACornerOnMudTheOuterTrackMaySpinUpWithoutAHandOver) {
-  MpcController c(shipped(GetParam()));  // max_model_slip 0.4, turn_max_model_slip 0.95
+  MpcController c(shipped(GetParam()));  // max_model_slip 0.8, turn_max_model_slip 0.95
   drive_towards_a_corner(&c, 0.035, 100);
   ASSERT_GT(c.last_parameters().speed_floor, 0.0);
   static const Path corner = [] {
@@ -641,7 +693,7 @@ TEST_P(MpcControllerTest, InACornerOnMudTheOuterTrackMaySpinUpWithoutAHandOver) 
   }();
   ControlInput in = input(5.0, 0.0, 0.0, 3.0);
   in.path = &corner;
-  in.state.slip_r = 0.7;
+  in.state.slip_r = 0.9;
   c.update(in);
   EXPECT_NE(c.handover(), MpcController::Handover::kSpinningTrack) << c.drive_reason();
   // On the straight with no corner ahead the same slip hands over (the limit of 0.95 holds only
@@ -653,7 +705,7 @@ TEST_P(MpcControllerTest, InACornerOnMudTheOuterTrackMaySpinUpWithoutAHandOver) 
     c.update(in);
   }
   in.t = in.state.t = 5.15;
-  in.state.slip_r = 0.7;
+  in.state.slip_r = 0.9;
   c.update(in);
   EXPECT_EQ(c.handover(), MpcController::Handover::kSpinningTrack) << c.drive_reason();
 }

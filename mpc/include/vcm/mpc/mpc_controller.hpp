@@ -47,8 +47,8 @@
 // rule-based controller steers to guidance's heading setpoint.
 //
 // A track slipping beyond max_model_slip (spinning on mud): the rule-based controller drives;
-// the OCP holds the slips over the horizon while the track speeds change, and a spinning track
-// makes it predict turns that do not happen.
+// beyond it the slip no longer follows the track-speed difference as the turn's slip model
+// has it (a track near its saturation slip), so the OCP would predict turns that do not happen.
 //
 // Corners (OcpOptions::w_turn_limit > 0): the OCP penalises yaw rates beyond
 // turn_rate_rest + turn_curvature V_x. The ground's traction use in straight driving is read
@@ -126,7 +126,7 @@ struct MpcControllerOptions {
   bool turn_slip_model = true;
   TurnSlipFitOptions turn_slip;  ///< its fit's options
   double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)
-  double max_model_slip = 0.4;             ///< a track slipping more: rule controller
+  double max_model_slip = 0.8;             ///< a track slipping more: rule controller
   double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
   double max_heading_error_rad = 1.0472;   ///< ... or beyond this yaw error (60 deg) [rad]
   double stall_speed_mps = 0.2;            ///< the watchdog's "not moving" [m/s]

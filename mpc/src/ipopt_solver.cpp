@@ -345,7 +345,20 @@ class IpoptSolver final : public MpcSolver {
       : MpcSolver(ocp, o),
         tnlp_(new MpcTnlpWithLambda(ocp)),
         base_(Ipopt::GetRawPtr(tnlp_)),
-        app_(IpoptApplicationFactory()) {
+        app_(make_application(o)) {}
+  std::string name() const override { return "ipopt"; }
+  // A new application (new algorithm objects, options as constructed) and a new TNLP: nothing
+  // of the solves before carries over.
+  void do_reset() override {
+    tnlp_ = new MpcTnlpWithLambda(ocp_);
+    base_ = Ipopt::GetRawPtr(tnlp_);
+    app_ = make_application(opt_);
+    first_ = true;
+  }
+
+ private:
+  static Ipopt::SmartPtr<Ipopt::IpoptApplication> make_application(const SolverOptions& o) {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
     // MUMPS allocates and frees its work arrays on every factorisation; keep glibc from
     // returning them to the kernel each time (the page faults were a large share of a solve).
     static const bool malloc_tuned = [] {
@@ -354,7 +367,7 @@ class IpoptSolver final : public MpcSolver {
       return true;
     }();
     (void)malloc_tuned;
-    auto opt = app_->Options();
+    auto opt = app->Options();
     opt->SetStringValue("sb", "yes");
     opt->SetIntegerValue("print_level", o.print_level);
     opt->SetStringValue("hessian_approximation", "exact");
@@ -373,11 +386,11 @@ class IpoptSolver final : public MpcSolver {
     opt->SetNumericValue("warm_start_slack_bound_push", 1e-6);
     opt->SetNumericValue("warm_start_slack_bound_frac", 1e-6);
     opt->SetNumericValue("warm_start_mult_bound_push", 1e-6);
-    if (app_->Initialize() != Ipopt::Solve_Succeeded) {
+    if (app->Initialize() != Ipopt::Solve_Succeeded) {
       throw std::runtime_error("Ipopt: initialisation failed");
     }
+    return app;
   }
-  std::string name() const override { return "ipopt"; }
 
  protected:
   SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool warm, double budget_s,

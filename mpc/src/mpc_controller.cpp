@@ -329,6 +329,7 @@ MpcController::~MpcController() = default;
 
 void MpcController::reset() {
   restart();
+  solver_->reset();
   dist_ = 0.0;
   if (fit_) fit_->reset();
   if (turn_fit_) turn_fit_->reset();
@@ -497,7 +498,8 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   p.yaw_slip_gain = 0.0;
   if (turn_fit_) {
     // The turn's part of the slip difference, kappa r, goes with the planned track speeds; the
-    // rest (delta) is held. At s0 the model's yaw rate is the held slips' (file comment of ocp.hpp).
+    // rest (delta) is held. At s0 the model's yaw rate is the held slips' (file comment of
+    // ocp.hpp).
     const double vl = p.s0(3), vr = p.s0(4), v = 0.5 * (vl + vr);
     const double kappa = turn_fit_->gain();
     const double di = p.slip_r - p.slip_l - kappa * turn_fit_->ratio(vl, vr);
@@ -511,6 +513,9 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   p.pitch = std::clamp(st.pitch, -0.7, 0.7);
   p.u_prev = u_applied_;
   p.v_ref = std::min(std::abs(in.setpoints.speed_mps), opt_.ocp.max_speed_mps);
+  // Before the rollout below: it must not predict with the previous step's disturbance and
+  // fitted scales (after a reset they would be a reset controller's memory).
+  complete_parameters(st);
   // The nominal trajectory: the warm start, or a rollout at the input that holds v_ref.
   if (warm) {
     *guess = *warm;
@@ -711,7 +716,6 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
   WarmStart warm, guess;
   const bool use_warm = warm_start_at(in.t, &warm);
   build_parameters(in, dir, use_warm ? &warm : nullptr, &guess);
-  complete_parameters(s);
   if (path_->past_end) {
     have_warm_ = false;
     return run_rule(in, dir, Handover::kPastEnd,
@@ -792,7 +796,6 @@ void MpcController::launch_ahead(const ControlInput& in, int dir, double budget_
   const bool use_warm = warm_start_at(nx.t, &warm);
   Ahead::Job& j = ahead_->prepare();
   build_parameters(nx, dir, use_warm ? &warm : nullptr, &j.guess);
-  complete_parameters(st);
   j.t = nx.t;
   j.generation = generation_;
   j.dir = dir;

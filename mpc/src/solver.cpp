@@ -197,6 +197,11 @@ SolveResult MpcSolver::solve(const OcpParameters& p, const WarmStart* warm, doub
   return r;
 }
 
+void MpcSolver::reset() {
+  std::lock_guard<std::mutex> one_at_a_time(solve_mutex());
+  do_reset();
+}
+
 std::vector<std::string> solver_names() {
   return {"ipopt", "nlopt"};
 }

@@ -11,8 +11,8 @@ namespace vcm::mpc {
 void TurnSlipFitOptions::validate() const {
   const check::Fields f("TurnSlipFitOptions");
   f.require(check::positive(tau_s), "tau_s", "must be > 0 [s]");
-  f.require(check::finite(prior_gain) && prior_gain >= 0.0 && prior_gain <= gain_max,
-            "prior_gain", "must be in [0, gain_max]");
+  f.require(check::finite(prior_gain) && prior_gain >= 0.0 && prior_gain <= gain_max, "prior_gain",
+            "must be in [0, gain_max]");
   f.require(check::positive(prior_weight), "prior_weight", "must be > 0 [s]");
   f.require(check::finite(gain_max) && gain_max >= 0.0 && gain_max < 1.0, "gain_max",
             "must be in [0, 1)");
@@ -45,7 +45,8 @@ void TurnSlipFit::add(double slip_l, double slip_r, double v_l, double v_r, doub
   b_ = lam * b_ + dt * (slip_r - slip_l) * phi;
   const double w = opt_.prior_weight, w0 = kOffsetPriorWeight;
   const Eigen::Matrix2d reg = Eigen::Vector2d(w0, w).asDiagonal();
-  const Eigen::Vector2d th = (a_ + reg).inverse() * (b_ + Eigen::Vector2d(0.0, w * opt_.prior_gain));
+  const Eigen::Vector2d th =
+      (a_ + reg).inverse() * (b_ + Eigen::Vector2d(0.0, w * opt_.prior_gain));
   if (!th.allFinite()) return;
   const double k = std::clamp(th(1), 0.0, opt_.gain_max);
   // With kappa at a bound, delta is the fit's best value for that kappa.

@@ -130,6 +130,28 @@ TEST_P(SolverConformance, SolversOnSeveralThreadsGiveTheSolutionsOfOneAlone) {
   }
 }
 
+TEST_P(SolverConformance, AfterResetASolveIsANewSolversBitForBit) {
+  // What a backend keeps between solves (Ipopt: MUMPS's analysis of the first) goes with
+  // reset(): a controller's reset() must make it act as a new one.
+  const OcpParameters pa = straight_params(ocp, 0.5, 0.05, 3.0, 4.0);
+  OcpParameters pb = straight_params(ocp, -1.0, -0.1, 2.5, 3.5);
+  pb.yaw_slip_gain = 0.3;
+  ASSERT_TRUE(converged(solver->solve(pa, nullptr).status));
+  solver->reset();
+  SolverOptions so;
+  so.time_budget_s = 2.0;
+  so.max_iterations = 200;
+  const SolveResult used = solver->solve(pb, nullptr);
+  const SolveResult fresh = make_solver(GetParam(), ocp, so)->solve(pb, nullptr);
+  ASSERT_TRUE(converged(fresh.status)) << fresh.brief();
+  EXPECT_EQ(used.iterations, fresh.iterations);
+  for (int k = 0; k < ocp.horizon(); ++k) {
+    for (int j = 0; j < kNu; ++j) {
+      EXPECT_EQ(used.solution.inputs[k](j), fresh.solution.inputs[k](j)) << k << " " << j;
+    }
+  }
+}
+
 TEST_P(SolverConformance, StartFarFromThePathConverges) {
   // 8 m left of the path, heading 60 degrees away from it, at rest.
   const OcpParameters p = straight_params(ocp, 8.0, deg_to_rad(60.0), 0.0, 4.0);

@@ -124,14 +124,14 @@ struct MpcControllerOptions {
   /// Model the slip difference a turn makes (TurnSlipFit, the OCP's yaw_slip_gain) instead of
   /// holding the estimated slips over the horizon.
   bool turn_slip_model = true;
-  TurnSlipFitOptions turn_slip;  ///< its fit's options
-  double corner_min_turn_rad = 0.5236;     ///< path vertices turning more are corners (30 deg)
-  double max_model_slip = 0.8;             ///< a track slipping more: rule controller
-  double max_cross_track_m = 3.0;          ///< off the path beyond it: rule controller [m]
-  double max_heading_error_rad = 1.0472;   ///< ... or beyond this yaw error (60 deg) [rad]
-  double stall_speed_mps = 0.2;            ///< the watchdog's "not moving" [m/s]
-  double stall_time_s = 4.0;               ///< not moving this long while driving: rule
-  double stall_handover_s = 5.0;           ///< how long the rule controller then drives [s]
+  TurnSlipFitOptions turn_slip;           ///< its fit's options
+  double corner_min_turn_rad = 0.5236;    ///< path vertices turning more are corners (30 deg)
+  double max_model_slip = 0.8;            ///< a track slipping more: rule controller
+  double max_cross_track_m = 3.0;         ///< off the path beyond it: rule controller [m]
+  double max_heading_error_rad = 1.0472;  ///< ... or beyond this yaw error (60 deg) [rad]
+  double stall_speed_mps = 0.2;           ///< the watchdog's "not moving" [m/s]
+  double stall_time_s = 4.0;              ///< not moving this long while driving: rule
+  double stall_handover_s = 5.0;          ///< how long the rule controller then drives [s]
   // The ground's turning limits (used when ocp.w_turn_limit > 0).
   double contact_length_m = 3.8;         ///< L, one track's ground contact length [m]
   double ground_shear_modulus_m = 0.08;  ///< K assumed in the thrust-slip curve [m]
@@ -169,6 +169,8 @@ class MpcController final : public control::Controller {
   explicit MpcController(MpcControllerOptions options);
   ~MpcController() override;
   std::string name() const override { return "mpc"; }
+  /// restart(), and forgets what was learnt (the observers, the fitted models) and what the
+  /// solver keeps between solves: the controller then acts as a new one.
   void reset() override;
   /// Clears the last command, the warm start and the fallbacks; keeps the disturbance observer
   /// and the fitted track model (what was learnt of the terrain).
@@ -244,8 +246,8 @@ class MpcController final : public control::Controller {
   void observe_disturbance(const control::ControlInput& in, int dir);
   control::ControlOutput run_rule(const control::ControlInput& in, int dir, Handover why,
                                   std::string reason);
-  /// The parameters build_parameters() leaves to the caller (disturbance, dead-reckoning
-  /// discount, fitted scales, turn limits).
+  /// The parameters of build_parameters() that come from the observers and fits (disturbance,
+  /// dead-reckoning discount, fitted scales, turn limits).
   void complete_parameters(const VehicleState& s);
   /// What the step does with last_: drive it, the safe command, or a fallback.
   control::ControlOutput use_result(const control::ControlInput& in, int dir, Gear gear);

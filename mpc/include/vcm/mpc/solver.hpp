@@ -88,6 +88,10 @@ class MpcSolver {
                     int max_iterations = -1);
   const Ocp& ocp() const { return ocp_; }
   const SolverOptions& options() const { return opt_; }
+  /// Forgets what the backend keeps between solves (Ipopt: its algorithm objects and MUMPS's
+  /// analysis, which later solves reuse), so that the next solve is a new solver's. Waits for a
+  /// solve in progress on another thread.
+  void reset();
 
  protected:
   MpcSolver(const Ocp& ocp, SolverOptions opt);
@@ -95,6 +99,7 @@ class MpcSolver {
   /// `max_iterations` iterations (NLopt: 5 evaluations per iteration).
   virtual SolveResult do_solve(const OcpParameters& p, const WarmStart& start, bool warm,
                                double budget_s, int max_iterations) = 0;
+  virtual void do_reset() {}
   const Ocp& ocp_;
   SolverOptions opt_;
 };

@@ -519,6 +519,13 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
   // The nominal trajectory: the warm start, or a rollout at the input that holds v_ref.
   if (warm) {
     *guess = *warm;
+    // The estimate's yaw is wrapped to (-pi, pi], the shifted solution's is continuous: where
+    // the yaw crossed +-pi since, the whole warm start turns by the same 2 pi (the dynamics do
+    // not change with it), or it would start every stage a full turn from the reference.
+    const double turns = std::round((p.s0(2) - guess->primal.states[0](2)) / (2.0 * kPi));
+    if (turns != 0.0) {
+      for (StateVec& x : guess->primal.states) x(2) += 2.0 * kPi * turns;
+    }
     guess->primal.states[0] = p.s0;
   } else {
     const TrackModel& m = opt_.track_model;
@@ -571,7 +578,15 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
     const double s = path_->project(q, s_prev, s_prev + step_max, &pt, &head);
     s_prev = s;
     p.ref_point[k] = pt;
-    p.ref_normal[k] = Eigen::Vector2d(-std::sin(head), std::cos(head));
+    // The normal is the direction from the reference point to the nominal position (the
+    // segment's normal where the projection falls inside a segment). Where the projection is
+    // clamped (at a vertex on the outside of a corner, or at the window's end), the segment's
+    // normal would measure the offset to that segment's line extended past the clamp, and a plan
+    // could follow the next leg's line backwards, away from the corner, at no cost.
+    const Eigen::Vector2d nrm(-std::sin(head), std::cos(head));
+    const Eigen::Vector2d dq = q - pt;
+    const double dn = dq.norm();
+    p.ref_normal[k] = dn > 1e-3 ? (dq.dot(nrm) >= 0.0 ? 1.0 : -1.0) * dq / dn : nrm;
     p.ref_heading[k] = unwrap_ref + wrap_angle(head - unwrap_ref);
     unwrap_ref = p.ref_heading[k];
     // The stage whose reference passes a corner vertex is pulled to it.

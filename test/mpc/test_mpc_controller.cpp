@@ -629,6 +629,69 @@ TEST_P(MpcControllerTest, TheTurnsSlipDifferenceIsFittedAndGoesWithThePlannedTra
   EXPECT_DOUBLE_EQ(c.turn_slip_gain(), o.turn_slip.prior_gain);
 }
 
+TEST_P(MpcControllerTest, AYawThatCrossesPiChangesNothingButItsRepresentation) {
+  // West along y = 0 with the yaw weaving across +-pi (the estimate wraps it to (-pi, pi]),
+  // against the same drive turned by 90 degrees (south, no wrap): the MPC is invariant to the
+  // rotation, so the commands agree step for step, with the shipped per-step iteration limit.
+  static const Path west{{Vec2(0.0, 0.0), Vec2(-300.0, 0.0)}};
+  static const Path south{{Vec2(0.0, 0.0), Vec2(0.0, -300.0)}};
+  MpcControllerOptions o = shipped(GetParam());
+  o.step_max_iterations =
+      load_mpc_options(std::string(VCM_SOURCE_DIR) + "/config/controllers/mpc.yaml")
+          .step_max_iterations;
+  ASSERT_GT(o.step_max_iterations, 0);
+  MpcController a(o), b(o);
+  int wrapped = 0;
+  for (int i = 0; i < 40; ++i) {
+    const double t = 0.05 * i, psi = kPi + 0.03 * std::sin(2.0 * kPi * t / 0.5);
+    ControlInput ia = input(t, 0.4, wrap_angle(psi), 3.0);
+    ia.state.pose.x = -3.0 * t;
+    ia.path = &west;
+    ControlInput ib = ia;  // turned by +90 degrees: (x, y) -> (-y, x)
+    ib.state.pose = Pose2{-ia.state.pose.y, ia.state.pose.x, wrap_angle(psi + 0.5 * kPi)};
+    ib.path = &south;
+    wrapped += ia.state.pose.yaw < 0.0;
+    const ControlOutput ca = a.update(ia), cb = b.update(ib);
+    ASSERT_EQ(ca.status, cb.status) << "step " << i << ": " << ca.reason << " / " << cb.reason;
+    EXPECT_NEAR(ca.command.throttle, cb.command.throttle, 1e-3) << "step " << i;
+    EXPECT_NEAR(ca.command.brake_l, cb.command.brake_l, 1e-3) << "step " << i;
+    EXPECT_NEAR(ca.command.brake_r, cb.command.brake_r, 1e-3) << "step " << i;
+  }
+  EXPECT_GE(wrapped, 10);
+  EXPECT_LE(wrapped, 30);
+}
+
+TEST_P(MpcControllerTest, PastASharpCornersVertexTheCrossTrackIsTheDistanceToTheReference) {
+  // East for 20 m, then back west-north-west (a 158-degree turn). At 4 m/s 3 m before the
+  // vertex, the nominal trajectory runs on past it, where its points project onto the start of
+  // the next leg (clamped there: the search window never goes back): the cross-track normal
+  // must point from that reference to the point, not be the next leg's normal, which would
+  // let a plan follow that leg's line backwards, away from the corner, at no cost.
+  static const Path corner{{Vec2(0.0, 0.0), Vec2(20.0, 0.0), Vec2(0.0, 8.0)}};
+  MpcController c(shipped(GetParam()));
+  ControlInput in = input(0.0, 0.5, 0.0, 4.0);
+  in.state.pose.x = 17.0;
+  in.path = &corner;
+  c.update(in);
+  const OcpParameters& p = c.last_parameters();
+  const Vec2 t1(1.0, 0.0), t2 = (corner.points[2] - corner.points[1]).normalized();
+  int on_first = 0, on_next = 0;
+  for (size_t k = 0; k < p.ref_point.size(); ++k) {
+    const Vec2& n = p.ref_normal[k];
+    EXPECT_NEAR(n.norm(), 1.0, 1e-12) << "stage " << k;
+    if (std::abs(p.ref_point[k].y()) < 1e-9 && p.ref_point[k].x() < 20.0) {
+      ++on_first;  // inside the first leg: its normal
+      EXPECT_NEAR(n.dot(t1), 0.0, 1e-9) << "stage " << k;
+      EXPECT_GT(n.y(), 0.0) << "stage " << k;
+    } else {
+      ++on_next;
+      EXPECT_GT(std::abs(n.dot(t2)), 0.5) << "stage " << k << ": the next leg's normal";
+    }
+  }
+  EXPECT_GE(on_first, 1);
+  EXPECT_GE(on_next, 10);
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, MpcControllerTest, ::testing::ValuesIn(solver_names()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
 

@@ -141,8 +141,10 @@ struct OcpParameters {
   /// The speed_floor term's floor [m/s] (0: off): on ground that does not allow a pivot, the
   /// speed below which the vehicle cannot make the turn ahead. Finite, >= 0.
   double speed_floor = 0.0;
-  std::vector<Eigen::Vector2d> ref_point;     ///< r_k
-  std::vector<Eigen::Vector2d> ref_normal;    ///< n_k, unit, left of the path
+  std::vector<Eigen::Vector2d> ref_point;  ///< r_k
+  /// n_k, unit, on the left of the path: the segment's normal, or where the projection is
+  /// clamped (a vertex on a corner's outside) the direction from r_k to the nominal position.
+  std::vector<Eigen::Vector2d> ref_normal;
   std::vector<double> ref_heading;            ///< theta_k [rad], unwrapped
   std::vector<double> obs_distance;           ///< d_k at pbar_k [m] (large: none)
   std::vector<Eigen::Vector2d> obs_gradient;  ///< g_k

@@ -347,14 +347,10 @@ class IpoptSolver final : public MpcSolver {
         base_(Ipopt::GetRawPtr(tnlp_)),
         app_(make_application(o)) {}
   std::string name() const override { return "ipopt"; }
-  // A new application (new algorithm objects, options as constructed) and a new TNLP: nothing
-  // of the solves before carries over.
-  void do_reset() override {
-    tnlp_ = new MpcTnlpWithLambda(ocp_);
-    base_ = Ipopt::GetRawPtr(tnlp_);
-    app_ = make_application(opt_);
-    first_ = true;
-  }
+  // The next solve is OptimizeTNLP, not ReOptimizeTNLP: new algorithm objects and a new MUMPS
+  // analysis, so nothing of the solves before carries over (the TNLP keeps only the last
+  // solve's outputs; SolverConformance checks the next solve bit for bit).
+  void do_reset() override { first_ = true; }
 
  private:
   static Ipopt::SmartPtr<Ipopt::IpoptApplication> make_application(const SolverOptions& o) {

@@ -582,11 +582,14 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
     // segment's normal where the projection falls inside a segment). Where the projection is
     // clamped (at a vertex on the outside of a corner, or at the window's end), the segment's
     // normal would measure the offset to that segment's line extended past the clamp, and a plan
-    // could follow the next leg's line backwards, away from the corner, at no cost.
+    // could follow the next leg's line backwards, away from the corner, at no cost. Not at the
+    // path's end: there the last leg's line extended is the reference (arrival is guidance's,
+    // and a point there would pull every plan to a stop on it).
     const Eigen::Vector2d nrm(-std::sin(head), std::cos(head));
     const Eigen::Vector2d dq = q - pt;
     const double dn = dq.norm();
-    p.ref_normal[k] = dn > 1e-3 ? (dq.dot(nrm) >= 0.0 ? 1.0 : -1.0) * dq / dn : nrm;
+    const bool at_end = s >= path_->length() - 1e-9;
+    p.ref_normal[k] = dn > 1e-3 && !at_end ? (dq.dot(nrm) >= 0.0 ? 1.0 : -1.0) * dq / dn : nrm;
     p.ref_heading[k] = unwrap_ref + wrap_angle(head - unwrap_ref);
     unwrap_ref = p.ref_heading[k];
     // The stage whose reference passes a corner vertex is pulled to it.

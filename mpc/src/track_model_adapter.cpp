@@ -1,6 +1,5 @@
 #include "vcm/mpc/track_model_adapter.hpp"
 
-#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -22,8 +21,11 @@ void TrackModelAdapterOptions::validate() const {
 
 TrackModelAdapter::TrackModelAdapter(TrackModelAdapterOptions options, double k_d, double c_d,
                                      double v_eps)
-    : opt_(options), k_d_(k_d), c_d_(c_d), v_eps_(v_eps) {
-  opt_.validate();
+    : opt_((options.validate(), options)),  // validated before the fit is built from them
+      k_d_(k_d),
+      c_d_(c_d),
+      v_eps_(v_eps),
+      fit_(opt_.tau_s, Eigen::Vector2d::Ones(), Eigen::Vector2d::Constant(opt_.prior_weight)) {
   if (!(std::isfinite(k_d) && k_d > 0.0 && std::isfinite(c_d) && c_d > 0.0 && v_eps > 0.0)) {
     throw std::invalid_argument("TrackModelAdapter: k_d, c_d and v_eps must be finite and > 0");
   }
@@ -37,25 +39,15 @@ void TrackModelAdapter::add(double d_then, double v_then, double db, double d_no
   if (std::abs(v_then) < opt_.min_speed_mps) return;
   // D_dot = s_k [k_d db sigma] + s_c [-c_d D]: linear in the scales.
   const Eigen::Vector2d phi(k_d_ * db * std::tanh(v_then / v_eps_), -c_d_ * d_then);
-  const double y = (d_now - d_then) / dt;
-  const double lam = std::exp(-dt / opt_.tau_s);
-  a_ = lam * a_ + dt * phi * phi.transpose();
-  b_ = lam * b_ + dt * y * phi;
-  const double w = opt_.prior_weight;
-  const Eigen::Vector2d th =
-      (a_ + w * Eigen::Matrix2d::Identity()).inverse() * (b_ + w * Eigen::Vector2d::Ones());
-  if (!th.allFinite()) return;
-  const double sk = std::clamp(th(0), 1.0, opt_.kd_scale_max);
-  // With s_k at a bound, s_c is the fit's best value for that s_k (not the unconstrained one).
-  const double sc = sk == th(0) ? th(1) : (b_(1) + w - a_(1, 0) * sk) / (a_(1, 1) + w);
-  if (!std::isfinite(sc)) return;
-  scales_(0) = sk;
-  scales_(1) = std::clamp(sc, opt_.cd_scale_min, 1.0 / opt_.cd_scale_min);
+  fit_.add(phi, (d_now - d_then) / dt, dt);
+  Eigen::Vector2d th;
+  if (!fit_.solve(0, 1.0, opt_.kd_scale_max, &th)) return;
+  scales_(0) = th(0);
+  scales_(1) = std::clamp(th(1), opt_.cd_scale_min, 1.0 / opt_.cd_scale_min);
 }
 
 void TrackModelAdapter::reset() {
-  a_.setZero();
-  b_.setZero();
+  fit_.reset();
   scales_.setOnes();
 }
 

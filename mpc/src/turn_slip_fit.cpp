@@ -1,6 +1,5 @@
 #include "vcm/mpc/turn_slip_fit.hpp"
 
-#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
@@ -21,8 +20,10 @@ void TurnSlipFitOptions::validate() const {
   f.require(check::positive(min_speed_mps), "min_speed_mps", "must be > 0 [m/s]");
 }
 
-TurnSlipFit::TurnSlipFit(TurnSlipFitOptions options) : opt_(options) {
-  opt_.validate();
+TurnSlipFit::TurnSlipFit(TurnSlipFitOptions options)
+    : opt_((options.validate(), options)),  // validated before the fit is built from them
+      fit_(opt_.tau_s, Eigen::Vector2d(0.0, opt_.prior_gain),
+           Eigen::Vector2d(kOffsetPriorWeight, opt_.prior_weight)) {
   reset();
 }
 
@@ -39,24 +40,15 @@ void TurnSlipFit::add(double slip_l, double slip_r, double v_l, double v_r, doub
   if (0.5 * (v_l + v_r) < opt_.min_speed_mps) return;
   const double r = ratio(v_l, v_r);
   if (std::abs(r) > opt_.max_ratio) return;
-  const Eigen::Vector2d phi(1.0, r);
-  const double lam = std::exp(-dt / opt_.tau_s);
-  a_ = lam * a_ + dt * phi * phi.transpose();
-  b_ = lam * b_ + dt * (slip_r - slip_l) * phi;
-  const double w = opt_.prior_weight, w0 = kOffsetPriorWeight;
-  const Eigen::Matrix2d reg = Eigen::Vector2d(w0, w).asDiagonal();
-  const Eigen::Vector2d th =
-      (a_ + reg).inverse() * (b_ + Eigen::Vector2d(0.0, w * opt_.prior_gain));
-  if (!th.allFinite()) return;
-  const double k = std::clamp(th(1), 0.0, opt_.gain_max);
-  // With kappa at a bound, delta is the fit's best value for that kappa.
-  offset_ = k == th(1) ? th(0) : (b_(0) - a_(0, 1) * k) / (a_(0, 0) + w0);
-  gain_ = k;
+  Eigen::Vector2d th;
+  fit_.add(Eigen::Vector2d(1.0, r), slip_r - slip_l, dt);
+  if (!fit_.solve(1, 0.0, opt_.gain_max, &th)) return;
+  offset_ = th(0);
+  gain_ = th(1);
 }
 
 void TurnSlipFit::reset() {
-  a_.setZero();
-  b_.setZero();
+  fit_.reset();
   gain_ = opt_.prior_gain;
   offset_ = 0.0;
 }

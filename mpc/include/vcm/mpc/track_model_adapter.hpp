@@ -16,6 +16,8 @@
 
 #include <Eigen/Core>
 
+#include "vcm/mpc/forgetting_fit.hpp"
+
 namespace vcm::mpc {
 
 struct TrackModelAdapterOptions {
@@ -45,8 +47,7 @@ class TrackModelAdapter {
  private:
   TrackModelAdapterOptions opt_;
   double k_d_, c_d_, v_eps_;
-  Eigen::Matrix2d a_ = Eigen::Matrix2d::Zero();
-  Eigen::Vector2d b_ = Eigen::Vector2d::Zero();
+  ForgettingFit2 fit_;
   Eigen::Vector2d scales_ = Eigen::Vector2d::Ones();
 };
 

@@ -18,6 +18,8 @@
 
 #include <Eigen/Core>
 
+#include "vcm/mpc/forgetting_fit.hpp"
+
 namespace vcm::mpc {
 
 struct TurnSlipFitOptions {
@@ -48,14 +50,13 @@ class TurnSlipFit {
   /// delta [-].
   double offset() const { return offset_; }
   /// The information about kappa gathered (the weighted sum of r^2 over the window) [s].
-  double excitation() const { return a_(1, 1); }
+  double excitation() const { return fit_.information(1); }
   void reset();
   const TurnSlipFitOptions& options() const { return opt_; }
 
  private:
   TurnSlipFitOptions opt_;
-  Eigen::Matrix2d a_ = Eigen::Matrix2d::Zero();
-  Eigen::Vector2d b_ = Eigen::Vector2d::Zero();
+  ForgettingFit2 fit_;
   double gain_ = 0.0, offset_ = 0.0;
 };
 

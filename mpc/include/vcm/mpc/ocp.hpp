@@ -25,7 +25,7 @@
 // are parameters: current values, held over the horizon.
 //
 // Cost (each a named term, testable alone; k = 1..N on states, k = 0..N-1 on inputs):
-//   cross_track  w_ct  sum (n_k . (p_k - r_k))^2     lateral offset to the reference segment
+//   cross_track  w_ct  sum (n_k . (p_k - r_k))^2     offset to the reference point along n_k
 //   heading      w_h   sum (psi_k - theta_k)^2       theta_k unwrapped near the current yaw
 //   speed        w_v   sum (V_x,k - v_ref)^2
 //   effort       sum w_thr u_t^2 + w_brk (b_l^2 + b_r^2)

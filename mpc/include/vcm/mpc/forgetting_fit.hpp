@@ -4,7 +4,7 @@
 //
 // Minimises sum_j lambda^(T - t_j) dt_j (y_j - phi_j . theta)^2 + sum_i w_i (theta_i - p_i)^2,
 // lambda = exp(-dt / tau_s) per sample. Units are the caller's. The constructor throws
-// std::invalid_argument unless tau_s > 0 and the weights are finite and > 0.
+// std::invalid_argument unless tau_s > 0, the prior finite and the weights finite and > 0.
 #pragma once
 
 #include <Eigen/Core>

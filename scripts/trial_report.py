@@ -19,12 +19,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
-# Metrics shown as box plots: key, label, lower is better.
+# Metrics shown as box plots: key, label.
 BOX_METRICS = [
     ("cross_track_rms_m", "cross-track rms [m]"),
     ("cross_track_max_m", "cross-track max [m]"),
     ("heading_rms_deg", "heading rms [deg]"),
     ("speed_rms_mps", "speed rms [m/s]"),
+    ("speed_ratio_mean", "speed / setpoint, mean"),
     ("min_clearance_m", "min clearance [m]"),
     ("est_position_rms_m", "estimate position rms [m]"),
     ("sim_time_s", "mission time [s]"),

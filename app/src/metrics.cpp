@@ -14,6 +14,25 @@ std::optional<double> Rms::value() const {
   return std::sqrt(sum2_ / static_cast<double>(n_));
 }
 
+void SpeedTracking::add(double setpoint_mps, double v_mps) {
+  if (!std::isfinite(setpoint_mps) || !std::isfinite(v_mps)) return;
+  if (std::abs(setpoint_mps) < kMinSetpointMps) return;
+  const double r = v_mps / setpoint_mps;
+  ratio_sum_ += r;
+  if (r > 1.0 + kOverFraction) ++over_;
+  ++n_;
+}
+
+std::optional<double> SpeedTracking::ratio_mean() const {
+  if (n_ == 0) return std::nullopt;
+  return ratio_sum_ / static_cast<double>(n_);
+}
+
+std::optional<double> SpeedTracking::overspeed_share() const {
+  if (n_ == 0) return std::nullopt;
+  return static_cast<double>(over_) / static_cast<double>(n_);
+}
+
 std::optional<double> percentile(std::vector<double> v, double p) {
   if (v.empty()) return std::nullopt;
   std::sort(v.begin(), v.end());
@@ -84,6 +103,8 @@ std::string summary_to_json(const Summary& s) {
   j["derating_s"] = opt(s.derating_s);
   j["health_stops"] =
       s.health_stops ? nlohmann::ordered_json(*s.health_stops) : nlohmann::ordered_json(nullptr);
+  j["speed_ratio_mean"] = opt(s.speed_ratio_mean);
+  j["overspeed_share"] = opt(s.overspeed_share);
   return j.dump(2) + "\n";
 }
 
@@ -111,6 +132,10 @@ std::string summary_table(const Summary& s) {
       num(s.cross_track_rms_m, "%.2f m") + " / " + num(s.cross_track_max_m, "%.2f m"));
   row("heading rms", num(s.heading_rms_deg, "%.2f deg"));
   row("speed rms", num(s.speed_rms_mps, "%.2f m/s"));
+  row("speed / setpoint",
+      num(s.speed_ratio_mean, "%.3f") + " (" +
+          num(s.overspeed_share ? std::optional<double>(100.0 * *s.overspeed_share) : std::nullopt,
+              "%.1f %% of the steps 10 %% above)"));
   row("collisions", std::to_string(s.collisions));
   row("min clearance", num(s.min_clearance_m, "%.2f m"));
   row("est. position rms", num(s.est_position_rms_m, "%.3f m"));

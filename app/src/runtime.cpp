@@ -170,6 +170,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   std::vector<double> ctrl_ms;
   ctrl_ms.reserve(static_cast<size_t>(steps_max) + 1);
   Rms xt_rms, head_rms, speed_rms, est_pos_rms, est_head_rms, est_slip_rms;
+  SpeedTracking speed_tracking;
   double xt_max = 0.0, min_clear = std::numeric_limits<double>::infinity();
   bool in_contact = false;
   size_t next_wp = 0;  // truth-scored waypoint progress
@@ -285,6 +286,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       }
       head_rms.add(rad_to_deg(ref.heading_error));
       speed_rms.add(sp.speed_mps - tr.vx);
+      speed_tracking.add(sp.speed_mps, tr.vx);
       if (score_estimate && est.valid) {
         est_pos_rms.add(std::hypot(est.pose.x - tr.pose.x, est.pose.y - tr.pose.y));
         est_head_rms.add(rad_to_deg(wrap_angle(est.pose.yaw - tr.pose.yaw)));
@@ -369,6 +371,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
   if (xt_rms.count() > 0) sum.cross_track_max_m = xt_max;
   sum.heading_rms_deg = head_rms.value();
   sum.speed_rms_mps = speed_rms.value();
+  sum.speed_ratio_mean = speed_tracking.ratio_mean();
+  sum.overspeed_share = speed_tracking.overspeed_share();
   if (std::isfinite(min_clear)) sum.min_clearance_m = min_clear;
   sum.est_position_rms_m = est_pos_rms.value();
   sum.est_heading_rms_deg = est_head_rms.value();

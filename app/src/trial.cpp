@@ -53,7 +53,8 @@ const std::vector<std::pair<std::string, Better>>& compared_metrics() {
       {"min_clearance_m", Better::kHigher},    {"est_position_rms_m", Better::kLower},
       {"est_heading_rms_deg", Better::kLower}, {"est_slip_rms", Better::kLower},
       {"sim_time_s", Better::kLower},          {"ctrl_ms_p99", Better::kLower},
-      {"fallbacks", Better::kLower},           {"exceptions", Better::kLower}};
+      {"fallbacks", Better::kLower},           {"exceptions", Better::kLower},
+      {"overspeed_share", Better::kLower}};
   return m;
 }
 

@@ -523,7 +523,7 @@ bool MpcController::build_parameters(const ControlInput& in, int dir, const Warm
     // the yaw crossed +-pi since, the whole warm start turns by the same 2 pi (the dynamics do
     // not change with it), or it would start every stage a full turn from the reference.
     const double turns = std::round((p.s0(2) - guess->primal.states[0](2)) / (2.0 * kPi));
-    if (turns != 0.0) {
+    if (std::isfinite(turns) && turns != 0.0) {
       for (StateVec& x : guess->primal.states) x(2) += 2.0 * kPi * turns;
     }
     guess->primal.states[0] = p.s0;

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include <nlohmann/json.hpp>
 
 namespace vcm::app {
@@ -15,6 +18,24 @@ TEST(Metrics, Rms) {
   // sqrt((9 + 16) / 2)
   EXPECT_NEAR(*r.value(), std::sqrt(12.5), 1e-12);
   EXPECT_EQ(r.count(), 2u);
+}
+
+TEST(Metrics, SpeedTrackingIsTheMeanRatioToTheSetpointAndTheShareFarAboveIt) {
+  SpeedTracking t;
+  EXPECT_FALSE(t.ratio_mean());
+  EXPECT_FALSE(t.overspeed_share());
+  t.add(0.4, 3.0);  // below the setpoint that counts: a stop, a creep
+  t.add(-0.2, 1.0);
+  t.add(std::nan(""), 1.0);
+  t.add(2.0, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(t.count(), 0u);
+  t.add(2.0, 2.0);    // 1.0
+  t.add(2.0, 2.3);    // 1.15: above by more than 10 %
+  t.add(2.0, 2.19);   // 1.095: not
+  t.add(-1.0, -0.5);  // backwards at half the setpoint: 0.5
+  ASSERT_EQ(t.count(), 4u);
+  EXPECT_NEAR(*t.ratio_mean(), (1.0 + 1.15 + 1.095 + 0.5) / 4.0, 1e-12);
+  EXPECT_NEAR(*t.overspeed_share(), 0.25, 1e-12);
 }
 
 TEST(Metrics, Percentile) {
@@ -43,10 +64,11 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
       "ctrl_ms_max", "fallbacks", "exceptions", "wall_time_s",
       // after the contract's keys: perception (null: not perceived), the supervisor's holds,
       // laser odometry (null: not used), the controller selector (null: another controller),
-      // the health monitor (null: none ran)
+      // the health monitor (null: none ran), the speed tracking (null: no setpoint to keep)
       "perception_precision", "perception_recall", "perception_ms_p50", "perception_ms_p99",
       "holds", "laser_odometry_ok", "laser_odometry_degenerate", "laser_odometry_failed",
-      "switches", "auto_mpc_share", "derating_s", "health_stops"};
+      "switches", "auto_mpc_share", "derating_s", "health_stops", "speed_ratio_mean",
+      "overspeed_share"};
   ASSERT_EQ(j.size(), keys.size());
   size_t i = 0;
   for (auto it = j.begin(); it != j.end(); ++it, ++i) EXPECT_EQ(it.key(), keys[i]);
@@ -56,6 +78,8 @@ TEST(Metrics, SummaryJsonHasEveryContractKeyInOrderAndNulls) {
   EXPECT_TRUE(j["auto_mpc_share"].is_null());
   EXPECT_TRUE(j["derating_s"].is_null());
   EXPECT_TRUE(j["health_stops"].is_null());
+  EXPECT_TRUE(j["speed_ratio_mean"].is_null());
+  EXPECT_TRUE(j["overspeed_share"].is_null());
   EXPECT_TRUE(j["est_slip_rms"].is_null());
   EXPECT_TRUE(j["min_clearance_m"].is_null());
   EXPECT_TRUE(j["perception_precision"].is_null());

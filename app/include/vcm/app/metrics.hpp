@@ -24,6 +24,26 @@ class Rms {
   size_t n_ = 0;
 };
 
+/// How a controller keeps guidance's speed setpoint: over the steps whose setpoint is at least
+/// `min_setpoint_mps` in magnitude, the mean of v / setpoint (1: on the setpoint; also backwards,
+/// both negative) and the share of steps more than `over_fraction` above it.
+class SpeedTracking {
+ public:
+  static constexpr double kMinSetpointMps = 0.5;
+  static constexpr double kOverFraction = 0.1;
+  /// setpoint and v [m/s], signed (forward positive). Non-finite values are skipped.
+  void add(double setpoint_mps, double v_mps);
+  size_t count() const { return n_; }
+  /// Empty when no step counted.
+  std::optional<double> ratio_mean() const;
+  std::optional<double> overspeed_share() const;
+
+ private:
+  double ratio_sum_ = 0.0;
+  size_t over_ = 0;
+  size_t n_ = 0;
+};
+
 /// The p-th percentile (0..100) by linear interpolation between order statistics; empty input
 /// gives an empty result.
 std::optional<double> percentile(std::vector<double> values, double p);
@@ -76,6 +96,10 @@ struct Summary {
   /// for a temperature past its limit.
   std::optional<double> derating_s;
   std::optional<int> health_stops;
+  /// SpeedTracking over the scored steps (null without a setpoint of 0.5 m/s or more): the
+  /// mean of the true forward speed over the setpoint, and the share of steps 10 % above it.
+  std::optional<double> speed_ratio_mean;
+  std::optional<double> overspeed_share;
 };
 
 /// Keys whose values are timings (they differ between otherwise identical runs).

@@ -73,10 +73,10 @@ void VehicleServerOptions::validate() const {
 std::string vehicle_summary_json(const VehicleSummary& v) {
   // The keys of vcm sim, then this side's; what only the module knows is null.
   nlohmann::ordered_json j = nlohmann::ordered_json::parse(summary_to_json(v.base));
-  for (const char* k : {"controller", "solver", "estimator", "speed_rms_mps", "est_position_rms_m",
-                        "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99",
-                        "ctrl_ms_max", "fallbacks", "exceptions", "holds", "speed_ratio_mean",
-                        "overspeed_share"}) {
+  for (const char* k :
+       {"controller", "solver", "estimator", "speed_rms_mps", "est_position_rms_m",
+        "est_heading_rms_deg", "est_slip_rms", "ctrl_ms_p50", "ctrl_ms_p99", "ctrl_ms_max",
+        "fallbacks", "exceptions", "holds", "speed_ratio_mean", "overspeed_share"}) {
     j[k] = nullptr;
   }
   j["watchdog_trips"] = v.watchdog_trips;

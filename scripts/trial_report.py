@@ -119,7 +119,7 @@ def trajectory_plot(scen, runs, colour_of):
 def box_plot(metric, title, rows, labels, colour_of):
     data, names = [], []
     for lab in labels:
-        vals = [num(r[metric]) for r in rows if label_of(r) == lab]
+        vals = [num(r.get(metric)) for r in rows if label_of(r) == lab]
         vals = [v for v in vals if v is not None]
         if vals:
             data.append(vals)
@@ -248,7 +248,8 @@ def main(d):
     # Means per scenario and controller.
     parts.append("<h2>Means per scenario</h2><table><tr><th>scenario</th><th>controller</th>"
                  "<th>runs</th><th>completed</th><th>cross-track rms [m]</th><th>heading rms [deg]</th>"
-                 "<th>speed rms [m/s]</th><th>collisions</th><th>ctrl p99 [ms]</th></tr>")
+                 "<th>speed rms [m/s]</th><th>speed / setpoint</th><th>mission time [s]</th>"
+                 "<th>collisions</th><th>ctrl p99 [ms]</th></tr>")
     for s in scenarios:
         for lab in labels:
             sel = [r for r in rows if r["scenario"] == s and label_of(r) == lab]
@@ -256,7 +257,7 @@ def main(d):
                 continue
 
             def mean(key):
-                vals = [num(r[key]) for r in sel]
+                vals = [num(r.get(key)) for r in sel]
                 vals = [v for v in vals if v is not None]
                 return sum(vals) / len(vals) if vals else None
 
@@ -264,6 +265,7 @@ def main(d):
             parts.append(f"<tr><td>{html.escape(s)}</td><td>{html.escape(lab)}</td><td>{len(sel)}</td>"
                          f"<td>{done}</td><td>{fmt(mean('cross_track_rms_m'))}</td>"
                          f"<td>{fmt(mean('heading_rms_deg'), 2)}</td><td>{fmt(mean('speed_rms_mps'))}</td>"
+                         f"<td>{fmt(mean('speed_ratio_mean'))}</td><td>{fmt(mean('sim_time_s'), 1)}</td>"
                          f"<td>{fmt(mean('collisions'), 1)}</td><td>{fmt(mean('ctrl_ms_p99'), 4)}</td></tr>")
     parts.append("</table>")
 

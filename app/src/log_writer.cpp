@@ -11,7 +11,8 @@ const char* LogWriter::header() {
          "brake_l,brake_r,gear,ref_x,ref_y,cross_track,heading_err,speed_sp,ctrl_ms,"
          "vy,roll,pitch,v_l,v_r,clearance,est_sigma,gear_engaged,ctrl_status,mode,"
          "speed_factor,throttle_ceiling,temp_coolant,temp_trans_oil,temp_brake_l,temp_brake_r,"
-         "temp_electronics,event";
+         "temp_electronics,est_var_x,est_cov_xy,est_cov_x_yaw,est_var_y,est_cov_y_yaw,est_var_yaw,"
+         "event";
 }
 
 LogWriter::LogWriter(const std::string& path) : path_(path) {
@@ -37,17 +38,25 @@ void LogWriter::write(const LogRow& r) {
     }
     ev += '"';
   }
+  char cov[160] = ",,,,,";
+  bool known = false;
+  for (double v : r.est_pose_cov) known = known || v != 0.0;
+  if (known) {
+    const auto& c = r.est_pose_cov;
+    std::snprintf(cov, sizeof cov, "%.6g,%.6g,%.6g,%.6g,%.6g,%.6g", c[0], c[1], c[2], c[3], c[4],
+                  c[5]);
+  }
   std::fprintf(
       f_,
       "%.3f,%.4f,%.4f,%.6f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f,"
       "%d,%.4f,%.4f,%.4f,%.6f,%.4f,%.4f,%.4f,%.6f,%.6f,%.4f,%.4f,%.3f,%.4f,%d,%s,%s,%.3f,%.3f,"
-      "%.1f,%.1f,%.1f,%.1f,%.1f,%s\n",
+      "%.1f,%.1f,%.1f,%.1f,%.1f,%s,%s\n",
       r.t, r.x, r.y, r.yaw, r.vx, r.wz, r.slip_l, r.slip_r, r.est_x, r.est_y, r.est_yaw,
       r.est_slip_l, r.est_slip_r, r.throttle, r.brake_l, r.brake_r, r.gear, r.ref_x, r.ref_y,
       r.cross_track, r.heading_err, r.speed_sp, r.ctrl_ms, r.vy, r.roll, r.pitch, r.v_l, r.v_r,
       r.clearance, r.est_sigma, r.gear_engaged, r.ctrl_status, r.mode, r.speed_factor,
       r.throttle_ceiling, r.temp_coolant, r.temp_trans_oil, r.temp_brake_l, r.temp_brake_r,
-      r.temp_electronics, ev.c_str());
+      r.temp_electronics, cov, ev.c_str());
 }
 
 void LogWriter::close() {

@@ -328,6 +328,7 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       row.v_r = tr.v_r;
       row.clearance = clearance;
       row.est_sigma = est.position_sigma_m;
+      row.est_pose_cov = est.pose_cov;
       row.gear_engaged = static_cast<int>(tr.gear);
       row.ctrl_status = control::to_string(out.status);
       row.mode = to_string(r.decision.mode);

@@ -759,6 +759,8 @@ void SlipEstimator::assess() {
     }
     s.slip_s = std::abs(v.vx) < v0 ? 0.0 : x[kSlipS];
     s.position_sigma_m = std::sqrt(std::max(c.ekf.P(kX, kX), c.ekf.P(kY, kY)));  // as for kLost
+    const StateCov& cp = c.ekf.P;
+    s.pose_cov = {cp(kX, kX), cp(kX, kY), cp(kX, kYaw), cp(kY, kY), cp(kY, kYaw), cp(kYaw, kYaw)};
   }
   s.valid = st == EstimatorStatus::kOk || st == EstimatorStatus::kDegraded;
   estimate_ = s;

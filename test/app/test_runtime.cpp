@@ -4,11 +4,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <vector>
+
+#include <Eigen/Dense>
 
 #include <nlohmann/json.hpp>
 
@@ -102,6 +107,69 @@ TEST(Runtime, LogHasTheContractColumnsAndOneRowPerStep) {
   // Header plus one row per 50 ms step, t = 0 .. sim_time inclusive.
   EXPECT_EQ(rows - 1, static_cast<size_t>(std::lround(s.sim_time_s * 20.0)) + 1);
   std::filesystem::remove_all(d);
+}
+
+// The estimate's pose covariance in log.csv: the slip filter's, symmetric positive definite and
+// agreeing with est_sigma; empty cells where nothing is known (the truth as the estimate).
+TEST(Runtime, LogCarriesTheEstimatesPoseCovariance) {
+  auto rows_of = [](const std::string& text) {
+    std::vector<std::vector<std::string>> rows;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (const size_t q = line.find('"'); q != std::string::npos) line.resize(q);  // the event
+      std::vector<std::string> cells;
+      std::string cell;
+      std::istringstream ls(line);
+      while (std::getline(ls, cell, ',')) cells.push_back(cell);
+      if (!line.empty() && line.back() == ',') cells.emplace_back();
+      rows.push_back(cells);
+    }
+    return rows;
+  };
+  const char* names[] = {"est_var_x", "est_cov_xy", "est_cov_x_yaw",
+                         "est_var_y", "est_cov_y_yaw", "est_var_yaw"};
+  for (const std::string estimator : {"slip", "truth"}) {
+    SCOPED_TRACE(estimator);
+    const auto d = temp_dir("cov");
+    RunOptions o;
+    o.out_dir = d.string();
+    o.estimator = estimator;
+    run_mission(straight(30.0), o);
+    const auto rows = rows_of(read_file((d / "log.csv").string()));
+    ASSERT_GT(rows.size(), 100u);
+    auto col = [&](const std::string& name) {
+      const auto& h = rows[0];
+      const auto it = std::find(h.begin(), h.end(), name);
+      EXPECT_NE(it, h.end()) << name;
+      return static_cast<size_t>(it - h.begin());
+    };
+    size_t idx[6];
+    for (int i = 0; i < 6; ++i) idx[i] = col(names[i]);
+    const size_t sigma = col("est_sigma");
+    size_t filled = 0;
+    for (size_t r = 1; r < rows.size(); ++r) {
+      const auto& row = rows[r];
+      ASSERT_GT(row.size(), idx[5]);
+      if (row[idx[0]].empty()) {
+        for (size_t i : idx) EXPECT_TRUE(row[i].empty()) << "row " << r;
+        continue;
+      }
+      ++filled;
+      double c[6];
+      for (int i = 0; i < 6; ++i) c[i] = std::stod(row[idx[i]]);
+      Eigen::Matrix3d p;
+      p << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
+      EXPECT_GT(p.ldlt().vectorD().minCoeff(), 0.0) << "row " << r;
+      EXPECT_NEAR(std::sqrt(std::max(c[0], c[3])), std::stod(row[sigma]), 1e-4) << "row " << r;
+    }
+    if (estimator == "slip") {
+      EXPECT_GT(filled, rows.size() / 2);
+    } else {
+      EXPECT_EQ(filled, 0u);
+    }
+    std::filesystem::remove_all(d);
+  }
 }
 
 TEST(Runtime, ControlRateComesFromTheScenario) {

@@ -2,6 +2,7 @@
 // extras. SI units, yaw in rad.
 #pragma once
 
+#include <array>
 #include <cstdio>
 #include <string>
 
@@ -16,6 +17,9 @@ struct LogRow {
   // Extras beyond the contract.
   double vy = 0, roll = 0, pitch = 0, v_l = 0, v_r = 0, clearance = 0;
   double est_sigma = 0;  ///< the estimate's position 1-sigma [m] (VehicleState::position_sigma_m)
+  /// The estimate's pose covariance (VehicleState::pose_cov); written as empty cells when all 0
+  /// (not known): est_var_x, est_cov_xy, est_cov_x_yaw, est_var_y, est_cov_y_yaw, est_var_yaw.
+  std::array<double, 6> est_pose_cov{};
   int gear_engaged = 0;
   const char* ctrl_status = "";
   const char* mode = "";  ///< the supervisor's mode (MANUAL, TELEOP, AUTO, HOLD, ESTOP)

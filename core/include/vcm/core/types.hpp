@@ -4,6 +4,7 @@
 // (right-hand rotations about body x and y). SI units: m, s, rad, m/s, rad/s.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -59,6 +60,9 @@ struct VehicleState {
   /// 1-sigma of the position error, the larger of east and north [m]; 0 when exact (truth) or
   /// not known.
   double position_sigma_m = 0.0;
+  /// Covariance of the pose error (x, y, yaw), upper triangle row by row: xx, xy, x_yaw, yy,
+  /// y_yaw, yaw_yaw [m^2, m^2, m rad, m^2, m rad, rad^2]; all 0 when exact (truth) or not known.
+  std::array<double, 6> pose_cov{};
   bool valid = false;  ///< false when the estimate is lost or not initialised
 };
 

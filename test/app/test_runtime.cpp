@@ -127,7 +127,7 @@ TEST(Runtime, LogCarriesTheEstimatesPoseCovariance) {
     }
     return rows;
   };
-  const char* names[] = {"est_var_x", "est_cov_xy", "est_cov_x_yaw",
+  const char* names[] = {"est_var_x", "est_cov_xy",    "est_cov_x_yaw",
                          "est_var_y", "est_cov_y_yaw", "est_var_yaw"};
   for (const std::string estimator : {"slip", "truth"}) {
     SCOPED_TRACE(estimator);

@@ -6,7 +6,8 @@ outage, then a summary. Standard library only.
 Per outage [t0, t1): drift = position error of the estimate at the last step before t1 over the
 distance the truth drove in the outage (%); rms = position error rms over its steps. slip rms =
 the estimated track slips against the truth, both tracks, over |vx| > 1 m/s as the runtime's
-est_slip_rms, without the steps where both brakes are at 0.95 or more (full-brake stops). NEES of
+est_slip_rms, without the steps where both brakes are at 0.95 or more (full-brake stops). An outage
+in which the truth drove less than 20 m (bogged down) has no drift figure. NEES of
 (x, y, yaw) from log.csv's est_var_x .. est_var_yaw, every step after the first second with a
 covariance: the share inside the two-sided 95 % band of chi-square(3), [0.216, 9.348], and above
 it (over-confident), through the outages and over the whole run.
@@ -40,6 +41,8 @@ def fnum(v):
 
 
 NEES_LO, NEES_HI = 0.2158, 9.348
+# An outage in which the truth drove less than this (a vehicle bogged down) has no drift figure.
+MIN_DRIFT_DISTANCE_M = 20.0
 COV_COLS = ("est_var_x", "est_cov_xy", "est_cov_x_yaw", "est_var_y", "est_cov_y_yaw", "est_var_yaw")
 
 
@@ -101,7 +104,7 @@ def analyse(run_dir, outages):
         res["outages"].append({
             "dist_m": dist,
             "end_err_m": err_end,
-            "drift_pct": 100.0 * err_end / dist if dist > 1.0 else math.nan,
+            "drift_pct": 100.0 * err_end / dist if dist >= MIN_DRIFT_DISTANCE_M else math.nan,
             "rms_m": math.sqrt(sq / n) if n else math.nan,
             "lost": lost,
         })
@@ -219,7 +222,7 @@ def main():
     print("- the estimate declared itself lost (position 1-sigma past its limit; the vehicle holds "
           "until GNSS is back) in %d outages with slip, %d with noslip." % (lost["slip"], lost["noslip"]))
     fin_n = lambda k: fin(nees[k])
-    if fin_n("in_all"):
+    if fin_n("in_all") and fin_n("in_outage"):
         print("- slip NEES (x, y, yaw) inside its 95 %% band: through the outages %.1f %% of the "
               "time (mean over runs; above it %.1f %%), over the runs %.1f %% (above %.1f %%); "
               "runs at 90 %% or more through the outages: %d of %d, over the run: %d of %d." % (

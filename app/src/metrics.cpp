@@ -135,7 +135,8 @@ std::string summary_table(const Summary& s) {
   row("speed / setpoint",
       num(s.speed_ratio_mean, "%.3f") + " (" +
           num(s.overspeed_share ? std::optional<double>(100.0 * *s.overspeed_share) : std::nullopt,
-              "%.1f %% of the steps 10 %% above)"));
+              "%.1f %%") +
+          " of the steps 10 % above)");
   row("collisions", std::to_string(s.collisions));
   row("min clearance", num(s.min_clearance_m, "%.2f m"));
   row("est. position rms", num(s.est_position_rms_m, "%.3f m"));

@@ -286,7 +286,8 @@ Summary run_mission(const Scenario& sc, const RunOptions& opt) {
       }
       head_rms.add(rad_to_deg(ref.heading_error));
       speed_rms.add(sp.speed_mps - tr.vx);
-      speed_tracking.add(sp.speed_mps, tr.vx);
+      // Only while the vehicle is driven: a hold stands at guidance's (stale) setpoint.
+      if (drives(r.decision.mode)) speed_tracking.add(sp.speed_mps, tr.vx);
       if (score_estimate && est.valid) {
         est_pos_rms.add(std::hypot(est.pose.x - tr.pose.x, est.pose.y - tr.pose.y));
         est_head_rms.add(rad_to_deg(wrap_angle(est.pose.yaw - tr.pose.yaw)));

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -230,6 +231,30 @@ TEST(SlipEstimator, NonFiniteInputsAreRefusedWithAReason) {
   EXPECT_EQ(dirty.diagnostics().refused_implausible, 1u);
   EXPECT_THROW(dirty.update(NAN), std::invalid_argument);
   EXPECT_THROW(dirty.update(b.t - 1.0), std::invalid_argument);
+}
+
+// The estimate's pose covariance is the filter's (x, y, yaw) block, upper triangle row by row.
+TEST(SlipEstimator, TheEstimateCarriesThePoseBlockOfTheFiltersCovariance) {
+  SlipEstimator est(options());
+  EXPECT_EQ(est.estimate().pose_cov, (std::array<double, 6>{}));  // nothing known yet
+  Synth s;
+  s.v_l = 3.5;
+  s.v_r = 4.5;  // a turn: the position and yaw errors correlate
+  drive(est, s, 10.0);
+  drive(est, s, 5.0, 0.1, [](GnssFix& f) { f.t = -1.0; });  // an outage: they grow apart
+  const auto& p = est.filter_state().P;
+  const auto c = est.estimate().pose_cov;
+  EXPECT_EQ(c[0], p(0, 0));
+  EXPECT_EQ(c[1], p(0, 1));
+  EXPECT_EQ(c[2], p(0, 2));
+  EXPECT_EQ(c[3], p(1, 1));
+  EXPECT_EQ(c[4], p(1, 2));
+  EXPECT_EQ(c[5], p(2, 2));
+  // Distinct entries, so that an exchange of two would show.
+  EXPECT_NE(c[0], c[3]);
+  EXPECT_NE(c[1], c[2]);
+  EXPECT_NE(c[2], c[4]);
+  EXPECT_NEAR(est.estimate().position_sigma_m, std::sqrt(std::max(c[0], c[3])), 1e-12);
 }
 
 TEST(SlipEstimator, GnssOutageDegradesAndRecovers) {

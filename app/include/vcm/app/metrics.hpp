@@ -25,8 +25,10 @@ class Rms {
 };
 
 /// How a controller keeps guidance's speed setpoint: over the steps whose setpoint is at least
-/// `min_setpoint_mps` in magnitude, the mean of v / setpoint (1: on the setpoint; also backwards,
-/// both negative) and the share of steps more than `over_fraction` above it.
+/// kMinSetpointMps in magnitude, the mean of v / setpoint (1: on the setpoint; also backwards,
+/// both negative) and the share of steps more than kOverFraction above it. The setpoint and v
+/// are of the same step, so a vehicle slowing after a step down of the setpoint counts as above
+/// it until it has slowed.
 class SpeedTracking {
  public:
   static constexpr double kMinSetpointMps = 0.5;
@@ -96,8 +98,9 @@ struct Summary {
   /// for a temperature past its limit.
   std::optional<double> derating_s;
   std::optional<int> health_stops;
-  /// SpeedTracking over the scored steps (null without a setpoint of 0.5 m/s or more): the
-  /// mean of the true forward speed over the setpoint, and the share of steps 10 % above it.
+  /// SpeedTracking over the scored steps in which the vehicle is driven (AUTO, TELEOP; null
+  /// without a setpoint of 0.5 m/s or more): the mean of the true forward speed over the
+  /// setpoint, and the share of steps 10 % above it.
   std::optional<double> speed_ratio_mean;
   std::optional<double> overspeed_share;
 };

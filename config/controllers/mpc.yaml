@@ -40,7 +40,6 @@ tolerance: 1.0e-4
 acceptable_tolerance: 1.0e-3
 warm_start_multipliers: true   # Ipopt: warm start with the shifted multipliers
 budget_fraction: 0.5           # wall-time budget per solve, fraction of the control period
-nlopt_budget_fraction: 0       # the same with --solver nlopt, where set (0: budget_fraction)
 max_failures: 3                # K: consecutive failures before the rule controller takes over
 step_max_iterations: 8         # real-time iterations: a solve stops after this many iterations
                                #   and the next step continues from its iterate (0: off)

@@ -216,10 +216,6 @@ void MpcControllerOptions::validate() const {
   if (!(std::isfinite(budget_fraction) && budget_fraction > 0.0 && budget_fraction <= 20.0)) {
     fail("budget_fraction", "must be in (0, 20] (above 1 only for tests)");
   }
-  if (!(std::isfinite(nlopt_budget_fraction) && nlopt_budget_fraction >= 0.0 &&
-        nlopt_budget_fraction <= 20.0)) {
-    fail("nlopt_budget_fraction", "must be in [0, 20] (0: budget_fraction)");
-  }
   if (max_failures < 1) fail("max_failures", "must be >= 1");
   if (step_max_iterations < 0 || step_max_iterations > solver.max_iterations) {
     fail("step_max_iterations", "must be in [0, max_iterations] (0: off)");
@@ -757,10 +753,7 @@ ControlOutput MpcController::do_update(const ControlInput& in) {
       return run_rule(in, dir, Handover::kOffPath, buf);
     }
   }
-  const double fraction = opt_.backend == "nlopt" && opt_.nlopt_budget_fraction > 0.0
-                              ? opt_.nlopt_budget_fraction
-                              : opt_.budget_fraction;
-  const double budget = fraction * in.dt;
+  const double budget = opt_.budget_fraction * in.dt;
   const int max_it = opt_.step_max_iterations > 0 ? opt_.step_max_iterations : -1;
   bool taken = false;
   if (ahead_ && ahead_->pending()) {
@@ -938,7 +931,6 @@ MpcControllerOptions load_mpc_options(const std::string& path) {
   m.get("acceptable_tolerance", &o.solver.acceptable_tolerance);
   m.get("warm_start_multipliers", &o.solver.warm_start_multipliers);
   m.get("budget_fraction", &o.budget_fraction);
-  m.get("nlopt_budget_fraction", &o.nlopt_budget_fraction);
   m.get("max_failures", &o.max_failures);
   m.get("step_max_iterations", &o.step_max_iterations);
   m.get("usable_violation", &o.usable_violation);

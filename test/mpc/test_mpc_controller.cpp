@@ -66,25 +66,6 @@ TEST_P(MpcControllerTest, SolvesAndSteersTowardsThePath) {
   EXPECT_TRUE(converged(c.last_result().status));
 }
 
-// nlopt_budget_fraction is NLopt's budget where set, and nothing to Ipopt.
-TEST_P(MpcControllerTest, TheNloptBudgetFractionIsNloptsAlone) {
-  MpcControllerOptions o = shipped(GetParam());
-  o.nlopt_budget_fraction = 1e-6;  // 50 ns: a solve would time out at once
-  MpcController c(o);
-  const ControlOutput out = c.update(input(0.0, 0.5, 0.0, 3.0));
-  if (GetParam() == "nlopt") {
-    EXPECT_EQ(out.status, ControlStatus::kFallback) << out.reason;
-    EXPECT_EQ(c.last_result().status, SolveStatus::kTimeout) << c.last_result().brief();
-  } else {
-    EXPECT_EQ(out.status, ControlStatus::kOk) << out.reason << " " << c.last_result().brief();
-  }
-  MpcControllerOptions bad = o;
-  bad.nlopt_budget_fraction = -0.1;
-  EXPECT_THROW(bad.validate(), std::invalid_argument);
-  bad.nlopt_budget_fraction = std::nan("");
-  EXPECT_THROW(bad.validate(), std::invalid_argument);
-}
-
 TEST_P(MpcControllerTest, FailuresFallBackToTheShiftedSolutionThenToTheRuleController) {
   MpcControllerOptions o = shipped(GetParam());
   o.max_failures = 3;

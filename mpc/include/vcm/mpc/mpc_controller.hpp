@@ -100,10 +100,6 @@ struct MpcControllerOptions {
   /// Time budget per solve as a fraction of the control period (solver.time_budget_s is set
   /// from it each step). Above 1 only for tests that must not depend on the machine's load.
   double budget_fraction = 0.5;
-  /// The budget's fraction with the NLopt backend instead, where it is set (0: budget_fraction).
-  /// SLSQP runs to the budget on a hard step where Ipopt stops at its iteration limit, so a
-  /// closed-loop solve-time target may need a smaller one for it.
-  double nlopt_budget_fraction = 0.0;
   int max_failures = 3;  ///< K: consecutive failures before the rule controller
   /// Real-time iterations: every solve stops after this many iterations (0: it runs to
   /// convergence or the budget), and the next step's solve continues from an unconverged
